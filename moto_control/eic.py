@@ -164,6 +164,24 @@ class EICGains:
         """Return gains with a triple external pole at ``-p_ext`` and a double internal one."""
         return cls(p_ext ** 3, 3 * p_ext ** 2, 3 * p_ext, p_int ** 2, 2 * p_int, beta)
 
+    @classmethod
+    def for_bike(cls, params, ext_ratio: float = 0.33, int_ratio: float = 2.2,
+                 beta: float = 4.0) -> 'EICGains':
+        """
+        Return gains placed relative to the bike's capsize rate ``sqrt(m g h / (m h^2 + I_x))``.
+
+        Internal (roll) poles at ``int_ratio`` times the capsize rate (double), external at
+        ``ext_ratio`` times it (triple). For Table 1 (3.65 /s) these are the paper-run
+        defaults (-1.2 and -8 rad/s); the pocket bike (4.87 /s) gets -1.6 and -10.7 rad/s.
+
+        :param params: the controller's ``LagrangianParams``
+        :param ext_ratio: external poles / capsize rate [1]
+        :param int_ratio: internal poles / capsize rate [1]
+        :param beta: inverter gain [rad s / m]
+        """
+        lam = math.sqrt(params.m * params.g * params.h / (params.m * params.h ** 2 + params.I_x))
+        return cls.from_poles(ext_ratio * lam, int_ratio * lam, beta)
+
 
 #: Named option sets of :class:`EICConfig` (:meth:`EICConfig.preset`). ``'agile'``: tight turns
 #: at low speed (eq. 69: R = 3.4 m at 3.5-5 m/s, 50-70 % of the steering lock). The default
@@ -231,6 +249,28 @@ class EICConfig:
             raise ControllerError('need v_min > 0, sigma_min >= 0, 0 < slip_margin <= 1')
         if not self.roll_margin >= 0.0:
             raise ControllerError(f'need roll_margin >= 0, got {self.roll_margin}')
+
+    @classmethod
+    def for_bike(cls, params: LagrangianParams, **kwargs) -> 'EICConfig':
+        """
+        Return the configuration derived from the bike's own parameters (the default).
+
+        Speeds in units of the bike's ``v* = sqrt(k_t l)`` (:func:`v_star`): the EIC steering
+        fades in over ``[v*, 1.2 v*]``, the lateral demand over ``[1.2 v*, 1.45 v*]`` (below
+        the envelope's ``v_min = 1.5 v*``), the commanded ``a_ry`` of (58) over
+        ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`); the
+        lateral bound at ``lock_fraction`` = 0.85 of the lock (above the envelope's 0.7, so
+        that the loop keeps authority for corrections), no lateral jerk beyond it, and the
+        speed held along the reference. ``kwargs`` override any field.
+        """
+        vs = v_star(params.to_array().tolist())
+        kw = {'params': params, 'gains': EICGains.for_bike(params), 'v_blend_width': 0.2 * vs,
+              'v_lat_lo': 1.2 * vs, 'v_lat_hi': 1.45 * vs, 'v_cmd_lo': 3.0 * vs,
+              'v_cmd_hi': 6.0 * vs, 'lat_limit': 'lock_fraction', 'lock_fraction': 0.85,
+              'jerk_antiwindup': True, 'speed_axis': 'reference', 'roll_a_ry': 'physical',
+              'a_ry_max': 10.0}
+        kw.update(kwargs)
+        return cls(**kw)
 
     @classmethod
     def preset(cls, name: str, **kwargs) -> 'EICConfig':

@@ -1,7 +1,7 @@
 """Exceptions raised by moto_control."""
 
-__all__ = ['ControllerError', 'GainError', 'InfeasibleReferenceError', 'MotoControlError',
-           'ReferenceNotSmoothError', 'TrajectoryError']
+__all__ = ['ControllerError', 'EnvelopeError', 'GainError', 'InfeasibleReferenceError',
+           'MotoControlError', 'ReferenceNotSmoothError', 'TrajectoryError']
 
 
 class MotoControlError(Exception):
@@ -18,6 +18,10 @@ class ReferenceNotSmoothError(TrajectoryError):
 
 class InfeasibleReferenceError(TrajectoryError):
     """A reference asks for more than the bike can do (roll, steer, speed or acceleration)."""
+
+
+class EnvelopeError(InfeasibleReferenceError):
+    """A reference leaves the bike's operating envelope (names where and which limit)."""
 
 
 class ControllerError(MotoControlError):

@@ -59,3 +59,12 @@ dt: 0.001
 roll_limit: {deg: 60.0}
 imu_x: 0.3
 imu_z: 0.3
+# Operating envelope (moto_control.envelope): the limits a reference may ask for. Computed
+# from the values above; the two that no other value gives, with their basis:
+_envelope:
+  # top speed: stock 49 cc pocket bikes do 35-45 km/h with a 25 kg rider-less frame; with
+  # the ~22 kg of computer and batteries and a hub motor, 8 m/s (29 km/h) is the design speed
+  v_max: 8.0
+  # footpegs about 0.15 m above the ground and 0.21 m out from the centre plane: they touch
+  # at atan(0.15 / 0.21) = 35.5 deg of lean
+  lean_clearance: {deg: 35.0}

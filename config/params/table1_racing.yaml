@@ -61,3 +61,9 @@ dt: 0.001
 roll_limit: {deg: 70.0}
 imu_x: 0.5
 imu_z: 0.5
+# Operating envelope (moto_control.envelope): the limits a reference may ask for. Computed
+# from the values above; the one that no other value gives, with its basis:
+_envelope:
+  # the paper's runs stay below 15 m/s; the plant has no aerodynamic lift, weave/wobble
+  # modes or tyre heating, so it is not a model of this bike beyond about 25 m/s (90 km/h)
+  v_max: 25.0

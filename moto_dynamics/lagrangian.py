@@ -25,7 +25,8 @@ State ``x`` (index constants in :data:`S`, units SI):
 ==  ============  =========  ====================================================
 
 Input ``u`` = ``[steer_rate_cmd, omega_f_cmd, omega_r_cmd]`` (rad/s, SAE steer sign): what
-``/moto/command`` carries.
+``/moto/command`` carries. With ``front_passive`` (the pocket bike: rear-wheel drive, no front
+brake) ``omega_f_cmd`` is ignored and the front wheel always rolls freely.
 
 Equations (derivation in docs/model.md, checked by sympy in test/test_lagrangian_derivation.py):
 
@@ -45,6 +46,14 @@ Equations (derivation in docs/model.md, checked by sympy in test/test_lagrangian
 - actuators: steering-rate servo (first order, rate and angle limits) or the full steering
   dynamics (16) with the trail moment (13) and a servo torque; wheel-speed loops (first order,
   acceleration-limited); the front wheel only brakes (it cannot spin faster than free rolling).
+- free front wheel (released brake, or always with ``front_passive``): the model has no wheel
+  spin inertia, so a free wheel's spin follows the rolling speed ``v_fxw / r`` of its contact
+  point: feed-forward of ``d(v_fxw)/dt`` at constant steer plus a fast first-order correction
+  (``_TAU_FREE`` = 5 ms). Its slip, hence its longitudinal force, stays ~0: the force that
+  spins up a real wheel, ``I_w a / r^2`` (about 1.5 N for a 3 kg, 0.141 m pocket-bike wheel at
+  1 m/s^2), and bearing drag are neglected. A physical spin state ``I_w omega' = -r F_fx`` would
+  be stiff: its slip time constant ``I_w max(v, v_reg) / (r^2 k_lambda)`` is 0.13 ms for the
+  pocket bike at ``v_reg``, below the 1 ms RK4 step.
 """
 
 import enum
@@ -276,8 +285,9 @@ def evaluate(x, u, p, dx, out):
     om_max = p[P.omega_max]
     acc = p[P.wheel_acc_max]
     tgt_r = _clamp(u[2], 0.0, om_max)
-    tgt_f = min(_clamp(u[1], 0.0, om_max), free_f)
-    if u[1] < free_f:     # braking: the brake pulls the wheel down to the command
+    passive = p[P.front_passive] > 0.5    # no front brake: the command is ignored
+    tgt_f = free_f if passive else min(_clamp(u[1], 0.0, om_max), free_f)
+    if not passive and u[1] < free_f:     # braking: the brake pulls the wheel to the command
         dom_f = _clamp((tgt_f - om_f) / p[P.tau_wheel], -acc, acc)
     elif free_f > 0.0:    # released: the tyre spins the wheel at the rolling speed (its
         # inertia force, I_w a / r^2 ~ 30 N, neglected): feed-forward of d(v_fxw)/dt at

@@ -25,6 +25,9 @@ Wheel-speed loops (spin rates relative to the fork and the swing arm, positive r
   error (conditional integration) and is limited to the torque range.
 - front: brake only. ``tau_Bf = front_brake_kp max(omega_f - omega_f_cmd, 0)``, limited to
   ``front_brake_max``: commanding more than the free-rolling speed leaves the front wheel free.
+  With ``front_passive`` (no front brake: the pocket bike) ``tau_Bf = 0`` always and the front
+  command is ignored: the wheel spins freely on its own inertia, driven by its tyre's
+  longitudinal force (the plant's wheel-spin DoF and tyre relaxation).
 
 Signs are the plant's ISO ones, which coincide with ROS (REP 103) for these quantities: steer
 and steer torque positive to the left (about the steering axis, up), wheel spin positive
@@ -84,11 +87,17 @@ class ActuatorParams:
     front_brake_kp: float = _p(300.0, 'N m s/rad', 'front brake torque per overspeed')
     front_brake_max: float = _p(1200.0, 'N m', 'front brake torque limit')
     omega_max: float = _p(250.0, 'rad/s', 'wheel-speed command limit')
+    front_passive: bool = field(default=False, metadata={
+        'unit': '1', 'doc': 'no front brake: the front wheel rolls freely', 'flag': True})
 
     def __post_init__(self):
         """Check that every value is finite and positive (the gains may not be negative)."""
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.metadata.get('flag'):
+                if not isinstance(v, bool):
+                    raise ValueError(f'{f.name}: expected true or false, got {v!r}')
+                continue
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ValueError(f'{f.name}: expected a number, got {type(v).__name__}')
             v = float(v)
@@ -164,7 +173,9 @@ def wheel_speed_loops(state: WheelLoopState, omega_f_cmd: float, omega_r_cmd: fl
     t = _clamp(ap.wheel_kp * e + integral, lo, hi)
     tau_d = max(t, 0.0)
     tau_br = max(-t, 0.0)
-    tau_bf = _clamp(ap.front_brake_kp * (omega_f - omega_f_cmd), 0.0, ap.front_brake_max)
+    tau_bf = 0.0
+    if not ap.front_passive:
+        tau_bf = _clamp(ap.front_brake_kp * (omega_f - omega_f_cmd), 0.0, ap.front_brake_max)
     return WheelLoopState(integral), tau_d, tau_bf, tau_br
 
 

@@ -71,6 +71,7 @@ class PlantLimits:
     r: float                #: rear wheel radius, for the failsafe ramp [m]
     roll_limit: float       #: [rad]
     dt: float               #: plant step [s]
+    front_passive: bool = False  #: no front brake: front commands are ignored
 
 
 @dataclass(frozen=True)
@@ -155,7 +156,8 @@ class MultibodySimPlant:
         self.truth_names = GROUND_TRUTH_NAMES
         ap = config.actuators
         self.params = PlantLimits(steer_rate_max=ap.steer_rate_max, omega_max=ap.omega_max,
-                                  r=params.rho_r, roll_limit=params.roll_limit, dt=params.dt)
+                                  r=params.rho_r, roll_limit=params.roll_limit, dt=params.dt,
+                                  front_passive=ap.front_passive)
         self.plant = mb.MultibodyPlant(params, front, rear)
         self.loops = InnerLoops(ap)
         self._trim = {}
@@ -407,7 +409,8 @@ def sim_config_from_file(name_or_path: str) -> MultibodySimConfig:
     """
     Return the inner loops and IMU mount of a parameter file's optional ``_sim`` block.
 
-    ``_sim: {actuators: {<ActuatorParams field>: value or {deg: x}}, imu_x: m, imu_z: m}``;
+    ``_sim: {actuators: {<ActuatorParams field>: value or {deg: x}}, imu_x: m, imu_z: m}``
+    (``actuators.front_passive: true``: no front brake, the front wheel rolls freely);
     without the block, the defaults (sized for the full-size Nehaoua bike).
 
     :raises ParameterError: an unknown key or a bad value, naming it and the file

@@ -22,7 +22,7 @@ from .errors import ParameterError
 from .units import deg_to_rad, G_STANDARD
 
 __all__ = ['LagrangianParams', 'load_params', 'params_from_mapping', 'config_dir', 'P',
-           'NumericParams', 'param_field', 'read_param_file']
+           'NumericParams', 'param_field', 'flag_field', 'read_param_file']
 
 
 def param_field(default: float, unit: str, symbol: str, doc: str, lo: float = -math.inf,
@@ -42,6 +42,20 @@ def param_field(default: float, unit: str, symbol: str, doc: str, lo: float = -m
         'unit': unit, 'symbol': symbol, 'doc': doc, 'lo': lo, 'hi': hi, 'lo_open': lo_open})
 
 
+def flag_field(default: bool, doc: str) -> Any:
+    """
+    Return a dataclass field holding a yes/no property (``true`` or ``false`` in YAML).
+
+    It is stored as a Python bool and packed as 1.0 or 0.0 by :meth:`NumericParams.to_array`.
+
+    :param default: default value
+    :param doc: meaning of the flag
+    """
+    return field(default=bool(default), metadata={
+        'unit': '1', 'symbol': '-', 'doc': doc, 'lo': 0.0, 'hi': 1.0, 'lo_open': False,
+        'flag': True})
+
+
 _f = param_field
 
 
@@ -50,13 +64,19 @@ class NumericParams:
     Mixin for frozen dataclasses of :func:`param_field` fields: validation, packing, description.
 
     ``__post_init__`` checks every field (a number, finite, inside its range; the error names
-    the field), stores it as a float, then calls :meth:`_check` for cross-field rules.
+    the field), stores it as a float, then calls :meth:`_check` for cross-field rules. A
+    :func:`flag_field` must be a bool (``true``/``false``) and stays one.
     """
 
     def __post_init__(self):
         """Validate every field, then the cross-field rules."""
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.metadata.get('flag'):
+                if not isinstance(v, (bool, np.bool_)):
+                    raise ParameterError(f.name, f'expected true or false, got {v!r}')
+                object.__setattr__(self, f.name, bool(v))
+                continue
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
                 raise ParameterError(f.name, f'expected a number, got {type(v).__name__}')
             v = float(v)
@@ -75,7 +95,7 @@ class NumericParams:
 
     def to_array(self) -> np.ndarray:
         """Pack into a float64 vector in field order."""
-        return np.array([getattr(self, f.name) for f in fields(self)], dtype=np.float64)
+        return np.array([float(getattr(self, f.name)) for f in fields(self)], dtype=np.float64)
 
     @classmethod
     def describe(cls) -> Dict[str, Dict[str, Any]]:
@@ -152,6 +172,10 @@ class LagrangianParams(NumericParams):
     # --- IMU mounting point in the rear frame, from C2 (x forward, z up) ---
     imu_x: float = _f(0.5, 'm', '-', 'IMU position forward of C2')
     imu_z: float = _f(0.5, 'm', '-', 'IMU height above C2 in the rear frame')
+    # --- drive layout (issue 8) ---
+    front_passive: bool = flag_field(False, 'front wheel passive: no brake, no motor; it '
+                                     'rolls freely and any front command is ignored (the '
+                                     'Rutgers pocket bike: rear-wheel drive)')
 
     def _check(self) -> None:
         """Check the cross-field rules."""

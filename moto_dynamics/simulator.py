@@ -15,12 +15,18 @@ inner loops is :class:`moto_dynamics.multibody_sim.MultibodySimPlant`. :func:`ma
 builds either from a model name and a parameter set. The sensor noise
 (:class:`moto_dynamics.sensors.SensorModel`) is the same for both.
 
-Commands (``/moto/command``, ROS signs) are ``(names, velocity)`` with the names
-:data:`COMMAND_NAMES` in any order: steering rate [rad/s], front and rear wheel-speed
-commands [rad/s]. :func:`check_command` rejects a command whose names are unknown, missing or
-repeated, whose lengths disagree, or that holds a NaN or Inf; it clamps the rest to the
-actuator limits of the parameter set (``|steer rate| <= steer_rate_max``, wheel speeds in
-``[0, omega_max]``; the plant itself keeps the front wheel from driving).
+Commands (``/moto/command``, ROS signs) are ``(names, velocity)``, matched by name in any
+order, in one of two forms: the three joints :data:`COMMAND_NAMES` (steering rate [rad/s],
+front and rear wheel-speed commands [rad/s]), or only the actuated joints
+:data:`ACTUATED_NAMES` (``steering``, ``rear_wheel``), as a controller of a bike with a passive
+front wheel (``front_passive``: the pocket bike) sends. :func:`check_command` rejects a command
+whose names are unknown or repeated, that lacks ``steering`` or ``rear_wheel``, whose lengths
+disagree, or that holds a NaN or Inf in a value it uses; it clamps the rest to the actuator
+limits of the parameter set (``|steer rate| <= steer_rate_max``, wheel speeds in
+``[0, omega_max]``; the plant itself keeps the front wheel from driving). Without a
+``front_wheel`` entry the front brake is released (the command is ``omega_max``: the wheel
+rolls freely). With a passive front a ``front_wheel`` entry is ignored (reported in
+:attr:`CommandResult.ignored`) and the front command is 0 (the plant ignores it anyway).
 
 Failsafe: when no good command has arrived for more than ``timeout`` seconds of sim time, the
 steering is held (zero steer-rate command) and both wheel-speed commands ramp from the wheels'
@@ -42,12 +48,14 @@ from . import frames, sensors
 from .lagrangian import initial_state, LagrangianPlant, OUT, S
 from .params import LagrangianParams
 
-__all__ = ['COMMAND_NAMES', 'InitialState', 'FailsafeConfig', 'CommandResult',
+__all__ = ['COMMAND_NAMES', 'ACTUATED_NAMES', 'InitialState', 'FailsafeConfig', 'CommandResult',
            'check_command', 'steps_per_period', 'SimSample', 'Simulator', 'TRUTH_NAMES',
            'SimPlant', 'LagrangianSimPlant', 'make_plant', 'MODELS', 'COMMAND_TRUTH_NAMES']
 
 #: ``/moto/command`` joint names, in the order of the plant input.
 COMMAND_NAMES = ('steering', 'front_wheel', 'rear_wheel')
+#: The joints every command must name (a passive front wheel takes no command).
+ACTUATED_NAMES = ('steering', 'rear_wheel')
 
 #: Names the simulator appends to a plant's ground truth: the applied command, the failsafe.
 COMMAND_TRUTH_NAMES = ('applied_steer_rate_cmd [rad/s]', 'applied_front_wheel_cmd [rad/s]',
@@ -101,15 +109,17 @@ class CommandResult:
     clamped: bool                   #: some value was clamped to an actuator limit
     command: np.ndarray = None      #: ROS triple in :data:`COMMAND_NAMES` order, after clamping
     reason: str = ''                #: why it was rejected or what was clamped
+    ignored: tuple = ()             #: names present but not used (front_wheel, passive front)
 
 
 def check_command(names, velocity, params: LagrangianParams) -> CommandResult:
     """
     Validate a ``/moto/command`` and clamp it to the actuator limits.
 
-    :param names: joint names, a permutation of :data:`COMMAND_NAMES`
+    :param names: joint names: a permutation of :data:`COMMAND_NAMES` or of
+        :data:`ACTUATED_NAMES`
     :param velocity: values for ``names``: [rad/s] steering rate and wheel speeds, ROS signs
-    :param params: plant parameters (``steer_rate_max``, ``omega_max``)
+    :param params: plant limits (``steer_rate_max``, ``omega_max``, ``front_passive``)
     """
     names = list(names)
     values = list(velocity)
@@ -119,22 +129,28 @@ def check_command(names, velocity, params: LagrangianParams) -> CommandResult:
     unknown = [n for n in names if n not in COMMAND_NAMES]
     if unknown:
         return CommandResult(False, False, reason=f'unknown joint names {unknown}; expected '
-                                                  f'{list(COMMAND_NAMES)}')
+                                                  f'{list(COMMAND_NAMES)} or '
+                                                  f'{list(ACTUATED_NAMES)}')
     if len(set(names)) != len(names):
         return CommandResult(False, False, reason=f'repeated joint names in {names}')
-    missing = [n for n in COMMAND_NAMES if n not in names]
+    missing = [n for n in ACTUATED_NAMES if n not in names]
     if missing:
         return CommandResult(False, False, reason=f'missing joint names {missing}')
-    cmd = np.array([float(values[names.index(n)]) for n in COMMAND_NAMES])
-    bad = [n for n, v in zip(COMMAND_NAMES, cmd) if not math.isfinite(v)]
+    passive = bool(getattr(params, 'front_passive', False))
+    ignored = ('front_wheel',) if passive and 'front_wheel' in names else ()
+    given = {n: float(v) for n, v in zip(names, values) if n not in ignored}
+    bad = [n for n in COMMAND_NAMES if n in given and not math.isfinite(given[n])]
     if bad:
         return CommandResult(False, False, reason=f'non-finite values for {bad}')
+    # no front entry: brake released (omega_max, the wheel rolls freely); passive: unused 0
+    front = 0.0 if passive else given.get('front_wheel', params.omega_max)
+    cmd = np.array([given['steering'], front, given['rear_wheel']])
     lo = np.array([-params.steer_rate_max, 0.0, 0.0])
     hi = np.array([params.steer_rate_max, params.omega_max, params.omega_max])
     clamped = np.minimum(np.maximum(cmd, lo), hi)
     changed = [f'{n} {v:.6g} -> {c:.6g} rad/s' for n, v, c in zip(COMMAND_NAMES, cmd, clamped)
                if c != v]
-    return CommandResult(True, bool(changed), clamped, '; '.join(changed))
+    return CommandResult(True, bool(changed), clamped, '; '.join(changed), ignored)
 
 
 def steps_per_period(rate_hz: float, dt: float) -> int:
@@ -374,6 +390,11 @@ class Simulator:
             params if isinstance(params, LagrangianParams) else None, noise, seed)
         self.reset(initial, seed)
 
+    @property
+    def front_passive(self) -> bool:
+        """Return True when the plant's front wheel is passive (front commands ignored)."""
+        return bool(getattr(self.params, 'front_passive', False))
+
     # --- time ---
     @property
     def t_ns(self) -> int:
@@ -400,7 +421,7 @@ class Simulator:
         if seed is not None:
             self.sensors.reset(seed)
         omega0 = initial.v0 / self.params.r
-        self.held = np.array([0.0, omega0, omega0])
+        self.held = np.array([0.0, 0.0 if self.front_passive else omega0, omega0])
         self.last_command_ns = self.t_ns
         self.failsafe = False
         self._failsafe_start = (0.0, 0.0, 0.0)
@@ -428,7 +449,8 @@ class Simulator:
             return self.held.copy()
         t_fs, om_f, om_r = self._failsafe_start
         drop = self.failsafe_config.brake_decel / self.params.r * (self.t - t_fs)
-        return np.array([0.0, max(om_f - drop, 0.0), max(om_r - drop, 0.0)])
+        front = 0.0 if self.front_passive else max(om_f - drop, 0.0)
+        return np.array([0.0, front, max(om_r - drop, 0.0)])
 
     def advance(self) -> None:
         """Advance one control period with the applied command held."""

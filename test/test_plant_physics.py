@@ -8,6 +8,7 @@ balance is exactly the equilibrium equation (55) at the given sigma and yaw rate
 only changes the path radius a little. See test_steady_turns for the numbers.
 """
 
+import dataclasses
 import math
 
 from moto_dynamics.lagrangian import evaluate, initial_state, LagrangianPlant, OUT, S
@@ -324,3 +325,48 @@ def test_runs_are_bit_identical():
     s2, o2 = _scripted_run()
     assert np.array_equal(s1, s2) and np.array_equal(o1, o2)
     assert not np.array_equal(s1[0], s1[-1])
+
+
+# --------------------------------------------------------------------------------------------
+# passive front wheel (front_passive: the pocket bike, rear-wheel drive only)
+# --------------------------------------------------------------------------------------------
+POCKET = load_params('pocket_bike')
+
+
+def _pocket_run(params, u_front, rear_factor, v0=5.0, T=1.0):
+    """Run straight for T s with the rear at rear_factor x rolling; return (plant, outputs)."""
+    pl = LagrangianPlant(params, initial_state(params, v0=v0))
+    rows = []
+    for _ in range(int(round(T / 0.01))):
+        v = pl.x[S.v_rx]
+        pl.step([0.0, u_front, rear_factor * v / params.r], 0.01)
+        rows.append(pl.outputs())
+    return pl, rows
+
+
+def test_pocket_bike_declares_a_passive_front():
+    """The pocket-bike set is rear-wheel driven (seed 002 Fig. 1); table1_racing is not."""
+    assert POCKET.front_passive is True and PARAMS.front_passive is False
+    assert POCKET.to_array()[-1] == 1.0 and P_ARR[-1] == 0.0
+
+
+@pytest.mark.parametrize('rear_factor', [1.0, 0.97, 1.03], ids=['coast', 'brake', 'drive'])
+def test_passive_front_rolls_freely(rear_factor):
+    """Coasting, rear braking or driving: front slip ~ 0, front force ~ 0, spin = rolling."""
+    pl, rows = _pocket_run(POCKET, 0.0, rear_factor)       # front command: full brake
+    assert pl.status == 0
+    for o in rows[10:]:
+        assert abs(o['lam_s_f']) < 1e-4
+        assert abs(o['F_fx']) < 1e-3 * POCKET.m * POCKET.g
+        assert o['omega_f_target'] * POCKET.r == pytest.approx(o['v_fxw'], rel=1e-12)
+    assert pl.x[S.omega_f] * POCKET.r == pytest.approx(pl.x[S.v_rx], rel=1e-4)
+
+
+def test_front_commands_have_no_effect_on_a_passive_front():
+    """Any front command (full brake, half, none) gives a bit-identical run."""
+    runs = [_pocket_run(POCKET, u_f, 0.98)[0].x for u_f in (0.0, 10.0, POCKET.omega_max)]
+    np.testing.assert_array_equal(runs[0], runs[1])
+    np.testing.assert_array_equal(runs[0], runs[2])
+    # the same bike with a front brake stops much faster on the full-brake command
+    braked = _pocket_run(dataclasses.replace(POCKET, front_passive=False), 0.0, 0.98)
+    assert braked[0].x[S.v_rx] < runs[0][S.v_rx] - 1.0

@@ -7,6 +7,8 @@ load split of eq. (60), M SPD at random states, straight running at 5 m/s throug
 loops of its ``_sim`` block, and the IMU reading +g at rest.
 """
 
+import dataclasses
+
 from moto_control.balance import lean_steer_rate
 from moto_dynamics import frames
 from moto_dynamics import multibody as mb
@@ -166,3 +168,35 @@ def test_at_rest_the_imu_reads_plus_g(plant):
     np.testing.assert_allclose(s.imu.linear_acceleration, [0.0, 0.0, G_STANDARD], atol=1e-3)
     np.testing.assert_allclose(s.imu.angular_velocity, 0.0, atol=1e-6)
     assert s.truth_odom.yaw == pytest.approx(0.3, abs=1e-9) and abs(s.truth_odom.roll) < 1e-9
+
+
+def _coast(plant, rho_r, front_cmd, n=50):
+    """Run 0.5 s at 5 m/s with the lean-steer balancer and front_cmd; return the truths."""
+    sim = Simulator(plant, InitialState(v0=5.0), noise=NoiseConfig.noiseless())
+    rows = []
+    for _ in range(n):
+        d = dict(zip(sim.truth_names, sim.sample().truth))
+        rate_sae = lean_steer_rate(frames.roll_from_ros(d['roll [rad]']),
+                                   d['roll_rate [rad/s]'], frames.steer_from_ros(d['steer [rad]']))
+        sim.command(NAMES, [frames.steer_to_ros(rate_sae), front_cmd, 5.0 / rho_r])
+        sim.advance()
+        rows.append(d)
+    rows.append(dict(zip(sim.truth_names, sim.sample().truth)))
+    return rows
+
+
+def test_passive_front_has_no_brake(plant, model):
+    """The set's front is passive: a full front-brake command gives no torque, free rolling."""
+    assert plant.config.actuators.front_passive and plant.params.front_passive
+    rho_r = model[0].rho_r
+    free = _coast(plant, rho_r, plant.config.actuators.omega_max)
+    braked = _coast(plant, rho_r, 0.0)
+    assert all(d['brake_torque_front [N m]'] == 0.0 for d in braked)
+    for a, b in zip(free, braked):
+        assert a == b
+    assert abs(braked[-1]['slip_ratio_front [1]']) < 0.01
+    # the same bike with a front brake: the command brakes the front wheel
+    ap = dataclasses.replace(plant.config.actuators, front_passive=False)
+    active = MultibodySimPlant(*model, dataclasses.replace(plant.config, actuators=ap))
+    rows = _coast(active, rho_r, 0.0)
+    assert max(d['brake_torque_front [N m]'] for d in rows) > 1.0

@@ -172,3 +172,40 @@ def test_initial_roll_beyond_the_limit_is_refused():
     """An initial state that is already fallen is a configuration error."""
     with pytest.raises(ValueError, match='roll'):
         Simulator(P, InitialState(roll=1.3))
+
+
+def test_check_command_accepts_the_two_joint_form_by_name():
+    """[rear_wheel, steering] (either order) is accepted; the front brake is then released."""
+    r = check_command(['rear_wheel', 'steering'], [3.0, 0.5], P)
+    assert r.accepted and not r.clamped and r.ignored == ()
+    np.testing.assert_array_equal(r.command, [0.5, P.omega_max, 3.0])
+    for names, vel, word in [
+            (['steering'], [0.0], 'missing'),
+            (['front_wheel', 'rear_wheel'], [1.0, 1.0], 'missing'),
+            (['steering', 'rear'], [0.0, 1.0], 'unknown'),
+            (['rear_wheel', 'steering'], [float('nan'), 0.0], 'non-finite')]:
+        r = check_command(names, vel, P)
+        assert not r.accepted and word in r.reason, (names, vel, r.reason)
+
+
+def test_check_command_ignores_the_front_of_a_passive_plant():
+    """A passive front: a front_wheel entry (even NaN) is ignored and reported."""
+    pp = LagrangianParams(front_passive=True)
+    r = check_command(['front_wheel', 'rear_wheel', 'steering'], [float('nan'), 3.0, 0.5], pp)
+    assert r.accepted and r.ignored == ('front_wheel',)
+    np.testing.assert_array_equal(r.command, [0.5, 0.0, 3.0])
+    r = check_command(['rear_wheel', 'steering'], [3.0, 0.5], pp)
+    assert r.accepted and r.ignored == ()
+    np.testing.assert_array_equal(r.command, [0.5, 0.0, 3.0])
+
+
+def test_passive_front_ignores_failsafe_and_held_front_commands():
+    """With a passive front the held and failsafe front commands are 0 and change nothing."""
+    pp = LagrangianParams(front_passive=True)
+    sim = Simulator(pp, InitialState(v0=5.0), failsafe=FailsafeConfig(timeout=0.05))
+    assert sim.applied_command()[1] == 0.0
+    for _ in range(30):
+        sim.advance()
+    assert sim.failsafe and sim.applied_command()[1] == 0.0
+    x = sim.plant.x
+    assert x[S.omega_f] * pp.r == pytest.approx(x[S.v_rx], rel=1e-3)   # rolling freely

@@ -17,7 +17,12 @@ sources:
     Stiffness per unit load scaled from Table 1 (normalised cornering 15 /rad, camber
     0.77 /rad, longitudinal 26) down to small, soft minibike tyres: 12 /rad, 0.8 /rad and 15
     at F_z0 = 245 N (static rear load). Peaks and tails as Table 1 / Sec. 5.1.
-  actuators: "hobby-grade steering servo (~3 rad/s, 30 deg stop); hub-motor wheel loops"
+  actuators: "hobby-grade steering servo (~3 rad/s, 30 deg stop); rear hub-motor wheel-speed loop"
+  front_passive: >-
+    true: the Rutgers pocket bike of seed 002 (Fig. 1) "is rear-wheel driving and steering
+    and velocity control are the control inputs" (Sec. 2): its only inputs are the steering
+    and the rear-wheel speed. The front wheel has no brake and no
+    motor: it rolls freely and /moto/command names only steering and rear_wheel.
 m: 50.0
 b: 0.45
 l: 0.95
@@ -59,3 +64,4 @@ dt: 0.001
 roll_limit: {deg: 60.0}
 imu_x: 0.3
 imu_z: 0.3
+front_passive: true

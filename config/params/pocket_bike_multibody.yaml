@@ -264,7 +264,9 @@ _sim:
     loop: 23 N m s/rad rear (J 0.049), integral time 50 ms (ki 460 N m/rad); front brake
     11 N m s/rad (J 0.023). Limits: drive 30 N m (hub motor; 0.4 g), rear brake 30 N m,
     front brake 60 N m (about 0.9 g), wheel-speed command 200 rad/s (pocket_bike.yaml
-    omega_max). Estimates.
+    omega_max). Estimates. front_passive: true, as pocket_bike.yaml: the Rutgers pocket bike
+    (seed 002, Fig. 1, Sec. 2) is rear-wheel driven, its inputs are the steering and the
+    rear-wheel speed; the front brake gains above are then unused.
   actuators:
     dt: 0.001
     steer_kp: 200.0
@@ -279,5 +281,6 @@ _sim:
     front_brake_kp: 11.0
     front_brake_max: 60.0
     omega_max: 200.0
+    front_passive: true
   imu_x: -0.0821
   imu_z: 0.1146

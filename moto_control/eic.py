@@ -72,6 +72,13 @@ Lateral allocation (``EICConfig.allocation``):
   ``v_ry`` near its quasi-static value, so a commanded ``a_ry`` costs a front braking force
   ``~ m a_ry / sigma`` (thousands of newtons at sigma = 0.03) that the tyre cannot give.
 
+Passive front wheel (``front_passive`` of the controller's model, the Rutgers pocket bike:
+rear-wheel drive, steering and rear-wheel speed its only inputs): the allocation is Remark 3
+with every longitudinal force from the rear wheel, braking included; there is no front lag
+drag (the free wheel rolls at zero slip) and no ``lag_slip_max`` cap on ``a_rx``; the front
+command ``EICOutput.omega_f`` is nan (not used: the command names only steering and
+rear_wheel).
+
 Remark 3 split: traction from the rear wheel only; braking shared in proportion to the normal
 loads (32), i.e. equal friction use front and rear. With point contacts at road level the
 pitch moment about G of the longitudinal forces is ``h (F_fx + F_rx)`` whatever the split, so
@@ -108,6 +115,7 @@ _P_J_s = int(P.J_s)
 _P_a_1 = int(P.a_1)
 _P_b = int(P.b)
 _P_coupled = int(P.coupled)
+_P_front_passive = int(P.front_passive)
 _P_g = int(P.g)
 _P_h = int(P.h)
 _P_k_lambda = int(P.k_lambda)
@@ -308,7 +316,7 @@ class EICOutput(NamedTuple):
     """Command and diagnostics of one step."""
 
     steer_rate: float    #: steer-rate command [rad/s]
-    omega_f: float       #: front wheel-speed command [rad/s]
+    omega_f: float       #: front wheel-speed command [rad/s] (nan: passive front, unused)
     omega_r: float       #: rear wheel-speed command [rad/s]
     omega_sigma: float   #: virtual steering velocity (17) [1/s]
     u_rx: float          #: body jerk x (54) [m/s^3]
@@ -702,6 +710,8 @@ def input_transformation(x: 'BikeState', sigma: float, steer_rate: float, omega_
       behind free rolling while accelerating (``front_drag``: ``'model'``, slip
       ``a_rx tau_wheel / max(v, v_reg)``; ``'measured'``, from the front wheel speed, noisy at
       low speed; ``'none'``) is an unavoidable front braking force; the rear supplies it too.
+    - passive front (``front_passive`` of the model): Remark 3 with ``F_fx = 0`` and no lag
+      drag; the rear gives every longitudinal force, braking too.
 
     Forces are clipped to braking-only at the front and to ``slip_margin`` times the peak
     slip; the accelerations the model then predicts are returned for anti-windup.
@@ -733,7 +743,8 @@ def input_transformation(x: 'BikeState', sigma: float, steer_rate: float, omega_
     k_r, lsm_r = _long_stiffness(F_rz, lam_gr, p)
     margin = cfg.slip_margin
     F_f_max = k_f * margin * lsm_f
-    remark3 = cfg.allocation == 'longitudinal' or abs(sigma) < cfg.sigma_min
+    passive = p[_P_front_passive] > 0.5
+    remark3 = passive or cfg.allocation == 'longitudinal' or abs(sigma) < cfg.sigma_min
     a_ry_bad = False
     if not remark3:
         # (43): [B11 B13; B21 B23] [F_fx; F_rx] = Q - (lateral-force columns); F_fy depends
@@ -752,14 +763,16 @@ def input_transformation(x: 'BikeState', sigma: float, steer_rate: float, omega_
     else:
         F_tot = m * Q1                     # = sqrt(1 + sigma^2) F_fx + F_rx
         F_drag = 0.0
-        if cfg.front_drag == 'model':
+        if passive:
+            pass                           # a free wheel: no lag, no brake
+        elif cfg.front_drag == 'model':
             lam_lag = max(a_rx, 0.0) * p[_P_tau_wheel] / max(abs(v_fxw), v_reg)
             F_drag = -min(k_f * lam_lag, F_f_max)
         elif cfg.front_drag == 'measured' and math.isfinite(x.omega_f):
             lam_f_meas = max(v_fxw - r * x.omega_f, 0.0) / max(abs(v_fxw), v_reg)
             F_drag = -min(k_f * lam_f_meas, F_f_max)
         F_fx = 0.0                         # commanded front braking
-        if F_tot < 0.0:
+        if F_tot < 0.0 and not passive:
             F_fx = F_tot * F_fz / max(F_fz + F_rz, 1e-9) / rt
         F_fx_exp = min(F_fx, F_drag)       # what the front will give
         F_rx = F_tot - rt * F_fx_exp
@@ -916,17 +929,22 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     lead = p[_P_tau_wheel] * al.a_rx / r
     om_r = _wheel_speed(v, al.lam_rs, v_reg, r) + lead
     om_f = _wheel_speed(al.v_fxw, al.lam_fs, v_reg, r) + lead
-    # the front wheel only brakes: never above its free-rolling speed
+    # the front wheel only brakes: never above its free-rolling speed. A passive front has
+    # no actuator: no command (nan)
+    passive = p[_P_front_passive] > 0.5
     om_f_free = max(al.v_fxw, 0.0) / r
-    wheel_limited = not (0.0 <= om_r <= om_max and 0.0 <= om_f <= min(om_max, om_f_free))
+    wheel_limited = not (0.0 <= om_r <= om_max
+                         and (passive or 0.0 <= om_f <= min(om_max, om_f_free)))
     om_r = min(max(om_r, 0.0), om_max)
-    om_f = min(max(om_f, 0.0), om_max, om_f_free)
+    om_f = math.nan if passive else min(max(om_f, 0.0), om_max, om_f_free)
     # controller states. Anti-windup in the body frame: the longitudinal command is taken
     # back to what the tyres can give (al.a_rx); the front wheel (no motor) follows free
     # rolling through the plant's wheel-speed lag tau_wheel, so accelerating at a brakes it
     # with a slip ~ a tau_wheel / max(v, v_reg): a_rx is capped to keep that below
     # lag_slip_max. The lateral acceleration psi' v + a_ry is bounded by a_lat (above).
-    a_up = min(cfg.a_rx_max, cfg.lag_slip_max * max(abs(v), v_reg) / p[_P_tau_wheel])
+    a_up = cfg.a_rx_max
+    if not passive:
+        a_up = min(a_up, cfg.lag_slip_max * max(abs(v), v_reg) / p[_P_tau_wheel])
     a_rx_aw = al.a_rx
     if a_rx > 0.0:
         # traction-limited: cap the demand at what the rear can give, but never turn a

@@ -147,7 +147,9 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
                          float(out.flags.front_saturated or out.flags.rear_saturated),
                          refp[0], refp[1], float(sum(1 << i for i, f in enumerate(out.flags)
                                                      if f))))
-        plant.step((out.steer_rate, out.omega_f, out.omega_r), dt)
+        # a passive front (nan command: none): the brake released, the wheel rolls freely
+        om_f = out.omega_f if math.isfinite(out.omega_f) else plant_params.omega_max
+        plant.step((out.steer_rate, om_f, out.omega_r), dt)
         if path is not None:
             tau = tau_n
         if plant.fallen:

@@ -3,7 +3,9 @@ controller_node: EIC trajectory tracking or velocity-field path following (seed 
 
 Reads only what the real bike has: ``/imu/data``, ``/odom`` and ``/joint_states``. Publishes
 ``/moto/command`` (sensor_msgs/JointState: steering rate, front and rear wheel-speed commands
-in rad/s, stamped with the sensor sample it answers), ``/moto/reference_path``
+in rad/s, stamped with the sensor sample it answers; when the controller's model has a
+passive front wheel, ``front_passive`` (the pocket bike), only the actuated joints
+``[steering, rear_wheel]`` with two velocities), ``/moto/reference_path``
 (nav_msgs/Path in ``odom``, transient local), ``/moto/reference`` (geometry_msgs/PointStamped
 in ``odom``: the reference point now), ``/moto/controller_state`` (sensor_msgs/JointState,
 self-describing like ``/ground_truth/state``: ``name[i]`` = ``"<quantity> [<unit>]"``,
@@ -74,6 +76,8 @@ NODE_NAME = 'controller_node'
 MODES = ('path_following', 'tracking')
 SYNCS = ('exact', 'latest')
 COMMAND_NAMES = ['steering', 'front_wheel', 'rear_wheel']
+#: ``/moto/command`` names of a bike with a passive front wheel (no front actuator).
+ACTUATED_NAMES = ['steering', 'rear_wheel']
 TOPIC_IMU = '/imu/data'
 TOPIC_ODOM = '/odom'
 TOPIC_JOINT_STATES = '/joint_states'
@@ -309,7 +313,8 @@ class ControllerNode(Node):
         self._counts = {'steps': 0, 'safe_commands': 0, 'bad_samples': 0,
                         'controller_errors': 0, 'limited_steps': 0, 'ignored_stamps': 0}
         self._cmd_msg = JointState()
-        self._cmd_msg.name = list(COMMAND_NAMES)
+        self._front_passive = bool(self.cfg.eic.params.front_passive)
+        self._cmd_msg.name = list(ACTUATED_NAMES if self._front_passive else COMMAND_NAMES)
         self._state_msg = JointState()
         self._state_msg.name = list(STATE_NAMES)
         self._ref_msg = PointStamped()
@@ -549,7 +554,10 @@ class ControllerNode(Node):
         return xb
 
     def _publish_cmd(self, stamp, cmd) -> None:
+        """Publish the ROS command triple ``cmd`` (passive front: steering and rear only)."""
         self._cmd_msg.header.stamp = stamp
+        if self._front_passive:
+            cmd = (cmd[0], cmd[2])
         self._cmd_msg.velocity = [float(c) for c in cmd]
         self._pub_cmd.publish(self._cmd_msg)
 

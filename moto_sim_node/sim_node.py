@@ -40,14 +40,21 @@ Published (QoS from :mod:`moto_sim_node.qos`; all reliable, KEEP_ALL unless note
   ``sim_node: plant`` (ERROR fallen / non-finite; WARN tyre saturation or, multibody, wheel
   lift; OK running or paused; the multibody plant adds the values suspension travel, normal
   load and wheel lift of each wheel)
-  and ``sim_node: command`` (ERROR command rejected: NaN/Inf, wrong length, unknown, missing
-  or repeated names; WARN command clamped to the actuator limits; WARN command timeout with
-  the failsafe active; WARN lockstep stalled). Published every ``diagnostics_period`` of sim
+  and ``sim_node: command`` (ERROR command rejected: NaN/Inf, wrong length, unknown or
+  repeated names, ``steering`` or ``rear_wheel`` missing; WARN command clamped to the
+  actuator limits; WARN, once per node, a ``front_wheel`` entry ignored because the plant's
+  front wheel is passive; WARN command timeout with the failsafe active; WARN lockstep
+  stalled). Published every ``diagnostics_period`` of sim
   time and at once when a status gets worse; stamped with the sample time.
 
 Subscribed: ``/moto/command`` (sensor_msgs/JointState, KEEP_ALL): names [``steering``,
-``front_wheel``, ``rear_wheel``] in any order, ``velocity`` = [steer rate, front wheel speed,
-rear wheel speed] rad/s, ROS signs; ``header.stamp`` = the stamp of the sample it answers.
+``front_wheel``, ``rear_wheel``] or only the actuated [``steering``, ``rear_wheel``] (a bike
+with a passive front wheel), in any order and matched by name, never by index; ``velocity``
+= the steer rate and wheel speeds of those names, rad/s, ROS signs; ``header.stamp`` = the
+stamp of the sample it answers. Without ``front_wheel`` the front brake is released (it rolls
+freely). When the plant's front is passive (``front_passive`` of the parameter set, the
+pocket bike) a ``front_wheel`` entry is ignored, with a one-time diagnostic
+(:func:`moto_dynamics.simulator.check_command`).
 
 Services: ``~/reset`` (std_srvs/Trigger) puts the bike back to the initial-state parameters
 (``x0``, ``y0``, ``yaw0``, ``v0``, ``roll0``; they may be changed with set_parameters first)
@@ -517,6 +524,9 @@ class SimNode(Node):
         if not result.accepted:
             self.get_logger().warning(f'command rejected: {result.reason}',
                                       throttle_duration_sec=1.0)
+        elif result.ignored and self._health.front_ignored == 1:
+            self.get_logger().info(f'{", ".join(result.ignored)} command ignored: the '
+                                   "plant's front wheel is passive (said once)")
         if lockstep:
             if self._paused:
                 self._pending = True
@@ -585,6 +595,7 @@ class _Health:
         self.reset()
         self.received = self.rejected = self.clamped = self.ignored = 0
         self.overruns = self.republished = 0
+        self.front_ignored = 0     # commands whose front_wheel entry a passive front ignored
 
     def reset(self) -> None:
         """Forget the conditions of the current run (counters are kept)."""
@@ -624,6 +635,12 @@ class _Health:
             self.clamped += 1
             self.last_clamp = result.reason
             self.event(_WARN, f'command clamped to the actuator limits ({result.reason})')
+        if result.accepted and result.ignored:
+            self.front_ignored += 1
+            if self.front_ignored == 1:         # said once per node
+                self.event(_WARN, f'{TOPIC_COMMAND}: {", ".join(result.ignored)} ignored: the '
+                                  "plant's front wheel is passive (front_passive); name only "
+                                  'steering and rear_wheel')
 
     def event(self, level, message: str) -> None:
         """Latch a (level, message) event until it is published."""
@@ -680,6 +697,7 @@ class _Health:
             ('failsafe', str(sim.failsafe)), ('commands_received', str(self.received)),
             ('commands_rejected', str(self.rejected)), ('commands_clamped', str(self.clamped)),
             ('commands_ignored_stamp', str(self.ignored)),
+            ('commands_front_ignored', str(self.front_ignored)),
             ('lockstep_republished', str(self.republished)),
             ('last_rejection', self.last_reject), ('last_clamp', self.last_clamp),
         ] + [(name, f'{value:.6g}') for name, value in

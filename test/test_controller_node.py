@@ -329,6 +329,20 @@ def test_answers_each_complete_set_once_with_its_stamp():
     assert all(math.isfinite(c) for _, cmd in cmds for c in cmd)
 
 
+def test_passive_front_model_commands_only_the_actuated_joints():
+    """params_file pocket_bike (front_passive): commands name [steering, rear_wheel] only."""
+    with controller({'params_file': 'pocket_bike', 'mode': 'tracking', 'stale_timeout': 60.0,
+                     'reference': '{type: circle, radius: 10.0, speed: 4.0}'}) as (_, feeder):
+        for k in range(5):
+            feeder.send(sample_set(k, v=4.0, roll=0.0, y=0.0, nan='imu' if k == 3 else None))
+        wait_until(lambda: len(feeder.commands()) >= 5, what='the commands')
+        msgs = feeder.get('/moto/command')
+    for m in msgs:                    # the safe command of the NaN sample 3 too
+        assert list(m.name) == ['steering', 'rear_wheel']
+        assert len(m.velocity) == 2 and all(math.isfinite(c) for c in m.velocity)
+    assert all(m.velocity[1] > 0.0 for m in msgs)
+
+
 def test_nan_sample_gives_safe_command_error_and_recovery():
     """Answer a NaN sample with zero steer rate, wheel speeds ramping down, ERROR; recover."""
     v = 6.0

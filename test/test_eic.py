@@ -18,7 +18,8 @@ import math
 
 from moto_control.eic import (
     BikeState, dF_phi_dphi, E_inverter, eic_init, eic_step, EICConfig, EICGains, F_phi,
-    internal_control, L2_phi_e, lie_u_body, lie_u_ext, omega_sigma_from_steer_rate,
+    input_transformation, internal_control, L2_phi_e, lie_u_body, lie_u_ext,
+    omega_sigma_from_steer_rate,
     sigma_from_steer, solve_phi_e, steer_rate_from_omega_sigma, U_term, v_star)
 from moto_control.errors import GainError
 from moto_control.offline import run_closed_loop
@@ -393,3 +394,49 @@ def test_steady_tight_turn_needs_the_roll_margin_bound(lat_limit):
     err = np.hypot(log.col('X') - log.col('ref_X'), log.col('Y') - log.col('ref_Y'))
     assert not log.fallen and err[log.col('t') > 5.0].max() < 0.2
     assert not log.flag('steer_angle_limited').any()
+
+
+# --------------------------------------------------------------------------------------------
+# passive front wheel (the pocket bike: rear-wheel drive, steering and rear speed the inputs)
+# --------------------------------------------------------------------------------------------
+POCKET = load_params('pocket_bike')
+
+
+@pytest.mark.parametrize('a_rx', [-3.0, -0.5, 0.0, 1.0])
+def test_passive_front_allocates_everything_to_the_rear(a_rx):
+    """Braking and traction from the rear only: F_fx = 0, no lag drag, F_rx = m Q_x."""
+    x = BikeState(0.0, 0.0, 0.0, 0.05, 0.0, 5.0, 0.0, 0.02)
+    sigma = sigma_from_steer(x.steer, x.phi, POCKET.xi)
+    results = {}
+    for passive in (True, False):
+        cfg = EICConfig(params=dataclasses.replace(POCKET, front_passive=passive))
+        results[passive] = input_transformation(x, sigma, 0.0, 0.0, a_rx, 0.0, 0.0, cfg)
+    al, active = results[True], results[False]
+    assert al.F_fx == 0.0 and al.lam_fs == 0.0 and al.remark3
+    # the same total longitudinal force, all of it at the rear
+    rt = math.sqrt(1.0 + sigma * sigma)
+    assert al.F_rx == pytest.approx(active.F_rx + rt * active.F_fx, rel=1e-9, abs=1e-9)
+    if a_rx < 0.0:
+        assert active.F_fx < 0.0 and al.F_rx < active.F_rx      # the rear brakes harder
+
+
+def test_passive_front_gives_no_front_command():
+    """eic_step: omega_f is nan (unused) with a passive front, a number otherwise."""
+    ref = Circle.tangent_at(0.0, 0.0, 0.0, radius=10.0, speed=4.0)
+    x = BikeState(0.0, 0.0, 0.0, 0.0, 0.0, 4.0, 0.0, 0.0)
+    for passive in (True, False):
+        cfg = EICConfig(params=dataclasses.replace(POCKET, front_passive=passive))
+        _, out = eic_step(cfg, eic_init(cfg, x), x, ref.evaluate(0.0), 0.01)
+        assert math.isnan(out.omega_f) == passive
+        assert math.isfinite(out.omega_r) and math.isfinite(out.steer_rate)
+
+
+def test_closed_loop_pocket_bike_circle_with_passive_front():
+    """The rear-driven pocket bike holds a 10 m circle at 4 m/s; its front never slips."""
+    ref = Circle.tangent_at(0.0, 0.0, 0.0, radius=10.0, speed=4.0)
+    log = run_closed_loop(POCKET, EICConfig(params=POCKET), initial_state(POCKET, v0=4.0),
+                          8.0, reference=ref)
+    assert not log.fallen
+    err = np.hypot(log.col('X') - log.col('ref_X'), log.col('Y') - log.col('ref_Y'))
+    assert err[log.col('t') > 6.0].max() < 0.05
+    assert np.abs(log.col('lam_s_f')).max() < 1e-3

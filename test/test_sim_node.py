@@ -347,6 +347,65 @@ def test_bad_commands_rejected_held_and_clamped_with_diagnostics():
     assert clamped and 'steering 10 -> 3 rad/s' in clamped[0].message
 
 
+def _two_joint(k, probe):
+    """Answer in the actuated-joints form, rear first: [rear_wheel, steering]."""
+    omega = 4.0 / P.r
+    if k == 8:
+        return (['steering', 'front_wheel'], [0.0, omega])       # rear_wheel missing
+    return (['rear_wheel', 'steering'], [omega, 0.25 if k < 10 else 0.0])
+
+
+def test_two_joint_command_is_matched_by_name():
+    """[rear_wheel, steering] works (front brake released); without rear_wheel: rejected."""
+    with running({'mode': 'lockstep', 'v0': 4.0}, respond=_two_joint) as (node, probe):
+        wait_until(lambda: probe.count('/ground_truth/state') >= 20, what='20 samples')
+        wait_until(lambda: any(s.level == DiagnosticStatus.ERROR for s in probe.statuses()),
+                   what='the rejection')
+        gts = [_truth(m) for m in probe.get('/ground_truth/state')[:20]]
+        statuses = probe.statuses()
+    omega = 4.0 / P.r
+    for k in range(1, 20):              # sample k shows the command answering sample k - 1
+        d = gts[k]
+        assert d['applied_steer_rate_cmd [rad/s]'] == (0.25 if k - 1 < 10 else 0.0), k
+        assert d['applied_rear_wheel_cmd [rad/s]'] == omega
+        assert d['applied_front_wheel_cmd [rad/s]'] == P.omega_max    # released
+    text = ' | '.join(s.message for s in statuses if s.level == DiagnosticStatus.ERROR)
+    assert 'rejected' in text and "missing joint names ['rear_wheel']" in text, text
+    # the front rolls freely: its spin follows the contact speed
+    assert gts[19]['front_wheel_speed [rad/s]'] * P.r == pytest.approx(
+        gts[19]['v_rx [m/s]'], rel=0.02)
+
+
+def _three_joint_to_passive(k, probe):
+    """Answer in the three-joint form, full front brake, names in another order."""
+    omega = 4.0 / 0.141
+    if k == 6:
+        return (['steering', 'front_wheel', 'rear'], [0.0, 0.0, omega])   # unknown name
+    return (['front_wheel', 'rear_wheel', 'steering'], [0.0, omega, 0.0])
+
+
+def test_passive_front_ignores_a_front_wheel_entry_once_said():
+    """pocket_bike (front_passive): a front_wheel entry is ignored, one WARN; no braking."""
+    with running({'mode': 'lockstep', 'v0': 4.0, 'params_file': 'pocket_bike',
+                  'diagnostics_period': 0.05},
+                 respond=_three_joint_to_passive) as (node, probe):
+        wait_until(lambda: probe.count('/ground_truth/state') >= 40, what='40 samples')
+        wait_until(lambda: len(probe.statuses()) >= 3, what='diagnostics')
+        gts = [_truth(m) for m in probe.get('/ground_truth/state')[:40]]
+        statuses = probe.statuses()
+    ignored = [s for s in statuses if 'front_wheel ignored' in s.message]
+    assert len(ignored) == 1 and ignored[0].level == DiagnosticStatus.WARN
+    counts = [kv.value for s in statuses for kv in s.values
+              if kv.key == 'commands_front_ignored']
+    assert int(counts[-1]) >= 30
+    text = ' | '.join(s.message for s in statuses if s.level == DiagnosticStatus.ERROR)
+    assert 'unknown joint names' in text, text
+    for d in gts[1:]:
+        assert d['applied_front_wheel_cmd [rad/s]'] == 0.0
+        assert abs(d['slip_ratio_front [1]']) < 1e-3           # the "brake" does nothing
+    assert gts[-1]['v_rx [m/s]'] == pytest.approx(4.0, abs=0.05)
+
+
 def test_command_timeout_starts_the_failsafe_and_brakes():
     """No commands: after command_timeout a WARN names the failsafe and the speed falls."""
     with running({'v0': 6.0, 'rate_factor': 4.0, 'command_timeout': 0.3,

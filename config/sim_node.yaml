@@ -15,6 +15,8 @@ sim_node:
     yaw0: 0.0                     # [rad] counter-clockwise from east
     v0: 0.1                       # [m/s] the paper's start speed
     roll0: 0.0                    # [rad] positive right side down
+    curvature0: 0.0               # [1/m] path curvature of C2, + left; nonzero: start in the
+                                  # plant's steady turn at v0 (roll0 then 0; lagrangian only)
     # sensor noise standard deviations (seed 002, Sec. 5.4, where given)
     noise_velocity: 0.02          # [m/s] /odom twist linear x, y
     noise_acceleration: 0.005     # [m/s^2] /imu/data specific force, each axis

@@ -17,6 +17,7 @@ from typing import Optional
 from moto_dynamics.lagrangian import evaluate, LagrangianPlant, OUT, S
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import NoiseConfig, SensorModel
+from moto_dynamics.steady_turn import start_state
 import numpy as np
 
 from .eic import BikeState, eic_init, eic_step, EICConfig, EICFlags
@@ -77,7 +78,9 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
 
     :param plant_params: the plant's parameters (may differ from ``cfg.params``)
     :param cfg: controller configuration (its ``params`` are the controller's model)
-    :param x0: initial plant state (SAE)
+    :param x0: initial plant state (SAE); None: the start of
+        :func:`moto_dynamics.steady_turn.start_state` on ``reference`` at t = 0 (in its steady
+        turn where it curves; tracking mode only)
     :param T: duration [s]
     :param reference: time-parameterised ``Trajectory`` (tracking mode)
     :param path: path ``Trajectory`` in tau (path-following mode, with ``vf_gains``)
@@ -90,6 +93,10 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     """
     if (reference is None) == (path is None):
         raise ValueError('give exactly one of reference (tracking) or path (path following)')
+    if x0 is None:
+        if reference is None:
+            raise ValueError('x0=None (start on the reference) needs a tracking reference')
+        x0 = start_state(plant_params, reference.evaluate(0.0))
     vf = vf_gains or VelocityFieldGains()
     plant = LagrangianPlant(plant_params, x0)
     sensors = None

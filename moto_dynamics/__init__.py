@@ -6,6 +6,7 @@ moto_dynamics: plants of the riderless pocket bike (no ROS imports).
 - :mod:`moto_dynamics.params`: frozen, validated parameter sets loaded from YAML.
 - :mod:`moto_dynamics.frames`: the one SAE <-> REP 103 adapter.
 - :mod:`moto_dynamics.sensors`: IMU / odometry / encoder models with seeded noise.
+- :mod:`moto_dynamics.steady_turn`: the plant's own steady turns; consistent start states.
 """
 
 from .errors import MotoDynamicsError, ParameterError

@@ -1,6 +1,6 @@
 """Exceptions raised by moto_dynamics."""
 
-__all__ = ['MotoDynamicsError', 'ParameterError']
+__all__ = ['MotoDynamicsError', 'ParameterError', 'SteadyTurnError']
 
 
 class MotoDynamicsError(Exception):
@@ -16,3 +16,7 @@ class ParameterError(MotoDynamicsError, ValueError):
         self.source = source
         self.problem = problem
         super().__init__(f'{source}: parameter {key!r}: {problem}')
+
+
+class SteadyTurnError(MotoDynamicsError, ValueError):
+    """No steady turn of the plant exists (or was found) at the asked speed and curvature."""

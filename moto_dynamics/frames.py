@@ -56,6 +56,7 @@ __all__ = [
     'T_SAE_ROS', 'position_to_ros', 'position_from_ros', 'yaw_to_ros', 'yaw_from_ros',
     'roll_to_ros', 'roll_from_ros', 'steer_to_ros', 'steer_from_ros', 'lateral_to_ros',
     'yaw_rate_to_ros', 'lateral_from_ros', 'yaw_rate_from_ros', 'planar_derivatives_from_ros',
+    'curvature_to_ros', 'curvature_from_ros',
     'vector_to_ros', 'vector_from_ros', 'body_rate_ros',
     'rotation_ros', 'quaternion_from_roll_yaw', 'quaternion_from_yaw',
     'quaternion_to_roll_pitch_yaw', 'quaternion_to_roll_yaw', 'command_to_sae',
@@ -139,6 +140,21 @@ def lateral_from_ros(v_ros: float) -> float:
 def yaw_rate_from_ros(yaw_rate: float) -> float:
     """Return ``psi_dot`` [rad/s] (SAE, clockwise positive) of a ROS yaw rate [rad/s]."""
     return -float(yaw_rate)
+
+
+def curvature_to_ros(kappa: float) -> float:
+    """
+    Return the ROS path curvature [1/m] (positive turning left) of an SAE one.
+
+    SAE ``kappa = psi_dot / v`` is positive turning right (clockwise seen from above), as the
+    yaw rate; in ``odom`` (ENU) a counter-clockwise (left) turn is positive.
+    """
+    return -float(kappa)
+
+
+def curvature_from_ros(kappa_ros: float) -> float:
+    """Return the SAE path curvature [1/m] (positive turning right) of a ROS one."""
+    return -float(kappa_ros)
 
 
 def planar_derivatives_from_ros(d) -> np.ndarray:

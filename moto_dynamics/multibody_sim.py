@@ -195,8 +195,12 @@ class MultibodySimPlant:
 
         The in-plane states are the straight-running trim at ``initial.v0`` (static sag, free
         rolling); roll and yaw are set, and the vehicle origin is placed so that C2 is at
-        ``(initial.x, initial.y)``.
+        ``(initial.x, initial.y)``. A steady-turn start (``initial.curvature`` != 0) is not
+        available for this plant (ValueError).
         """
+        if getattr(initial, 'curvature', 0.0) != 0.0:
+            raise ValueError('a steady-turn start (curvature != 0) needs the lagrangian '
+                             'model; the multibody plant starts upright and straight')
         x, u = self._trimmed(initial.v0)
         x = x.copy()
         x[S.phi] = frames.angle_iso_to_ros(initial.roll)    # ROS -> ISO: the same number

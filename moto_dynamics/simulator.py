@@ -47,6 +47,7 @@ import numpy as np
 from . import frames, sensors
 from .lagrangian import initial_state, LagrangianPlant, OUT, S
 from .params import LagrangianParams
+from .steady_turn import steady_command, steady_state
 
 __all__ = ['COMMAND_NAMES', 'ACTUATED_NAMES', 'InitialState', 'FailsafeConfig', 'CommandResult',
            'check_command', 'steps_per_period', 'SimSample', 'Simulator', 'TRUTH_NAMES',
@@ -71,18 +72,40 @@ _NS = 1_000_000_000
 
 @dataclass(frozen=True)
 class InitialState:
-    """Initial state in ``odom`` (ENU, REP 103): rolling freely, zero slip."""
+    """
+    Initial state in ``odom`` (ENU, REP 103).
+
+    With ``curvature`` 0: rolling freely at ``v0``, zero slip, leaning ``roll``. Otherwise the
+    plant's own steady turn of that path curvature at the speed ``v0`` of C2
+    (:func:`moto_dynamics.steady_turn.steady_state`: roll, steer, side slip and wheel speeds
+    solved; ``roll`` must then be 0), heading ``yaw``; the Lagrangian plant only.
+    """
 
     x: float = 0.0      #: C2 position east [m]
     y: float = 0.0      #: C2 position north [m]
     yaw: float = 0.0    #: yaw, counter-clockwise from east [rad]
-    v0: float = 0.1     #: forward speed [m/s] (the paper's 0.1 m/s start)
+    v0: float = 0.1     #: forward speed (speed of C2) [m/s] (the paper's 0.1 m/s start)
     roll: float = 0.0   #: roll, positive right side down [rad]
+    curvature: float = 0.0  #: path curvature of C2, positive turning left [1/m]
+
+    def __post_init__(self):
+        """Check that a steady-turn start gives no roll of its own."""
+        if self.curvature != 0.0 and self.roll != 0.0:
+            raise ValueError('a steady-turn start (curvature != 0) sets its own roll; give '
+                             f'roll = 0, not {self.roll}')
 
     def to_sae(self, params: LagrangianParams) -> np.ndarray:
-        """Return the plant state (SAE) of this initial state."""
+        """
+        Return the plant state (SAE) of this initial state.
+
+        :raises moto_dynamics.errors.SteadyTurnError: the plant holds no such steady turn
+        """
         X, Y = frames.position_from_ros(self.x, self.y)
-        return initial_state(params, v0=self.v0, X=X, Y=Y, psi=frames.yaw_from_ros(self.yaw),
+        psi = frames.yaw_from_ros(self.yaw)
+        if self.curvature != 0.0:
+            return steady_state(params, self.v0, frames.curvature_from_ros(self.curvature),
+                                X, Y, psi)
+        return initial_state(params, v0=self.v0, X=X, Y=Y, psi=psi,
                              phi=frames.roll_from_ros(self.roll))
 
 
@@ -422,6 +445,10 @@ class Simulator:
             self.sensors.reset(seed)
         omega0 = initial.v0 / self.params.r
         self.held = np.array([0.0, 0.0 if self.front_passive else omega0, omega0])
+        if initial.curvature != 0.0:     # the command that holds the steady turn
+            self.held = frames.command_from_sae(steady_command(self.params, self.plant.x))
+            if self.front_passive:
+                self.held[1] = 0.0
         self.last_command_ns = self.t_ns
         self.failsafe = False
         self._failsafe_start = (0.0, 0.0, 0.0)

@@ -23,7 +23,13 @@ names the field and the file::
     seed: 0
 
 ``start: from_reference`` (or omitted ``x``/``y``/``yaw``/``v``) starts on the reference at
-t = 0 with its heading and speed, as a tracking run needs. Noise keys are those of
+t = 0 with its heading and speed, as a tracking run needs. A whole ``start: from_reference``
+(or no ``start``) on a reference that curves at t = 0 (``|kappa| > 1e-6 1/m``) starts in the
+plant's own steady turn of that curvature and speed
+(:func:`moto_dynamics.steady_turn.start_state`: roll, steer, side slip and wheel speeds, C2's
+velocity along the tangent, so ``yaw0`` is the course minus the side-slip angle); ``sim_node``
+gets it as ``curvature0`` and solves the same turn on its plant. With the multibody plant, or
+when some start field is given, the start is upright (``roll``, default 0). Noise keys are those of
 :class:`moto_dynamics.sensors.NoiseConfig`; omitted ones are the paper's Sec. 5.4 levels
 (0 for channels the paper does not perturb).
 
@@ -40,10 +46,13 @@ from typing import Any, Dict, Mapping, Union
 from moto_control.eic import EIC_PRESETS
 from moto_control.errors import MotoControlError
 from moto_control.reference_spec import build_reference
+from moto_dynamics import frames
 from moto_dynamics.errors import MotoDynamicsError
+from moto_dynamics.lagrangian import S
 from moto_dynamics.multibody_params import load_multibody_params
 from moto_dynamics.params import config_dir, load_params
 from moto_dynamics.sensors import NoiseConfig
+from moto_dynamics.steady_turn import KAPPA_MIN, path_curvature, start_state
 
 __all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_scenarios']
 
@@ -113,6 +122,26 @@ def _mapping(src: str, where: str, value: Any, allowed: set) -> Mapping:
     return value
 
 
+def _steady_start(src: str, params, D) -> tuple:
+    """
+    Return ``(yaw0, curvature0)`` (``odom``) of the start on a reference with ENU derivatives D.
+
+    A straight start keeps the course as yaw and curvature 0; on a curve, the plant's steady
+    turn of :func:`moto_dynamics.steady_turn.start_state`: its yaw (the course minus the
+    side-slip angle) and the curvature for ``sim_node``'s ``curvature0``.
+    """
+    d = frames.planar_derivatives_from_ros(D[:3])
+    v, course, kappa = path_curvature(d)
+    if v <= 0.0 or abs(kappa) <= KAPPA_MIN:
+        return math.atan2(D[1, 1], D[1, 0]), 0.0
+    try:
+        x = start_state(params, d)
+    except MotoDynamicsError as exc:
+        raise ScenarioError(f'{src}: start: from_reference: the reference turns at t = 0 '
+                            f'but the plant cannot hold that steady turn: {exc}') from None
+    return frames.yaw_to_ros(x[S.psi]), frames.curvature_to_ros(kappa)
+
+
 def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
     """
     Load and validate a scenario by name (config/scenarios/NAME.yaml) or path.
@@ -168,8 +197,11 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
     D = traj.evaluate(0.0)
     auto = {'x': float(D[0, 0]), 'y': float(D[0, 1]), 'yaw': math.atan2(D[1, 1], D[1, 0]),
             'v': float(math.hypot(D[1, 0], D[1, 1])), 'roll': 0.0}
-    if start == 'from_reference':
+    curvature0 = 0.0
+    if start == 'from_reference' or start == {}:
         start = {}
+        if model == 'lagrangian':
+            auto['yaw'], curvature0 = _steady_start(src, pp, D)
     start = _mapping(src, 'start', start, set(auto))
     st = {k: _num(src, f'start.{k}', start[k], angle=k in ('yaw', 'roll')) if k in start
           else auto[k] for k in auto}
@@ -188,7 +220,8 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
     full_noise = {f.name: noise.get(f.name, getattr(defaults, f.name))
                   for f in fields(NoiseConfig)}
     sim = {'model': model, 'params_file': plant_params, 'mode': 'lockstep', 'seed': seed,
-           'x0': st['x'], 'y0': st['y'], 'yaw0': st['yaw'], 'v0': st['v'], 'roll0': st['roll']}
+           'x0': st['x'], 'y0': st['y'], 'yaw0': st['yaw'], 'v0': st['v'], 'roll0': st['roll'],
+           'curvature0': curvature0}
     sim.update({f'noise_{k}': v for k, v in full_noise.items()})
     controller = {'mode': mode, 'params_file': ctl_params, 'reference_file': str(path.resolve()),
                   'use_sim_time': True}

@@ -56,8 +56,14 @@ freely). When the plant's front is passive (``front_passive`` of the parameter s
 pocket bike) a ``front_wheel`` entry is ignored, with a one-time diagnostic
 (:func:`moto_dynamics.simulator.check_command`).
 
+Initial state: ``x0``, ``y0``, ``yaw0``, ``v0``, ``roll0`` (rolling freely, upright or leaning)
+or, with ``curvature0`` != 0 (``odom`` sign: positive turning left), the plant's own steady
+turn of that curvature at ``v0`` (:func:`moto_dynamics.steady_turn.steady_state`; Lagrangian
+plant only), which a scenario's ``start: from_reference`` on a curve asks for.
+
 Services: ``~/reset`` (std_srvs/Trigger) puts the bike back to the initial-state parameters
-(``x0``, ``y0``, ``yaw0``, ``v0``, ``roll0``; they may be changed with set_parameters first)
+(``x0``, ``y0``, ``yaw0``, ``v0``, ``roll0``, ``curvature0``; they may be changed with
+set_parameters first)
 and restarts the noise from ``seed``; time keeps running forward. ``~/pause``
 (std_srvs/SetBool) stops (true) or resumes (false) the simulation.
 
@@ -137,7 +143,7 @@ MAX_CATCHUP_WALL = 0.5
 LOCKSTEP_POLL_PERIOD = 0.02
 _NS = 1_000_000_000
 _OK, _WARN, _ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-_INITIAL_PARAMS = ('x0', 'y0', 'yaw0', 'v0', 'roll0')
+_INITIAL_PARAMS = ('x0', 'y0', 'yaw0', 'v0', 'roll0', 'curvature0')
 
 
 def _frange(lo: float, hi: float) -> list:
@@ -174,6 +180,10 @@ def _parameter_table() -> list:
         ('v0', 0.1, 'initial forward speed, rolling freely [m/s]', _frange(0.0, 100.0), False),
         ('roll0', 0.0, 'initial roll, positive right side down [rad]; must be inside the '
          'roll limit of the parameter set', _frange(-1.5, 1.5), False),
+        ('curvature0', 0.0, 'initial path curvature of C2, positive turning left [1/m]; '
+         "nonzero: start in the plant's own steady turn at v0 (roll, steer, side slip and "
+         'wheel speeds solved; roll0 must be 0; lagrangian model only)',
+         _frange(-10.0, 10.0), False),
     ]
     for f in fields(NoiseConfig):
         table.append((f'noise_{f.name}', float(f.default),
@@ -290,8 +300,13 @@ class SimNode(Node):
         problem = _check_value('roll0', cfg.initial.roll, self._plant_params)
         if problem:
             raise StartupError('roll0', problem)
-        self.sim = Simulator(plant, cfg.initial, cfg.noise, cfg.seed, cfg.rate_hz,
-                             cfg.failsafe, t0_ns=int(round(cfg.start_time * _NS)))
+        try:
+            self.sim = Simulator(plant, cfg.initial, cfg.noise, cfg.seed, cfg.rate_hz,
+                                 cfg.failsafe, t0_ns=int(round(cfg.start_time * _NS)))
+        except ValueError as exc:       # no steady turn at (v0, curvature0) for this plant
+            if cfg.initial.curvature == 0.0:
+                raise
+            raise StartupError('curvature0', str(exc)) from None
 
         self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, qos.CLOCK_QOS)
         self._pub_imu = self.create_publisher(Imu, TOPIC_IMU, qos.SENSOR_QOS)
@@ -347,19 +362,28 @@ class SimNode(Node):
             raise StartupError('noise_*', str(exc)) from None
         failsafe = FailsafeConfig(timeout=g['command_timeout'],
                                   brake_decel=g['failsafe_brake_decel'])
+        try:
+            initial = self._initial_from_parameters()
+        except ValueError as exc:
+            raise StartupError('curvature0', str(exc)) from None
         return SimNodeConfig(
             model=g['model'], params_file=g['params_file'], mode=g['mode'],
             rate_factor=g['rate_factor'], rate_hz=g['rate_hz'],
-            initial=self._initial_from_parameters(), noise=noise, seed=g['seed'],
+            initial=initial, noise=noise, seed=g['seed'],
             failsafe=failsafe, start_time=g['start_time'],
             lockstep_wall_timeout=g['lockstep_wall_timeout'],
             lockstep_min_subscribers=g['lockstep_min_subscribers'],
             diagnostics_period=g['diagnostics_period'])
 
     def _initial_from_parameters(self) -> InitialState:
-        """Return the initial state of the current x0, y0, yaw0, v0, roll0."""
+        """
+        Return the initial state of the current x0, y0, yaw0, v0, roll0, curvature0.
+
+        :raises ValueError: roll0 and curvature0 both nonzero
+        """
         v = {n: self.get_parameter(n).value for n in _INITIAL_PARAMS}
-        return InitialState(x=v['x0'], y=v['y0'], yaw=v['yaw0'], v0=v['v0'], roll=v['roll0'])
+        return InitialState(x=v['x0'], y=v['y0'], yaw=v['yaw0'], v0=v['v0'], roll=v['roll0'],
+                            curvature=v['curvature0'])
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Validate parameter values (start-up and set_parameters)."""
@@ -538,18 +562,23 @@ class SimNode(Node):
 
     def _on_reset(self, request, response):
         """Serve ~/reset: back to the initial-state parameters, time runs on."""
-        initial = self._initial_from_parameters()
-        problem = _check_value('roll0', initial.roll, self._plant_params)
+        try:
+            initial = self._initial_from_parameters()
+            problem = _check_value('roll0', initial.roll, self._plant_params)
+            if not problem:
+                self.sim.reset(initial, seed=self.config.seed)
+        except ValueError as exc:       # roll0 with curvature0, or no such steady turn
+            problem = f'curvature0: {exc}'
         if problem:
             response.success, response.message = False, problem
             return response
-        self.sim.reset(initial, seed=self.config.seed)
         self._health.reset()
         self._pending = False
         response.success = True
         response.message = (f'reset at t = {self.sim.t:.6f} s to x0={initial.x:g} m, '
                             f'y0={initial.y:g} m, yaw0={initial.yaw:g} rad, '
-                            f'v0={initial.v0:g} m/s, roll0={initial.roll:g} rad')
+                            f'v0={initial.v0:g} m/s, roll0={initial.roll:g} rad, '
+                            f'curvature0={initial.curvature:g} 1/m')
         self.get_logger().info(response.message)
         if self.config.mode == 'lockstep':
             if self._started:

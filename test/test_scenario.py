@@ -34,7 +34,14 @@ def test_tracking_starts_on_the_reference():
     sc = load_scenario('circle')
     s = sc.sim_parameters
     assert (s['x0'], s['y0']) == (40.0, 0.0)
-    assert math.isclose(s['yaw0'], math.pi / 2) and math.isclose(s['v0'], 8.0)
+    assert math.isclose(s['v0'], 8.0)
+    # in the steady left turn: C2 slides outwards (right), so the bike points a little inwards
+    # of the tangent (pi / 2): yaw0 = course + |side-slip angle|
+    assert s['curvature0'] == pytest.approx(1.0 / 40.0, rel=1e-9)
+    assert 0.0 < s['yaw0'] - math.pi / 2 < 0.01
+    # a straight start (lane_change at t = 0) keeps the tangent and no curvature
+    s = load_scenario('lane_change').sim_parameters
+    assert s['curvature0'] == 0.0 and s['yaw0'] == 0.0 and s['roll0'] == 0.0
 
 
 @pytest.mark.parametrize('text,words', [

@@ -528,6 +528,9 @@ def test_reset_and_pause_services():
     ({'model': 'wheelbarrow'}, 'model'),
     ({'params_file': 'no_such_set'}, 'params_file'),
     ({'roll0': 1.4}, 'roll0'),                      # beyond the 70 deg roll limit
+    ({'curvature0': 2.0, 'v0': 1.0}, 'curvature0'),   # R = 0.5 m: beyond the steering lock
+    ({'curvature0': 0.025, 'v0': 8.0, 'roll0': 0.1}, 'curvature0'),   # roll0 and a turn
+    ({'curvature0': 0.025, 'v0': 5.0, 'model': 'multibody'}, 'curvature0'),
     ({'noise_roll': -0.1}, 'noise_roll'),
     ({'seed': -3}, 'seed'),
 ])
@@ -567,6 +570,30 @@ def test_config_yaml_lists_every_parameter_with_its_default():
     assert set(values) == set(table)
     for name, default in table.items():
         assert values[name] == default and type(values[name]) is type(default), name
+
+
+def _hold_the_turn(k, probe):
+    """No steering, front released, the rear at its measured spin (noise-free)."""
+    js = probe.get('/joint_states')[-1]
+    return [0.0, P.omega_max, js.velocity[list(js.name).index('rear_wheel')]]
+
+
+def test_curvature0_starts_in_the_plants_steady_left_turn():
+    """curvature0 = 1/40 1/m at 8 m/s: roll < 0, steer > 0, yaw rate 0.2 rad/s, and it holds."""
+    noiseless = {f'noise_{n}': 0.0 for n in ('velocity', 'acceleration', 'roll', 'yaw')}
+    with running(dict(noiseless, mode='lockstep', v0=8.0, curvature0=1.0 / 40.0, x0=40.0,
+                      yaw0=math.pi / 2), respond=_hold_the_turn) as (node, probe):
+        wait_until(lambda: probe.count('/ground_truth/state') >= 30, what='30 samples')
+        gts = [_truth(m) for m in probe.get('/ground_truth/state')[:30]]
+        odom = probe.get('/odom')[:30]
+    d0 = gts[0]
+    assert d0['roll [rad]'] < -0.1 and d0['steer [rad]'] > 0.0
+    assert d0['yaw_rate [rad/s]'] == pytest.approx(0.2, rel=1e-9)
+    assert odom[0].twist.twist.angular.z == pytest.approx(0.2, rel=1e-9)
+    assert d0['roll_rate [rad/s]'] == 0.0 and abs(d0['roll_accel [rad/s^2]']) < 1e-9
+    assert max(abs(d['roll [rad]'] - d0['roll [rad]']) for d in gts[:21]) < 1e-3
+    # counter-clockwise at 0.2 rad/s for 0.29 s
+    assert gts[-1]['yaw [rad]'] - d0['yaw [rad]'] == pytest.approx(0.2 * 0.29, rel=1e-3)
 
 
 def _lock_rear(k, probe):

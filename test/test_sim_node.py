@@ -347,6 +347,65 @@ def test_bad_commands_rejected_held_and_clamped_with_diagnostics():
     assert clamped and 'steering 10 -> 3 rad/s' in clamped[0].message
 
 
+def _two_joint(k, probe):
+    """Answer in the actuated-joints form, rear first: [rear_wheel, steering]."""
+    omega = 4.0 / P.r
+    if k == 8:
+        return (['steering', 'front_wheel'], [0.0, omega])       # rear_wheel missing
+    return (['rear_wheel', 'steering'], [omega, 0.25 if k < 10 else 0.0])
+
+
+def test_two_joint_command_is_matched_by_name():
+    """[rear_wheel, steering] works (front brake released); without rear_wheel: rejected."""
+    with running({'mode': 'lockstep', 'v0': 4.0}, respond=_two_joint) as (node, probe):
+        wait_until(lambda: probe.count('/ground_truth/state') >= 20, what='20 samples')
+        wait_until(lambda: any(s.level == DiagnosticStatus.ERROR for s in probe.statuses()),
+                   what='the rejection')
+        gts = [_truth(m) for m in probe.get('/ground_truth/state')[:20]]
+        statuses = probe.statuses()
+    omega = 4.0 / P.r
+    for k in range(1, 20):              # sample k shows the command answering sample k - 1
+        d = gts[k]
+        assert d['applied_steer_rate_cmd [rad/s]'] == (0.25 if k - 1 < 10 else 0.0), k
+        assert d['applied_rear_wheel_cmd [rad/s]'] == omega
+        assert d['applied_front_wheel_cmd [rad/s]'] == P.omega_max    # released
+    text = ' | '.join(s.message for s in statuses if s.level == DiagnosticStatus.ERROR)
+    assert 'rejected' in text and "missing joint names ['rear_wheel']" in text, text
+    # the front rolls freely: its spin follows the contact speed
+    assert gts[19]['front_wheel_speed [rad/s]'] * P.r == pytest.approx(
+        gts[19]['v_rx [m/s]'], rel=0.02)
+
+
+def _three_joint_to_passive(k, probe):
+    """Answer in the three-joint form, full front brake, names in another order."""
+    omega = 4.0 / 0.141
+    if k == 6:
+        return (['steering', 'front_wheel', 'rear'], [0.0, 0.0, omega])   # unknown name
+    return (['front_wheel', 'rear_wheel', 'steering'], [0.0, omega, 0.0])
+
+
+def test_passive_front_ignores_a_front_wheel_entry_once_said():
+    """pocket_bike (front_passive): a front_wheel entry is ignored, one WARN; no braking."""
+    with running({'mode': 'lockstep', 'v0': 4.0, 'params_file': 'pocket_bike',
+                  'diagnostics_period': 0.05},
+                 respond=_three_joint_to_passive) as (node, probe):
+        wait_until(lambda: probe.count('/ground_truth/state') >= 40, what='40 samples')
+        wait_until(lambda: len(probe.statuses()) >= 3, what='diagnostics')
+        gts = [_truth(m) for m in probe.get('/ground_truth/state')[:40]]
+        statuses = probe.statuses()
+    ignored = [s for s in statuses if 'front_wheel ignored' in s.message]
+    assert len(ignored) == 1 and ignored[0].level == DiagnosticStatus.WARN
+    counts = [kv.value for s in statuses for kv in s.values
+              if kv.key == 'commands_front_ignored']
+    assert int(counts[-1]) >= 30
+    text = ' | '.join(s.message for s in statuses if s.level == DiagnosticStatus.ERROR)
+    assert 'unknown joint names' in text, text
+    for d in gts[1:]:
+        assert d['applied_front_wheel_cmd [rad/s]'] == 0.0
+        assert abs(d['slip_ratio_front [1]']) < 1e-3           # the "brake" does nothing
+    assert gts[-1]['v_rx [m/s]'] == pytest.approx(4.0, abs=0.05)
+
+
 def test_command_timeout_starts_the_failsafe_and_brakes():
     """No commands: after command_timeout a WARN names the failsafe and the speed falls."""
     with running({'v0': 6.0, 'rate_factor': 4.0, 'command_timeout': 0.3,
@@ -469,6 +528,9 @@ def test_reset_and_pause_services():
     ({'model': 'wheelbarrow'}, 'model'),
     ({'params_file': 'no_such_set'}, 'params_file'),
     ({'roll0': 1.4}, 'roll0'),                      # beyond the 70 deg roll limit
+    ({'curvature0': 2.0, 'v0': 1.0}, 'curvature0'),   # R = 0.5 m: beyond the steering lock
+    ({'curvature0': 0.025, 'v0': 8.0, 'roll0': 0.1}, 'curvature0'),   # roll0 and a turn
+    ({'curvature0': 0.025, 'v0': 5.0, 'model': 'multibody'}, 'curvature0'),
     ({'noise_roll': -0.1}, 'noise_roll'),
     ({'seed': -3}, 'seed'),
 ])
@@ -508,6 +570,30 @@ def test_config_yaml_lists_every_parameter_with_its_default():
     assert set(values) == set(table)
     for name, default in table.items():
         assert values[name] == default and type(values[name]) is type(default), name
+
+
+def _hold_the_turn(k, probe):
+    """No steering, front released, the rear at its measured spin (noise-free)."""
+    js = probe.get('/joint_states')[-1]
+    return [0.0, P.omega_max, js.velocity[list(js.name).index('rear_wheel')]]
+
+
+def test_curvature0_starts_in_the_plants_steady_left_turn():
+    """curvature0 = 1/40 1/m at 8 m/s: roll < 0, steer > 0, yaw rate 0.2 rad/s, and it holds."""
+    noiseless = {f'noise_{n}': 0.0 for n in ('velocity', 'acceleration', 'roll', 'yaw')}
+    with running(dict(noiseless, mode='lockstep', v0=8.0, curvature0=1.0 / 40.0, x0=40.0,
+                      yaw0=math.pi / 2), respond=_hold_the_turn) as (node, probe):
+        wait_until(lambda: probe.count('/ground_truth/state') >= 30, what='30 samples')
+        gts = [_truth(m) for m in probe.get('/ground_truth/state')[:30]]
+        odom = probe.get('/odom')[:30]
+    d0 = gts[0]
+    assert d0['roll [rad]'] < -0.1 and d0['steer [rad]'] > 0.0
+    assert d0['yaw_rate [rad/s]'] == pytest.approx(0.2, rel=1e-9)
+    assert odom[0].twist.twist.angular.z == pytest.approx(0.2, rel=1e-9)
+    assert d0['roll_rate [rad/s]'] == 0.0 and abs(d0['roll_accel [rad/s^2]']) < 1e-9
+    assert max(abs(d['roll [rad]'] - d0['roll [rad]']) for d in gts[:21]) < 1e-3
+    # counter-clockwise at 0.2 rad/s for 0.29 s
+    assert gts[-1]['yaw [rad]'] - d0['yaw [rad]'] == pytest.approx(0.2 * 0.29, rel=1e-3)
 
 
 def _lock_rear(k, probe):

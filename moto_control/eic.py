@@ -191,13 +191,21 @@ class EICGains:
         return cls.from_poles(ext_ratio * lam, int_ratio * lam, beta)
 
 
-#: Named option sets of :class:`EICConfig` (:meth:`EICConfig.preset`). ``'agile'``: tight turns
-#: at low speed (eq. 69: R = 3.4 m at 3.5-5 m/s, 50-70 % of the steering lock). The default
-#: bound (0.35 of the lock) turns no tighter than 6.2 m; the roll-margin bound follows what
-#: the lock can hold at the speed; along the heading the speed command brakes in a tight turn
-#: (docs/errata.md, "Eq. (69)"). Not the default: on eq. (68) it moves the cross-track error
-#: from 0.217 to 0.234 m and evens out the beta2 trend of Fig. 16 (0.23 m for beta2 = 50-200).
+#: Named option sets of :class:`EICConfig` (:meth:`EICConfig.preset`).
+#:
+#: - ``'bike'`` (the default of the node and of scenarios): everything derived from the
+#:   bike's parameter set (:meth:`EICConfig.for_bike`), for any set and any reference inside
+#:   its envelope (:mod:`moto_control.envelope`).
+#: - ``'paper'`` (alias ``'default'``, the first round's default): the eq. (68) tuning on the
+#:   Table 1 bike, kept so that the paper's runs keep their figures.
+#: - ``'agile'``: ``'paper'`` with the eq. (69) options: tight turns at low speed (R = 3.4 m
+#:   at 3.5-5 m/s, 50-70 % of the steering lock). The paper bound (0.35 of the lock) turns no
+#:   tighter than 6.2 m; the roll-margin bound follows what the lock can hold at the speed;
+#:   along the heading the speed command brakes in a tight turn (docs/errata.md, "Eq. (69)").
+#:   On eq. (68) it moves the cross-track error from 0.217 to 0.234 m.
 EIC_PRESETS = {
+    'bike': None,
+    'paper': {},
     'default': {},
     'agile': {'lat_limit': 'roll_margin', 'jerk_antiwindup': True, 'speed_axis': 'reference'},
 }
@@ -285,6 +293,9 @@ class EICConfig:
         """Return the configuration of :data:`EIC_PRESETS` ``name``, with ``kwargs`` on top."""
         if name not in EIC_PRESETS:
             raise ControllerError(f'unknown EIC preset {name!r}; known: {sorted(EIC_PRESETS)}')
+        if EIC_PRESETS[name] is None:
+            kw = dict(kwargs)
+            return cls.for_bike(kw.pop('params', LagrangianParams()), **kw)
         return cls(**{**EIC_PRESETS[name], **kwargs})
 
     @cached_property

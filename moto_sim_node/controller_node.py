@@ -37,6 +37,7 @@ next good sample set. A reference that is not C^4 or is infeasible for the bike,
 gain, stops the node at start-up with a message naming the parameter (exit code 1).
 """
 
+import dataclasses
 from dataclasses import dataclass
 import gc
 import math
@@ -48,7 +49,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
 from moto_control.eic import BikeState, eic_init, EIC_PRESETS, eic_step, EICConfig, EICFlags
 from moto_control.eic import EICGains
-from moto_control.errors import MotoControlError
+from moto_control.envelope import check_envelope, load_envelope
+from moto_control.errors import EnvelopeError, MotoControlError
 from moto_control.estimator import (estimator_init, estimator_update, EstimatorConfig,
                                     SensorReading)
 from moto_control.reference_spec import build_reference, parse_reference_text
@@ -66,7 +68,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
-from .errors import StartupError
+from .errors import EnvelopeRefusal, StartupError
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, LATCHED_QOS, SENSOR_QOS
 
 __all__ = ['ControllerNode', 'ControllerNodeConfig', 'main', 'NODE_NAME', 'STATE_NAMES',
@@ -114,22 +116,38 @@ _PARAMS = [
      'EIC integration step is 1/rate_hz', (1.0, 1000.0)),
     ('sync', 'exact', 'exact (answer each complete sample set, same stamp) or latest (timer '
      'at rate_hz, latest samples; for hardware)', None),
-    ('b1', 1.728, 'external position gain of (51) [1/s^3]', (1e-6, 1e4)),
-    ('b2', 4.32, 'external velocity gain of (51) [1/s^2]', (1e-6, 1e4)),
-    ('b3', 3.6, 'external acceleration gain of (51) [1/s]', (1e-6, 1e4)),
-    ('a1', 64.0, 'internal roll gain of (57b) [1/s^2]', (1e-6, 1e5)),
-    ('a2', 16.0, 'internal roll-rate gain of (57b) [1/s]', (1e-6, 1e4)),
-    ('beta', 4.0, 'dynamic-inverter gain of (61) [rad s/m]', (1e-6, 1e3)),
+    ('b1', 0.0, 'external position gain of (51) [1/s^3]; 0: from eic_preset (bike: '
+     'poles at 0.33 of the capsize rate)', (0.0, 1e4)),
+    ('b2', 0.0, 'external velocity gain of (51) [1/s^2]; 0: from eic_preset', (0.0, 1e4)),
+    ('b3', 0.0, 'external acceleration gain of (51) [1/s]; 0: from eic_preset', (0.0, 1e4)),
+    ('a1', 0.0, 'internal roll gain of (57b) [1/s^2]; 0: from eic_preset (bike: poles at '
+     '2.2 times the capsize rate)', (0.0, 1e5)),
+    ('a2', 0.0, 'internal roll-rate gain of (57b) [1/s]; 0: from eic_preset', (0.0, 1e4)),
+    ('beta', 0.0, 'dynamic-inverter gain of (61) [rad s/m]; 0: from eic_preset (4.0)',
+     (0.0, 1e3)),
     ('beta1', 0.0025, 'potential gain of (65) [1/m^2]', (1e-9, 1e3)),
     ('beta2', 100.0, 'self-pacing gain of (66)-(67) [1]', (0.0, 1e5)),
     ('field_gain', 1.0, 'velocity-field gain, the "h" of (66) [1/s]', (0.0, 1e3)),
     ('length_scale', 10.0, 'length scale of the cosines in (65)-(66) [m]', (1e-3, 1e4)),
     ('path_v_max', 0.0, "cap of the path speed |P'| tau' [m/s]; 0: off (velocity_field."
      'top_speed_cap)', (0.0, 1e3)),
-    ('jerk_feedforward', 0.0, "gain of the turning field's jerk and snap in the special "
+    ('jerk_feedforward', 1.0, "gain of the turning field's jerk and snap in the special "
      'trajectory [1]; 0: as printed (velocity_field.special_trajectory)', (0.0, 1.0)),
-    ('eic_preset', 'default', 'EIC option set (moto_control.eic.EIC_PRESETS): default, or agile '
-     'for tight turns at 3.5-5 m/s (eq. 69)', None),
+    ('eic_preset', 'bike', 'EIC option set (moto_control.eic.EIC_PRESETS): bike (derived from '
+     'params_file), paper (the eq. 68 tuning of Table 1) or agile (paper with the eq. 69 '
+     'options)', None),
+    ('lock_fraction', 0.0, 'lateral bound: share of the steering lock sigma_max v^2 / l [1]; '
+     '0: from eic_preset (bike 0.85, paper 0.35)', (0.0, 1.0)),
+    ('v_blend_width', 0.0, 'the EIC steering fades in over [v*, v* + width] [m/s]; 0: from '
+     'eic_preset (bike 0.2 v*)', (0.0, 100.0)),
+    ('v_lat_lo', 0.0, 'below: no lateral demand [m/s]; 0: from eic_preset (bike 1.2 v*)',
+     (0.0, 100.0)),
+    ('v_lat_hi', 0.0, 'above: full lateral demand [m/s]; 0: from eic_preset (bike 1.45 v*)',
+     (0.0, 100.0)),
+    ('slip_margin', 0.0, 'share of the peak slip the allocation uses [1]; 0: from eic_preset '
+     '(0.95)', (0.0, 1.0)),
+    ('envelope_check', True, "refuse a reference that leaves params_file's operating "
+     'envelope (moto_control.envelope) at start-up', None),
     ('noise_roll', math.radians(0.3), 'estimator: IMU roll noise [rad]', (1e-6, 1.0)),
     ('noise_yaw', math.radians(0.6), 'estimator: yaw noise [rad]', (1e-6, 1.0)),
     ('noise_velocity', 0.02, 'estimator: odometry velocity noise [m/s]', (1e-6, 10.0)),
@@ -255,7 +273,20 @@ class ControllerNode(Node):
         except MotoDynamicsError as exc:
             raise StartupError('params_file', str(exc)) from None
         dt = 1.0 / v['rate_hz']
-        gains = self._gains(v, model, dt)
+        if v['eic_preset'] not in EIC_PRESETS:
+            raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
+                                             f"{v['eic_preset']!r}")
+        over = {k: v[k] for k in ('lock_fraction', 'v_blend_width', 'v_lat_lo', 'v_lat_hi',
+                                  'slip_margin') if v[k] > 0.0}
+        try:
+            eic = EICConfig.preset(v['eic_preset'], params=model, **over)
+        except MotoControlError as exc:
+            raise StartupError(next(iter(over), 'eic_preset'), str(exc)) from None
+        if eic.v_lat_hi <= eic.v_lat_lo:
+            raise StartupError('v_lat_hi', f'v_lat_hi = {eic.v_lat_hi:g} m/s must exceed '
+                                           f'v_lat_lo = {eic.v_lat_lo:g} m/s')
+        gains = self._gains(v, eic.gains, model, dt)
+        eic = dataclasses.replace(eic, gains=gains)
         try:
             vf = VelocityFieldGains(beta1=v['beta1'], beta2=v['beta2'], k_f=v['field_gain'],
                                     length_scale=v['length_scale'],
@@ -268,14 +299,11 @@ class ControllerNode(Node):
                                   gyro=v['noise_gyro'], velocity=v['noise_velocity'])
         except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
             raise StartupError('noise_roll', str(exc)) from None
-        if v['eic_preset'] not in EIC_PRESETS:
-            raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
-                                             f"{v['eic_preset']!r}")
-        self.cfg = ControllerNodeConfig(v['mode'], v['sync'], v['rate_hz'],
-                                        EICConfig.preset(v['eic_preset'], params=model,
-                                                         gains=gains), vf, est,
+        self.cfg = ControllerNodeConfig(v['mode'], v['sync'], v['rate_hz'], eic, vf, est,
                                         v['stale_timeout'], v['brake_decel'],
                                         v['diagnostics_period'], model.r)
+        self._envelope_check = bool(v['envelope_check'])
+        self._params_file = v['params_file']
         self.traj = self._build_reference(v['reference'], v['reference_file'], model)
         self.ref_sae = _SaeView(self.traj)
 
@@ -335,9 +363,11 @@ class ControllerNode(Node):
             f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(SENSOR_TOPICS)}')
 
     @staticmethod
-    def _gains(v: dict, model, dt: float) -> EICGains:
-        """Return the EIC gains; refuse non-Hurwitz polynomials and an unstable inverter."""
-        b1, b2, b3 = v['b1'], v['b2'], v['b3']
+    def _gains(v: dict, preset: EICGains, model, dt: float) -> EICGains:
+        """Return the preset's gains with the nonzero parameters on top; refuse bad sets."""
+        g = {k: (v[k] if v[k] > 0.0 else getattr(preset, k))
+             for k in ('b1', 'b2', 'b3', 'a1', 'a2', 'beta')}
+        b1, b2, b3 = g['b1'], g['b2'], g['b3']
         if not b3 * b2 > b1:
             raise StartupError('b1', f'b1 = {b1:g} needs b1 < b2 b3 = {b2:g} * {b3:g} = '
                                      f'{b2 * b3:g}: s^3 + b3 s^2 + b2 s + b1 of (51) is not '
@@ -346,13 +376,13 @@ class ControllerNode(Node):
         # with dF/dphi >= g sec^2(phi_e) up to the equilibrium-roll clamp
         phi_max = EICConfig.phi_e_max
         dF = model.g / math.cos(phi_max) ** 2
-        if not v['beta'] * dF * dt < 2.0:
-            raise StartupError('beta', f"beta = {v['beta']:g} rad s/m is unstable at "
+        if not g['beta'] * dF * dt < 2.0:
+            raise StartupError('beta', f"beta = {g['beta']:g} rad s/m is unstable at "
                                        f'{1.0 / dt:g} Hz: explicit Euler of (61) needs beta '
                                        f'g sec^2(phi_e_max) dt < 2, i.e. beta < '
                                        f'{2.0 / (dF * dt):.3g}')
         try:
-            return EICGains(b1, b2, b3, v['a1'], v['a2'], v['beta'])
+            return EICGains(**g)
         except MotoControlError as exc:    # pragma: no cover - the checks above come first
             raise StartupError('b1', str(exc)) from None
 
@@ -377,10 +407,18 @@ class ControllerNode(Node):
             else:
                 spec = parse_reference_text(text)
             traj = build_reference(spec)
-            check_reference(traj, ReferenceLimits.from_params(model),
-                            mode='path' if self.cfg.mode == 'path_following' else 'tracking')
+            mode = 'path' if self.cfg.mode == 'path_following' else 'tracking'
+            check_reference(traj, ReferenceLimits.from_params(model), mode=mode)
         except MotoControlError as exc:
             raise StartupError(name, f'refused: {exc}') from None
+        if self._envelope_check:
+            try:
+                check_envelope(traj, load_envelope(self._params_file), mode,
+                               v_path_max=self.cfg.vf.v_max)
+            except EnvelopeError as exc:
+                raise EnvelopeRefusal(name, f'refused: {exc} (envelope: python -m '
+                                            f'moto_control.envelope {self._params_file}; '
+                                            'envelope_check:=false to run it anyway)') from None
         return traj
 
     def _publish_path(self) -> None:
@@ -647,7 +685,7 @@ def main(args=None) -> int:
         rclpy.spin(node)
     except StartupError as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(f'cannot start: {exc}')
-        code = 1
+        code = 2 if isinstance(exc, EnvelopeRefusal) else 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:   # a callback racing the SIGINT shutdown (context already invalid)

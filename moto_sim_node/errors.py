@@ -1,6 +1,6 @@
 """Exceptions raised by the moto_sim_node nodes."""
 
-__all__ = ['MotoSimNodeError', 'StartupError']
+__all__ = ['EnvelopeRefusal', 'MotoSimNodeError', 'StartupError']
 
 
 class MotoSimNodeError(Exception):
@@ -15,3 +15,7 @@ class StartupError(MotoSimNodeError):
         self.parameter = parameter
         self.problem = problem
         super().__init__(f'parameter {parameter!r}: {problem}')
+
+
+class EnvelopeRefusal(StartupError):
+    """The reference leaves the bike's operating envelope (the node exits with status 2)."""

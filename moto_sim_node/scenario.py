@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any, Dict, Mapping, Union
 
 from moto_control.eic import EIC_PRESETS
+from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import MotoControlError
 from moto_control.reference_spec import build_reference
 from moto_dynamics import frames
@@ -59,7 +60,10 @@ __all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_
 _TOP = {'name', 'description', 'plant', 'controller', 'reference', 'start', 'duration',
         'noise', 'seed'}
 _GAINS = {'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'beta1', 'beta2', 'field_gain',
-          'length_scale', 'path_v_max', 'jerk_feedforward', 'eic_preset'}
+          'length_scale', 'path_v_max', 'jerk_feedforward', 'eic_preset', 'lock_fraction',
+          'v_blend_width', 'v_lat_lo', 'v_lat_hi', 'slip_margin', 'envelope_check'}
+#: gains whose value is a share in [0, 1]
+_SHARES = {'jerk_feedforward', 'lock_fraction', 'slip_margin'}
 
 
 class ScenarioError(ValueError):
@@ -231,9 +235,23 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
                 raise ScenarioError(f'{src}: controller.gains.eic_preset: expected one of '
                                     f'{sorted(EIC_PRESETS)}, got {v!r}')
             controller[k] = v
+        elif k == 'envelope_check':
+            if not isinstance(v, bool):
+                raise ScenarioError(f'{src}: controller.gains.envelope_check: expected true or '
+                                    f'false, got {v!r}')
+            controller[k] = v
         else:
             controller[k] = _num(src, f'controller.gains.{k}', v, 0.0,
-                                 1.0 if k == 'jerk_feedforward' else math.inf)
+                                 1.0 if k in _SHARES else math.inf)
+    if controller.get('envelope_check', True):
+        try:
+            check_envelope(traj, load_envelope(ctl_params),
+                           'path' if mode == 'path_following' else 'tracking',
+                           v_path_max=controller.get('path_v_max') or math.inf)
+        except MotoControlError as exc:
+            raise ScenarioError(f'{src}: reference: {exc} (see python -m moto_control.envelope '
+                                f'{ctl_params}; controller.gains.envelope_check: false runs it '
+                                'anyway)') from None
     for k, floor in (('roll', 1e-6), ('yaw', 1e-6), ('velocity', 1e-6)):
         controller[f'noise_{k}'] = max(full_noise[k], floor)
     name = data.get('name', path.stem)

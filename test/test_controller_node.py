@@ -579,7 +579,8 @@ def closed_loop(sim, ctrl, duration, timeout=120.0):
 
 
 EQ68_SIM = {'x0': 0.0, 'y0': 40.0, 'yaw0': 0.0, 'v0': 0.1, 'seed': 1}   # paper noise
-EQ68_CTRL = {'mode': 'path_following', 'reference': 'eq68', 'beta1': 0.0025, 'beta2': 100.0}
+EQ68_CTRL = {'mode': 'path_following', 'reference': 'eq68', 'beta1': 0.0025, 'beta2': 100.0,
+             'eic_preset': 'paper', 'jerk_feedforward': 0.0}   # the paper's run
 
 
 def test_closed_loop_eq68_path_following_converges():

@@ -3,7 +3,7 @@
 name: eight_r25_tracking
 description: "EIC tracking of the 25 m figure-eight with a varying speed"
 plant: {model: lagrangian, params: table1_racing}
-controller: {mode: tracking}
+controller: {mode: tracking, gains: {eic_preset: paper}}   # the paper's run, its tuning
 reference: {type: eight_r25}
 start: from_reference
 duration: 60.0

@@ -9,7 +9,8 @@ plant: {model: multibody, params: nehaoua_2013}
 controller:
   mode: path_following
   params: nehaoua_2013_eic
-  gains: {beta1: 0.0025, beta2: 100.0}
+  # the paper's run: its tuning (eic_preset paper) and field as printed (no jerk feedforward)
+  gains: {beta1: 0.0025, beta2: 100.0, eic_preset: paper, jerk_feedforward: 0.0}
 reference: {type: eq68}
 start: {x: 0.0, y: 40.0, yaw: 0.0, v: 0.1, roll: 0.0}
 duration: 60.0

@@ -7,7 +7,8 @@ description: "eq. (68) path following from (0, 40) at 0.1 m/s, beta2 = 100, pape
 plant: {model: lagrangian, params: table1_racing}
 controller:
   mode: path_following
-  gains: {beta1: 0.0025, beta2: 100.0}
+  # the paper's run: its tuning (eic_preset paper) and field as printed (no jerk feedforward)
+  gains: {beta1: 0.0025, beta2: 100.0, eic_preset: paper, jerk_feedforward: 0.0}
 reference: {type: eq68}
 start: {x: 0.0, y: 40.0, yaw: 0.0, v: 0.1, roll: 0.0}
 duration: 60.0

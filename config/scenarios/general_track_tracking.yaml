@@ -4,7 +4,7 @@
 name: general_track_tracking
 description: "EIC tracking of the Sec. 4.3 general closed track (about 1.5 km)"
 plant: {model: lagrangian, params: table1_racing}
-controller: {mode: tracking}
+controller: {mode: tracking, gains: {eic_preset: paper}}   # the paper's run, its tuning
 reference: {type: general_track}
 start: from_reference
 duration: 150.0

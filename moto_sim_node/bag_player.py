@@ -28,7 +28,6 @@ are waited for briefly and not held against the controller.
 Exit status: 0 done; 1 lockstep answers missing or different; 2 bad input (bag, parameter).
 """
 
-import argparse
 from dataclasses import dataclass
 import json
 import sys
@@ -49,7 +48,9 @@ from rosgraph_msgs.msg import Clock
 
 from . import bagio
 from .bag_recorder import declare_string_array, split_ros_args
+from .cli import ArgumentParser, EXIT_BAD_INPUT
 from .errors import StartupError
+from .node_main import refuse_undeclared, ros_init, startup_message
 from .qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
 
 __all__ = ['BagPlayer', 'PlayerConfig', 'main', 'publisher_qos']
@@ -195,6 +196,7 @@ class BagPlayer(Node):
                                     'longest wait for one answer [s]', 0.001, 3600.0),
             lockstep_report=_str(self, 'lockstep_report', '',
                                  'JSON file for the lockstep tally; empty for none'))
+        refuse_undeclared(self)
         if not cfg.bag:
             raise StartupError('bag', 'no bag given')
         if cfg.lockstep and cfg.loop:
@@ -555,7 +557,7 @@ class BagPlayer(Node):
 
 
 def _parse_cli(argv):
-    parser = argparse.ArgumentParser(prog='bag_player', description='Replay a rosbag2 bag.')
+    parser = ArgumentParser(prog='bag_player', description='Replay a rosbag2 bag.')
     parser.add_argument('bag', nargs='?', help='bag directory, or .mcap / .db3 file')
     parser.add_argument('-r', '--rate', type=float, help='playback speed factor')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='topics to replay')
@@ -602,7 +604,10 @@ def main(args=None):
     """Replay a bag until it ends (or forever with loop); return the exit code."""
     own, ros_args = split_ros_args(sys.argv if args is None else args)
     opts = _parse_cli(own[1:])
-    rclpy.init(args=ros_args)
+    problem = ros_init(ros_args)
+    if problem:
+        print(f'bag_player: error: {problem}', file=sys.stderr)
+        return EXIT_BAD_INPUT
     node = None
     code = 0
     try:
@@ -616,13 +621,16 @@ def main(args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (bagio.BagError, StartupError, ParameterException) as err:
-        print(f'bag_player: error: {err}', file=sys.stderr)
-        code = 2
+        print(f'bag_player: error: {startup_message(err)}', file=sys.stderr)
+        code = EXIT_BAD_INPUT
     finally:
-        if node is not None:
-            node.stop()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                node.stop()
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except KeyboardInterrupt:   # a second Ctrl-C during the clean-up: leave at once
+            pass
     return code
 
 

@@ -48,7 +48,6 @@ How it records:
   start a new ``<bag>_<i>.mcap`` in the same directory, as rosbag2 does.
 """
 
-import argparse
 from dataclasses import dataclass
 import datetime
 import signal
@@ -70,7 +69,9 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosgraph_msgs.msg import Clock
 
 from . import bagio
+from .cli import ArgumentParser, EXIT_BAD_INPUT
 from .errors import StartupError
+from .node_main import refuse_undeclared, ros_init, startup_message
 from .qos import SENSOR_QOS
 
 __all__ = ['BagRecorder', 'RecorderConfig', 'declare_string_array', 'main', 'qos_to_rosbags',
@@ -251,6 +252,7 @@ class BagRecorder(Node):
                 lo=0.0, hi=60.0)).value)
         if cfg.compression not in ('none', 'zstd'):
             raise StartupError('compression', f"{cfg.compression!r} is not 'none' or 'zstd'")
+        refuse_undeclared(self)
         self.cfg = cfg
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -515,7 +517,7 @@ class _StopRequest:
 
 
 def _parse_cli(argv):
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='bag_recorder', description='Record topics into a rosbag2 directory (MCAP).')
     parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
     parser.add_argument('-o', '--output', help='bag directory to create')
@@ -579,7 +581,10 @@ def main(args=None):
     opts = _parse_cli(own[1:])
     if opts.recover:
         return _recover(opts)
-    rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    problem = ros_init(ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    if problem:
+        print(f'bag_recorder: error: {problem}', file=sys.stderr)
+        return EXIT_BAD_INPUT
     stop = _StopRequest()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
@@ -595,8 +600,8 @@ def main(args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (bagio.BagError, StartupError, ParameterException) as err:
-        print(f'bag_recorder: error: {err}', file=sys.stderr)
-        code = 2
+        print(f'bag_recorder: error: {startup_message(err)}', file=sys.stderr)
+        code = EXIT_BAD_INPUT
     finally:
         if node is not None:
             if executor is not None and rclpy.ok():

@@ -70,7 +70,6 @@ Exit status: 0 done; 2 bad input (missing bag, corrupt or truncated file, a topi
 unknown or unexpected message type, nothing to report), with one line naming the problem.
 """
 
-import argparse
 from dataclasses import dataclass, field
 import json
 import math
@@ -82,6 +81,7 @@ from moto_dynamics import frames
 import numpy as np
 
 from . import bagio
+from .cli import ArgumentParser, EXIT_INTERRUPTED
 
 __all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'load_bag', 'main',
            'make_report', 'polyline_errors', 'summarise']
@@ -775,7 +775,7 @@ def make_report(bag, report_dir=None, summary_path=None, *, wall_time=None, plot
 
 
 def _parse_cli(argv):
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='bag_report', description='Turn a bag into PNG plots and summary.json.')
     parser.add_argument('bag', help='bag directory, or .mcap / .db3 file')
     parser.add_argument('--out', metavar='DIR',
@@ -805,6 +805,9 @@ def main(args=None):
         print(f'bag_report: error: {err.filename or ""}: {err.strerror or err}',
               file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print('bag_report: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
     print(json.dumps(result, indent=2))
     return 0
 

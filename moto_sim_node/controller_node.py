@@ -58,13 +58,12 @@ from moto_dynamics.params import load_params
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from .errors import StartupError
+from .node_main import refuse_undeclared, run_node
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, LATCHED_QOS, SENSOR_QOS
 
 __all__ = ['ControllerNode', 'ControllerNodeConfig', 'main', 'NODE_NAME', 'STATE_NAMES',
@@ -242,6 +241,7 @@ class ControllerNode(Node):
 
     def _setup(self) -> None:
         v = self._declare()
+        refuse_undeclared(self)     # a typo such as ratehz:=50.0 is not ignored silently
         if v['mode'] not in MODES:
             raise StartupError('mode', f"must be one of {list(MODES)}, got {v['mode']!r}")
         if v['sync'] not in SYNCS:
@@ -627,29 +627,10 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> int:
-    """Run the node until interrupted; return 1 with the reason on a bad start-up."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ControllerNode()
-        # everything allocated so far (modules, the reference, the path) lives as long as the
-        # process: keep it out of the cyclic collector's scans (about 30 % of a step's cost)
-        gc.freeze()
-        rclpy.spin(node)
-    except StartupError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f'cannot start: {exc}')
-        code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:   # a callback racing the SIGINT shutdown (context already invalid)
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Run the node until interrupted; exit 1 after one ``cannot start`` line (run_node)."""
+    # everything allocated once the node is built (modules, the reference, the path) lives as
+    # long as the process: gc.freeze keeps it out of the collector's scans (~30 % of a step)
+    return run_node(ControllerNode, NODE_NAME, args, before_spin=gc.freeze)
 
 
 if __name__ == '__main__':

@@ -23,7 +23,6 @@ The run is isolated: unless ``ROS_DOMAIN_ID`` is set, it picks a random domain i
 unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise.
 """
 
-import argparse
 import json
 import math
 import os
@@ -35,16 +34,7 @@ import subprocess
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from moto_dynamics import frames
-from nav_msgs.msg import Odometry
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from sensor_msgs.msg import Imu, JointState
-
-from .qos import DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, SENSOR_QOS
-from .scenario import list_scenarios, load_scenario, ScenarioError
+from .cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED
 
 __all__ = ['main']
 
@@ -52,54 +42,6 @@ _SIM_TOPICS = ('/clock', '/imu/data', '/odom', '/joint_states', '/ground_truth/o
                '/ground_truth/state')
 _CONTROLLER_TOPICS = ('/moto/command', '/moto/reference', '/moto/controller_state',
                       '/moto/reference_path')
-
-
-class _Monitor(Node):
-    """Progress figures from ground truth and the sim's diagnostics."""
-
-    def __init__(self, **kwargs):
-        super().__init__('demo_monitor', **kwargs)
-        self.t = 0.0
-        self.n = 0
-        self.max_roll = 0.0
-        self.speed = 0.0
-        self.fallen = False
-        self.create_subscription(Odometry, '/ground_truth/odom', self._on_odom, GROUND_TRUTH_QOS)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, DIAGNOSTICS_QOS)
-
-    def _on_odom(self, msg: Odometry) -> None:
-        self.n += 1
-        self.t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        q = msg.pose.pose.orientation
-        roll, _ = frames.quaternion_to_roll_yaw((q.x, q.y, q.z, q.w))
-        self.max_roll = max(self.max_roll, abs(roll))
-        self.speed = msg.twist.twist.linear.x
-
-    def _on_diag(self, msg: DiagnosticArray) -> None:
-        for st in msg.status:
-            if (st.name.startswith('sim_node') and st.level == DiagnosticStatus.ERROR
-                    and 'fall' in st.message.lower()):
-                self.fallen = True
-
-    def recorder_has(self, topics) -> bool:
-        """Return True once bag_recorder subscribes to every one of ``topics``."""
-        for topic in topics:
-            nodes = {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}
-            if 'bag_recorder' not in nodes:
-                return False
-        return True
-
-    def open_gate(self) -> None:
-        """Subscribe to the sensor topics: the sim's last awaited subscriber (see main)."""
-        self._gate = [self.create_subscription(t, n, lambda _m: None, SENSOR_QOS)
-                      for t, n in ((Imu, '/imu/data'), (Odometry, '/odom'),
-                                   (JointState, '/joint_states'))]
-
-    def close_gate(self) -> None:
-        """Drop the gate subscriptions once the run is going."""
-        for sub in getattr(self, '_gate', ()):
-            self.destroy_subscription(sub)
-        self._gate = []
 
 
 def _ros_value(v) -> str:
@@ -113,6 +55,32 @@ def _ros_value(v) -> str:
 def _spawn(args, log: Path) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, '-m'] + args, stdout=log.open('w'),
                             stderr=subprocess.STDOUT, env=dict(os.environ, PYTHONUNBUFFERED='1'))
+
+
+def _stop_all(procs: dict, interrupted: bool) -> None:
+    """
+    Stop sim, controller and recorder in that order; a Ctrl-C meanwhile kills what is left.
+
+    :param interrupted: the run was stopped by Ctrl-C, which a terminal also sent to the
+        children: the recorder gets a moment to close the bag on that one signal (a second
+        one would make it skip the drain)
+    """
+    try:
+        for key in ('sim', 'controller', 'recorder'):
+            if key not in procs:
+                continue
+            if key == 'recorder' and interrupted:
+                try:
+                    procs[key].wait(timeout=3.0)
+                except subprocess.TimeoutExpired:
+                    pass
+            _stop(procs[key], timeout=90.0 if key == 'recorder' else 10.0)
+    except KeyboardInterrupt:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        raise
 
 
 def _node_args(module: str, params: dict) -> list:
@@ -132,21 +100,23 @@ def _stop(p: subprocess.Popen, timeout: float = 20.0) -> None:
         p.wait()
 
 
-def _spin_until(mon: _Monitor, cond, timeout: float, procs) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        rclpy.spin_once(mon, timeout_sec=0.05)
-        if cond():
-            return True
-        if any(p.poll() is not None for p in procs):
-            return False
-    return False
-
-
 def main(argv=None) -> int:
-    """Run a scenario end to end; return the exit status."""
-    ap = argparse.ArgumentParser(prog='demo', description='Run a scenario: sim_node, '
-                                 'controller_node and bag_recorder, then bag_report.')
+    """Run a scenario end to end; return the exit status (Ctrl-C: 130 after one line)."""
+    # Ctrl-C is a KeyboardInterrupt, even when started with SIGINT ignored (a background job
+    # of a script), as rclpy's handler made it before
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return _run(argv)
+    except KeyboardInterrupt:   # during the imports, the set-up or a second Ctrl-C
+        print('\ndemo: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _run(argv) -> int:
+    # the heavy imports (numpy, rclpy, the messages) come here, under main's Ctrl-C guard
+    from .scenario import list_scenarios, load_scenario, ScenarioError
+    ap = ArgumentParser(prog='demo', description='Run a scenario: sim_node, '
+                        'controller_node and bag_recorder, then bag_report.')
     ap.add_argument('--scenario', default='figure8_path_following',
                     help=f'a name in config/scenarios ({", ".join(list_scenarios())}) or a path')
     ap.add_argument('--out', type=Path, default=Path('runs/latest'), help='output directory')
@@ -159,11 +129,11 @@ def main(argv=None) -> int:
         sc = load_scenario(a.scenario)
     except ScenarioError as exc:
         print(f'demo: {exc}', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     duration = sc.duration if a.duration is None else a.duration
-    if not duration > 0.0:
+    if not (duration > 0.0 and math.isfinite(duration)):
         print('demo: --duration must be > 0', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     # isolate the run: another session's nodes on the same domain would mix into the bag
     if 'ROS_DOMAIN_ID' not in os.environ:
         os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 200))
@@ -183,8 +153,13 @@ def main(argv=None) -> int:
           f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})')
     sim_params = dict(sc.sim_parameters, lockstep_min_subscribers=3)
 
-    rclpy.init()
-    mon = _Monitor()
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from .demo_monitor import Monitor, spin_until
+    # Python's own SIGINT handler, not rclpy's: Ctrl-C is a KeyboardInterrupt wherever it
+    # lands, not a context shut down under a node being built
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    mon = Monitor()
     procs = {}
     status = 0
     t_wall = time.monotonic()
@@ -195,13 +170,13 @@ def main(argv=None) -> int:
                                     'drain_timeout:=60.0'], out / 'bag_recorder.log')
         procs['controller'] = _spawn(_node_args('controller_node', sc.controller_parameters),
                                      out / 'controller_node.log')
-        if not _spin_until(mon, lambda: mon.recorder_has(_CONTROLLER_TOPICS), a.start_timeout,
-                           procs.values()):
+        if not spin_until(mon, lambda: mon.recorder_has(_CONTROLLER_TOPICS), a.start_timeout,
+                          procs.values()):
             raise RuntimeError('bag_recorder did not subscribe to the controller topics; see '
                                'the logs')
         procs['sim'] = _spawn(_node_args('sim_node', sim_params), out / 'sim_node.log')
-        if not _spin_until(mon, lambda: mon.recorder_has(_SIM_TOPICS), a.start_timeout,
-                           procs.values()):
+        if not spin_until(mon, lambda: mon.recorder_has(_SIM_TOPICS), a.start_timeout,
+                          procs.values()):
             raise RuntimeError('bag_recorder did not subscribe to the sim topics; see the logs')
         mon.open_gate()
         tty = sys.stdout.isatty()
@@ -229,26 +204,26 @@ def main(argv=None) -> int:
             print()
         if mon.fallen:
             print(f'demo: the bike FELL at t = {mon.t:.2f} s')
-    except (KeyboardInterrupt, ExternalShutdownException):
-        status = 130
+    except KeyboardInterrupt:
+        print('\ndemo: interrupted; stopping the processes (Ctrl-C again: at once)',
+              file=sys.stderr)
+        status = EXIT_INTERRUPTED
     except RuntimeError as exc:
         print(f'\ndemo: {exc}', file=sys.stderr)
-        status = 2
+        status = EXIT_BAD_INPUT
     finally:
-        for key in ('sim', 'controller', 'recorder'):
-            if key in procs:
-                _stop(procs[key], timeout=90.0 if key == 'recorder' else 10.0)
+        _stop_all(procs, interrupted=status == EXIT_INTERRUPTED)
         mon.destroy_node()
         rclpy.try_shutdown()
     wall = time.monotonic() - t_wall
-    if status in (2, 130) and not (bag / 'metadata.yaml').exists():
+    if status in (EXIT_BAD_INPUT, EXIT_INTERRUPTED) and not (bag / 'metadata.yaml').exists():
         return status
     print('demo: report ...')
     rep = subprocess.run([sys.executable, '-m', 'moto_sim_node.bag_report', str(bag), '--out',
                           str(out), '--wall-time', f'{wall:.3f}'])
     if rep.returncode != 0:
         print('demo: bag_report failed', file=sys.stderr)
-        return status or 2
+        return status or EXIT_BAD_INPUT
     summary_file = out / 'summary.json'
     fell = mon.fallen
     if summary_file.exists():

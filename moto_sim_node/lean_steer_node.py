@@ -15,16 +15,16 @@ Parameters: ``speed`` [m/s], ``wheel_radius`` [m], ``k_phi`` [1/s], ``k_phidot``
 """
 
 from dataclasses import dataclass
+import sys
 
 from moto_control.balance import lean_steer_rate, LeanSteerGains
 from moto_dynamics import frames
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
+from .node_main import run_node
 from .qos import COMMAND_QOS, SENSOR_QOS
 
 __all__ = ['LeanSteerConfig', 'LeanSteerNode', 'main']
@@ -104,23 +104,10 @@ class LeanSteerNode(Node):
         self._answered = stamp
 
 
-def main(args=None):
-    """Run the node until interrupted."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = LeanSteerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:   # a callback racing the SIGINT shutdown (context already invalid)
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    """Run the node until interrupted; exit 1 after one ``cannot start`` line (run_node)."""
+    return run_node(LeanSteerNode, 'lean_steer_node', args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

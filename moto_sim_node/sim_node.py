@@ -88,13 +88,12 @@ from moto_dynamics.simulator import (COMMAND_NAMES, FailsafeConfig, InitialState
                                      MODELS, SimSample, Simulator, steps_per_period)
 from moto_sim_node import qos
 from moto_sim_node.errors import StartupError
+from moto_sim_node.node_main import refuse_undeclared, run_node
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import (InvalidParameterTypeException, ParameterException)
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
@@ -267,6 +266,7 @@ class SimNode(Node):
                                    'point, e.g. 100.0)') from None
             except ParameterException as exc:
                 raise StartupError(name, str(exc)) from None
+        refuse_undeclared(self)     # a typo such as ratehz:=50.0 is not ignored silently
         self.config = self._read_config()
         cfg = self.config
         params_file = cfg.params_file.strip() or DEFAULT_PARAMS[cfg.model]
@@ -740,29 +740,10 @@ def _fill_odometry(msg: Odometry, o, stamp: Time) -> None:
 
 
 def main(args=None) -> int:
-    """Run the node until shutdown; return 1 if a parameter is invalid (talker pattern)."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = SimNode()
-        # what exists now lives as long as the process: keep it out of the cyclic collector's
-        # scans, which otherwise cost a good share of each lockstep cycle
-        gc.freeze()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:   # a callback racing the SIGINT shutdown (context already invalid)
-        if rclpy.ok():
-            raise
-    except StartupError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f'cannot start: {exc}')
-        code = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Run the node until shutdown; exit 1 after one ``cannot start`` line (run_node)."""
+    # what exists once the node is built lives as long as the process: gc.freeze keeps it out
+    # of the cyclic collector's scans, which otherwise cost a good share of each lockstep cycle
+    return run_node(SimNode, NODE_NAME, args, before_spin=gc.freeze)
 
 
 if __name__ == '__main__':

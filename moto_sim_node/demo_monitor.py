@@ -1,0 +1,78 @@
+"""
+The demo's own node: progress figures and the start-up gate (:mod:`moto_sim_node.demo`).
+
+Imported by ``demo.main`` once the command line is parsed, so that a Ctrl-C during the
+imports of rclpy and the messages is a one-line exit, not a traceback.
+"""
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from moto_dynamics import frames
+from nav_msgs.msg import Odometry
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+
+from .qos import DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, SENSOR_QOS
+
+__all__ = ['Monitor', 'spin_until']
+
+
+class Monitor(Node):
+    """Progress figures from ground truth and the sim's diagnostics."""
+
+    def __init__(self, **kwargs):
+        super().__init__('demo_monitor', **kwargs)
+        self.t = 0.0
+        self.n = 0
+        self.max_roll = 0.0
+        self.speed = 0.0
+        self.fallen = False
+        self.create_subscription(Odometry, '/ground_truth/odom', self._on_odom, GROUND_TRUTH_QOS)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, DIAGNOSTICS_QOS)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self.n += 1
+        self.t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        q = msg.pose.pose.orientation
+        roll, _ = frames.quaternion_to_roll_yaw((q.x, q.y, q.z, q.w))
+        self.max_roll = max(self.max_roll, abs(roll))
+        self.speed = msg.twist.twist.linear.x
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if (st.name.startswith('sim_node') and st.level == DiagnosticStatus.ERROR
+                    and 'fall' in st.message.lower()):
+                self.fallen = True
+
+    def recorder_has(self, topics) -> bool:
+        """Return True once bag_recorder subscribes to every one of ``topics``."""
+        for topic in topics:
+            nodes = {i.node_name for i in self.get_subscriptions_info_by_topic(topic)}
+            if 'bag_recorder' not in nodes:
+                return False
+        return True
+
+    def open_gate(self) -> None:
+        """Subscribe to the sensor topics: the sim's last awaited subscriber (see main)."""
+        self._gate = [self.create_subscription(t, n, lambda _m: None, SENSOR_QOS)
+                      for t, n in ((Imu, '/imu/data'), (Odometry, '/odom'),
+                                   (JointState, '/joint_states'))]
+
+    def close_gate(self) -> None:
+        """Drop the gate subscriptions once the run is going."""
+        for sub in getattr(self, '_gate', ()):
+            self.destroy_subscription(sub)
+        self._gate = []
+
+
+def spin_until(mon: Monitor, cond, timeout: float, procs) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rclpy.spin_once(mon, timeout_sec=0.05)
+        if cond():
+            return True
+        if any(p.poll() is not None for p in procs):
+            return False
+    return False

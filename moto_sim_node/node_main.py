@@ -1,0 +1,137 @@
+"""
+Start-up and shutdown of the ROS executables: bad input is one line, never a traceback.
+
+- :func:`run_node` is the ``main()`` of a node (talker pattern, CONVENTIONS.md item 9):
+  ``rclpy.init``, construct, spin, clean up. Bad ROS arguments (a malformed ``-p``, a missing
+  ``--params-file``), a bad or undeclared parameter (:class:`StartupError`,
+  ``ParameterException``) become one FATAL line ``cannot start: ...`` and exit code
+  :data:`~moto_sim_node.cli.EXIT_STARTUP` (1). Ctrl-C (SIGINT) ends the node quietly with 0,
+  also when a second SIGINT arrives during the clean-up.
+- :func:`ros_init` does the ``rclpy.init`` part for the tools with their own loops.
+- :func:`refuse_undeclared` refuses a parameter override that names no declared parameter
+  (a typo such as ``-p ratehz:=50.0`` would otherwise be ignored silently).
+"""
+
+import difflib
+import re
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+
+from .cli import EXIT_STARTUP
+from .errors import StartupError
+
+__all__ = ['rcl_message', 'refuse_undeclared', 'ros_init', 'run_node', 'startup_message',
+           'undeclared_parameters']
+
+#: override prefixes that rclpy itself consumes (QoS overrides of publishers/subscriptions)
+_RCLPY_PREFIXES = ('qos_overrides.',)
+_SOURCE_LOCATION = re.compile(r',? at [^,]+\.(?:c|cpp|hpp|h):\d+')
+
+
+def rcl_message(exc: BaseException) -> str:
+    """Return an rcl error as one line, without the C source locations rcl appends."""
+    text = ' '.join(str(exc).split())
+    return _SOURCE_LOCATION.sub('', text)
+
+
+def _fatal(name: str, message: str) -> None:
+    rclpy.logging.get_logger(name).fatal(message)
+
+
+def ros_init(args=None, **kwargs) -> str:
+    """
+    Call ``rclpy.init``; return '' or, on bad ROS arguments, the problem in one line.
+
+    :param args: command line (``None``: ``sys.argv``)
+    :param kwargs: passed to ``rclpy.init`` (e.g. ``signal_handler_options``)
+    """
+    # rcl logs its own "Failed to parse global arguments" before raising: the caller's line
+    # says it all, so rcl's logger is muted during the call
+    rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.FATAL)
+    try:
+        rclpy.init(args=args, **kwargs)
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:   # noqa: B902 - rclpy raises RCLError (not importable) and others
+        return f'bad ROS arguments: {rcl_message(exc)}'
+    finally:
+        rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.UNSET)
+    return ''
+
+
+def undeclared_parameters(node) -> list:
+    """
+    Return the names of the parameter overrides (``-p``, ``--params-file``) not declared.
+
+    rclpy keeps the overrides in ``Node._parameter_overrides`` (there is no public accessor);
+    ``use_sim_time`` and ``start_type_description_service`` are declared by rclpy itself.
+    """
+    overrides = getattr(node, '_parameter_overrides', None) or {}
+    return sorted(n for n in overrides
+                  if not node.has_parameter(n) and not n.startswith(_RCLPY_PREFIXES))
+
+
+def refuse_undeclared(node) -> None:
+    """
+    Raise :class:`StartupError` naming the first undeclared parameter override.
+
+    :raises StartupError: ``parameter 'foo': not a parameter of <node> ...``
+    """
+    names = undeclared_parameters(node)
+    if not names:
+        return
+    close = difflib.get_close_matches(names[0], list(node.get_parameters_by_prefix('')), n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else ''
+    others = f' (also undeclared: {", ".join(names[1:])})' if len(names) > 1 else ''
+    raise StartupError(names[0], f'not a parameter of {node.get_name()}{hint}{others}')
+
+
+def startup_message(exc: Exception) -> str:
+    """Return the ``parameter '<name>': problem`` text of a start-up refusal."""
+    if isinstance(exc, ParameterException) and not isinstance(exc, StartupError):
+        problem, _, name = str(exc).rpartition(': ')
+        if problem and name and ' ' not in name:
+            return f'parameter {name!r}: {problem}'
+    return str(exc)
+
+
+def run_node(factory, name: str, args=None, *, before_spin=None) -> int:
+    """
+    Construct the node with ``factory()`` and spin it until Ctrl-C or shutdown.
+
+    :param factory: callable returning the node (called after ``rclpy.init``)
+    :param name: the node's name (logger of the one-line refusal)
+    :param args: command line for ``rclpy.init``
+    :param before_spin: optional callable run once the node is built (e.g. ``gc.freeze``)
+    :returns: 0, or :data:`EXIT_STARTUP` after a ``cannot start: ...`` line
+    """
+    problem = ros_init(args)
+    if problem:
+        _fatal(name, f'cannot start: {problem}')
+        return EXIT_STARTUP
+    node = None
+    code = 0
+    try:
+        node = factory()
+        refuse_undeclared(node)
+        if before_spin is not None:
+            before_spin()
+        rclpy.spin(node)
+    except (StartupError, ParameterException) as exc:
+        _fatal(name, f'cannot start: {startup_message(exc)}')
+        code = EXIT_STARTUP
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:   # noqa: B902 - a callback racing the SIGINT shutdown (context invalid)
+        if rclpy.ok():
+            raise
+    finally:
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except KeyboardInterrupt:   # a second Ctrl-C during the clean-up: leave at once
+            pass
+    return code

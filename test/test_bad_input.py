@@ -1,0 +1,135 @@
+"""
+Bad input and Ctrl-C, as a user meets them (issue 10): one line and a non-zero exit, no traceback.
+
+Every executable is started as a subprocess (``python -m moto_sim_node.<module>``) on this
+session's DDS domain (test/conftest.py). Nodes that cannot start exit 1 after one
+``cannot start: ...`` line; tools given bad input exit 2 after one ``<tool>: error: ...``
+line; ``demo`` stopped by Ctrl-C exits 130 after ``demo: interrupted``. Processes started
+with their own session are killed as a group at the end.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from test_bag_helpers import REPO, ros_env
+
+pytestmark = pytest.mark.timeout(240)
+
+# (module, arguments, exit code, words the one line must hold)
+CASES = {
+    'sim_rate_hz': ('sim_node', ['--ros-args', '-p', 'rate_hz:=-5.0'], 1,
+                    ["cannot start: parameter 'rate_hz'", 'out of range']),
+    'sim_mode': ('sim_node', ['--ros-args', '-p', 'mode:=foo'], 1,
+                 ["cannot start: parameter 'mode'", "'foo'"]),
+    'sim_undeclared': ('sim_node', ['--ros-args', '-p', 'ratehz:=50.0'], 1,
+                       ["cannot start: parameter 'ratehz'", 'not a parameter of sim_node',
+                        "did you mean 'rate_hz'"]),
+    'sim_bad_ros_args': ('sim_node', ['--ros-args', '-p', 'rate_hz'], 1,
+                         ['cannot start: bad ROS arguments', "'-p rate_hz'"]),
+    'sim_no_params_file': ('sim_node', ['--ros-args', '--params-file', '/no/such.yaml'], 1,
+                           ['cannot start: bad ROS arguments', '/no/such.yaml']),
+    'controller_undeclared': ('controller_node', ['--ros-args', '-p', 'foo:=1'], 1,
+                              ["cannot start: parameter 'foo'",
+                               'not a parameter of controller_node']),
+    'lean_steer_range': ('lean_steer_node', ['--ros-args', '-p', 'speed:=-1.0'], 1,
+                         ["cannot start: parameter 'speed'", 'out of range']),
+    'lean_steer_type': ('lean_steer_node', ['--ros-args', '-p', 'k_phi:=5'], 1,
+                        ["cannot start: parameter 'k_phi'", 'DOUBLE']),
+    'recorder_undeclared': ('bag_recorder', ['-o', '{tmp}/rec', '--ros-args', '-p',
+                                             'chunksize:=4096'], 2,
+                            ["bag_recorder: error: parameter 'chunksize'",
+                             "did you mean 'chunk_size'"]),
+    'recorder_bad_ros_args': ('bag_recorder', ['-o', '{tmp}/rec2', '--ros-args', '-p'], 2,
+                              ['bag_recorder: error: bad ROS arguments']),
+    'recorder_bad_option': ('bag_recorder', ['--chunk-size', 'big'], 2,
+                            ['bag_recorder: error:', '--chunk-size']),
+    'player_undeclared': ('bag_player', ['{tmp}/nobag', '--ros-args', '-p', 'foo:=1'], 2,
+                          ["bag_player: error: parameter 'foo'"]),
+    'player_bad_option': ('bag_player', ['--rate', 'fast'], 2,
+                          ['bag_player: error:', '--rate']),
+    'report_no_bag': ('bag_report', [], 2, ['bag_report: error:', 'bag']),
+    'report_bad_option': ('bag_report', ['{tmp}/nobag', '--wall-time', 'long'], 2,
+                          ['bag_report: error:', '--wall-time']),
+    'demo_bad_option': ('demo', ['--duration', 'long'], 2, ['demo: error:', '--duration']),
+    'demo_no_scenario': ('demo', ['--scenario', '/no/such.yaml'], 2,
+                         ['demo:', '/no/such.yaml', 'no such scenario']),
+}
+
+
+def _start(module, args, **kwargs):
+    return subprocess.Popen([sys.executable, '-m', f'moto_sim_node.{module}', *args],
+                            cwd=REPO, env=ros_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                            **kwargs)
+
+
+def _kill_group(proc):
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait(timeout=10)
+
+
+def test_every_executable_refuses_bad_input_in_one_line(tmp_path):
+    """Bad parameters, undeclared ones, bad ROS arguments and options: one line, exit 1 or 2."""
+    results = {}
+    names = list(CASES)
+    for i in range(0, len(names), 4):        # four at a time: 2 cores, ~1.5 s of imports each
+        procs = {}
+        try:
+            for name in names[i:i + 4]:
+                module, args, _, _ = CASES[name]
+                procs[name] = _start(module, [a.format(tmp=tmp_path) for a in args])
+            for name, p in procs.items():
+                results[name] = (p.communicate(timeout=60)[0], p.returncode)
+        finally:
+            for p in procs.values():
+                _kill_group(p)
+    for name, (out, code) in results.items():
+        _, _, expected, words = CASES[name]
+        lines = [ln for ln in out.splitlines() if ln.strip()]
+        assert 'Traceback' not in out, (name, out)
+        assert code == expected, (name, code, out)
+        assert len(lines) == 1, (name, out)
+        for w in words:
+            assert w in lines[0], (name, w, out)
+    assert not (tmp_path / 'rec').exists()      # refused before the bag was created
+    assert not (tmp_path / 'rec2').exists()
+
+
+def _wait_file_text(path: Path, text: str, proc, timeout: float) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if path.is_file() and text in path.read_text(errors='replace'):
+            return
+        assert proc.poll() is None, proc.communicate()[0]
+        time.sleep(0.05)
+    raise AssertionError(f'timed out waiting for {text!r} in {path}')
+
+
+@pytest.mark.parametrize('when', ['imports', 'running'])
+def test_ctrl_c_during_demo_is_one_line_without_traceback(tmp_path, when):
+    """SIGINT to the demo's process group (a terminal's Ctrl-C): exit 130, no traceback."""
+    out = tmp_path / 'run'
+    proc = _start('demo', ['--out', str(out), '--duration', '60'])
+    try:
+        if when == 'imports':
+            time.sleep(0.3)
+        else:
+            _wait_file_text(out / 'sim_node.log', 'publishing sample 0', proc, 120)
+            time.sleep(1.0)
+        os.killpg(proc.pid, signal.SIGINT)
+        text = proc.communicate(timeout=120)[0]
+    finally:
+        _kill_group(proc)
+    assert proc.returncode == 130, text
+    assert 'Traceback' not in text and 'KeyboardInterrupt' not in text, text
+    assert 'demo: interrupted' in text, text
+    for log in out.glob('*.log'):       # the children were interrupted too
+        assert 'Traceback' not in log.read_text(errors='replace'), (log, log.read_text())

@@ -67,7 +67,9 @@ a reference-point topic.
 - ``message_counts`` per topic, ``plots`` written, ``warnings``.
 
 Exit status: 0 done; 2 bad input (missing bag, corrupt or truncated file, a topic of an
-unknown or unexpected message type, nothing to report), with one line naming the problem.
+unknown or unexpected message type, nothing to report, no plant data: none of the truth or
+sensor topics has a message, e.g. a bag of ``/clock`` only), with one line naming the
+problem; 130 Ctrl-C.
 """
 
 from dataclasses import dataclass, field
@@ -104,6 +106,8 @@ TOPICS = {
     'clock': ('/clock', 'rosgraph_msgs/msg/Clock'),
     'controller_state': ('/moto/controller_state', 'sensor_msgs/msg/JointState'),
 }
+#: Series that describe the bike (truth or sensors); a bag with none of them has no report.
+PLANT_KEYS = ('gt_odom', 'gt_state', 'odom', 'imu', 'joints')
 #: Controller quantities plotted against the plant's, by the names they may have in
 #: ``/moto/controller_state`` (``"<quantity> [<unit>]"``; first choice) or, as keys, in
 #: ``/diagnostics`` (key ``"<quantity> [<unit>]"`` or ``"<quantity>"``).
@@ -335,6 +339,11 @@ def _read(reader, path):
         elif key == 'path':
             paths.append(np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses],
                                   dtype=float).reshape(-1, 2))
+    if not any(data.has(k) for k in PLANT_KEYS):
+        found = ', '.join(f'{t} ({n})' for t, n in sorted(data.message_counts.items()))
+        raise bagio.BagError(f'{path}: no plant data: none of '
+                             + ', '.join(TOPICS[k][0] for k in PLANT_KEYS)
+                             + f' has a message (messages: {found or "none"})')
     if paths:
         data.reference_path = paths[-1]
         if len(paths) > 1 and any(len(p) != len(paths[-1]) or not np.array_equal(p, paths[-1])

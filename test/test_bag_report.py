@@ -12,7 +12,8 @@ import math
 from moto_sim_node import bag_report, bagio
 import numpy as np
 import pytest
-from test_bag_helpers import CircleRun, run_tool, write_bag
+from rosgraph_msgs.msg import Clock
+from test_bag_helpers import CircleRun, run_tool, stamp, T0_NS, write_bag
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 #: Chord sagitta of the 2000-vertex reference circle plus float noise [m].
@@ -196,6 +197,17 @@ def test_report_nothing_to_report(tmp_path):
     bag = write_bag(tmp_path / 'bag', [
         ('/chatter', 1, b'\x00\x01\x00\x00\x00\x00\x00\x00', 'moto_msgs/msg/Mystery')])
     _assert_clean_error(run_tool('bag_report', bag), 'nothing to report', '/chatter')
+
+
+def test_report_clock_only_bag_has_no_plant_data(tmp_path):
+    """A bag of /clock alone (a run stopped before sample 0): exit 2, no summary of nulls."""
+    bag = write_bag(tmp_path / 'bag', [('/clock', T0_NS + k * 10_000_000, Clock(
+        clock=stamp(T0_NS + k * 10_000_000))) for k in range(50)])
+    _assert_clean_error(run_tool('bag_report', bag), 'no plant data', '/clock (50)',
+                        '/ground_truth/odom')
+    assert not (tmp_path / 'summary.json').exists()
+    with pytest.raises(bagio.BagError, match='no plant data'):
+        bag_report.make_report(bag, plots=False)
 
 
 def test_report_undecodable_message(tmp_path):

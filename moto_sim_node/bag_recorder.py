@@ -7,6 +7,9 @@ Usage::
     bag_recorder --recover BAG [-o NEW_BAG]
     python -m moto_sim_node.bag_recorder ...   (same thing)
 
+Exit status: 0 closed; 1 a write error stopped the recording (what was complete is kept and
+closed); 2 bad input (option, parameter, output directory), one line each.
+
 With no topics it records every topic that has a publisher; ``--ros-args -p name:=value``
 sets any parameter below (see ``config/bag_recorder.yaml``).
 
@@ -39,6 +42,14 @@ How it records:
   in the DDS readers (up to ``drain_timeout`` [s]), writes the summary and ``metadata.yaml``.
   rclpy's own signal handlers are not installed: they shut the context down at once, and the
   queued messages could no longer be taken. A second signal skips the drain.
+- **Write errors** (a full disk, ENOSPC, or any other ``OSError`` on write): the recording
+  stops at once, without a drain. The chunk that failed is dropped and the file cut back to
+  the last complete chunk; then the summary and ``metadata.yaml`` are written for what is
+  there (counts included). One line says so, ``bag_recorder: error: recording stopped:
+  cannot write <file>: No space left on device; <bag> keeps N messages on M topic(s)
+  (summary and metadata.yaml written)``, and the exit code is 1. When not even the summary
+  fits, the line says so: the file then reads as a killed recorder's, and ``--recover``
+  rewrites it.
 - **Housekeeping timers** (discovery, chunk flush, status) run on the steady clock, not the
   node clock: they must run before ``/clock`` starts and while sim time is paused.
 - **Custom data** in ``metadata.yaml``: ``wall_time_s``, the wall time over which the log
@@ -77,6 +88,9 @@ from .qos import SENSOR_QOS
 __all__ = ['BagRecorder', 'RecorderConfig', 'declare_string_array', 'main', 'qos_to_rosbags',
            'split_ros_args', 'subscription_qos']
 
+#: Exit code when a write error (disk full) stopped the recording; the bag keeps what was
+#: complete before it.
+EXIT_WRITE_ERROR = 1
 #: Most messages taken from one topic per executor callback [messages].
 _BURST = 256
 
@@ -278,6 +292,10 @@ class BagRecorder(Node):
                                                 reliability=ReliabilityPolicy.BEST_EFFORT))
         self._last_status = (self._wall_open, 0)
         self._closed = False
+        #: the write error (e.g. ENOSPC) that stopped the recording; '' while recording
+        self.error = ''
+        #: what close() could not write after such an error; '' when everything was closed
+        self.close_problem = ''
 
         steady = RosClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.discovery_period, self.discover, clock=steady)
@@ -376,8 +394,14 @@ class BagRecorder(Node):
         Taking directly from the subscription spares the executor's per-message overhead,
         which otherwise caps the recorder at a few thousand messages per second.
         """
+        if self.error:
+            return
         conn = entry.conn
-        self._record(conn, data)
+        try:
+            self._record(conn, data)
+        except bagio.BagWriteError as err:
+            self._write_failed(err)
+            return
         sub = entry.sub
         for _ in range(_BURST):
             try:
@@ -387,7 +411,11 @@ class BagRecorder(Node):
                 return
             if info is None:
                 return
-            self._record(conn, info[0])
+            try:
+                self._record(conn, info[0])
+            except bagio.BagWriteError as err:
+                self._write_failed(err)
+                return
 
     def _on_clock(self, msg):
         self._sim_now = int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
@@ -421,8 +449,16 @@ class BagRecorder(Node):
             self._writer.write(conn, stamp, data)
 
     def _flush_chunk(self):
-        if not self._closed:
-            self._writer.flush_chunk()
+        if not self._closed and not self.error:
+            try:
+                self._writer.flush_chunk()
+            except bagio.BagWriteError as err:
+                self._write_failed(err)
+
+    def _write_failed(self, err):
+        """Stop recording after a write error (disk full): main() closes what was written."""
+        if not self.error:
+            self.error = str(err)
 
     def _status(self):
         now = time.monotonic()
@@ -471,18 +507,26 @@ class BagRecorder(Node):
                 break
 
     def close(self):
-        """Stop recording, write the summary and ``metadata.yaml``."""
+        """
+        Stop recording, write the summary and ``metadata.yaml``.
+
+        After a write error (:attr:`error`) it writes what it can and says in
+        :attr:`close_problem` what it could not.
+        """
         if self._closed:
             return
         self._closed = True
         for entry in self._subscriptions_by_topic.values():
             self.destroy_subscription(entry.sub)
-        if self._pending:
+        if self._pending and not self.error:
             stamp = self._now()
             if stamp is None:
                 stamp = time.time_ns()
                 self.get_logger().warn('no /clock arrived: held messages get the system time')
-            self._write_pending(stamp)
+            try:
+                self._write_pending(stamp)
+            except bagio.BagWriteError as err:
+                self._write_failed(err)
         wall = 0.0
         if self._wall_first is not None:
             wall = self._wall_last - self._wall_first
@@ -492,10 +536,22 @@ class BagRecorder(Node):
             'recording_wall_time_s': f'{time.monotonic() - self._wall_open:.6f}',
             'use_sim_time': str(self._use_sim_time).lower(),
         })
-        self._writer.close()
-        counts = self._writer.counts()
-        self.get_logger().info(
-            f'closed {self.cfg.output}: {sum(counts.values())} msgs on {len(counts)} topics')
+        try:
+            self._writer.close()
+        except bagio.BagWriteError as err:
+            self.close_problem = str(err)
+        if not self.error:
+            counts = self._writer.counts()
+            self.get_logger().info(
+                f'closed {self.cfg.output}: {sum(counts.values())} msgs on {len(counts)} topics')
+
+    def failure_line(self):
+        """Return the one line that reports a recording stopped by a write error."""
+        counts = {t: n for t, n in self._writer.counts().items() if n}
+        kept = (f'{self.cfg.output} keeps {sum(counts.values())} messages on {len(counts)} '
+                'topic(s)')
+        closed = self.close_problem or 'summary and metadata.yaml written'
+        return f'recording stopped: {self.error}; {kept} ({closed})'
 
 
 class _StopRequest:
@@ -595,7 +651,7 @@ def main(args=None):
         node = BagRecorder(parameter_overrides=_overrides(opts))
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not stop.stop:
+        while rclpy.ok() and not stop.stop and not node.error:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -604,10 +660,13 @@ def main(args=None):
         code = EXIT_BAD_INPUT
     finally:
         if node is not None:
-            if executor is not None and rclpy.ok():
+            if executor is not None and rclpy.ok() and not node.error:
                 node.drain(executor, lambda: stop.hurry)
             node.close()
             node.destroy_node()
+            if node.error:      # a write error (disk full): one line, what was kept
+                print(f'bag_recorder: error: {node.failure_line()}', file=sys.stderr)
+                code = EXIT_WRITE_ERROR
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown()

@@ -20,7 +20,9 @@ Everything here is plain Python on top of ``rosbags`` and ``mcap``: no rclpy, so
 Time is integer nanoseconds throughout (CONVENTIONS item 8).
 """
 
+from collections import defaultdict
 from dataclasses import dataclass, field
+import errno
 import functools
 import importlib
 from io import BytesIO, StringIO
@@ -35,12 +37,13 @@ from rosbags.interfaces import MessageDefinitionFormat, Qos, QosTime
 from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.rosbag2.enums import CompressionMode
 from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
-from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
+from rosbags.rosbag2.storage_mcap import Channel, McapWriter, PendingChunk, write_channel
+from rosbags.rosbag2.storage_mcap import write_string
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
 from ruamel.yaml import YAML
 
 __all__ = [
-    'BagError', 'BagWriter', 'FileStats', 'JAZZY_METADATA_VERSION', 'has_header',
+    'BagError', 'BagWriteError', 'BagWriter', 'FileStats', 'JAZZY_METADATA_VERSION', 'has_header',
     'header_stamp_ns', 'import_msg_class', 'iter_raw', 'message_definition', 'normalise_topic',
     'open_reader', 'qos_list', 'qos_time', 'recover_bag', 'register_bag_types', 'typestore',
 ]
@@ -57,6 +60,10 @@ _UNKNOWN_TYPE = re.compile(r"[Tt]ype '([^']+)' is unknown")
 
 class BagError(Exception):
     """A bag is missing, unreadable or not what a tool expects; the message says which."""
+
+
+class BagWriteError(BagError):
+    """Writing a bag failed (disk full, I/O error); what was complete before is kept."""
 
 
 @functools.lru_cache(maxsize=1)
@@ -212,6 +219,54 @@ def qos_time(nanoseconds):
     return QosTime(nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000)
 
 
+class _FileSink:
+    """
+    Unbuffered writes to an MCAP file that either complete or raise, at a known offset.
+
+    rosbags' writer writes through a BufferedWriter, whose buffer cannot be dropped after a
+    failed write (closing it writes again, and fails again). Chunks are written a record at a
+    time (a chunk is one record of up to 1 MiB), so unbuffered writes cost a few system calls
+    per chunk. After a failed write the file is truncated back to the end of the last
+    complete chunk (:meth:`_McapStorage.rollback`).
+
+    :param raw: the file, an unbuffered ``io.FileIO`` open for writing
+    """
+
+    def __init__(self, raw):
+        self.raw = raw
+        self._pos = raw.tell()
+
+    def write(self, data):
+        view = memoryview(data).cast('B')
+        done = 0
+        while done < len(view):
+            n = self.raw.write(view[done:])
+            if not n:
+                raise OSError(errno.EIO, 'short write')
+            done += n
+        self._pos += done
+        return done
+
+    def tell(self):
+        return self._pos
+
+    def flush(self):
+        """Do nothing: every write went to the OS already."""
+
+    def truncate(self, offset):
+        """Cut the file back to ``offset`` bytes and write from there on."""
+        self.raw.truncate(offset)
+        self.raw.seek(offset)
+        self._pos = offset
+
+    @property
+    def closed(self):
+        return self.raw.closed
+
+    def close(self):
+        self.raw.close()
+
+
 class _McapStorage(McapWriter):
     """
     rosbags' MCAP storage with a configurable chunk size, flushed chunks and type hashes.
@@ -222,6 +277,43 @@ class _McapStorage(McapWriter):
     """
 
     chunk_size = ROSBAGS_MAX_CHUNK
+
+    def __init__(self, path, compression):
+        """Open the file as rosbags does, then write it unbuffered (:class:`_FileSink`)."""
+        super().__init__(path, compression)
+        self.bio.flush()
+        self.bio = _FileSink(self.bio.detach())
+        self._commit()
+
+    def _commit(self):
+        """Remember the state after the last complete chunk (what a rollback returns to)."""
+        self.committed = (self.bio.tell(), len(self.chunks), dict(self.channel_stats),
+                          self.message_start_time, self.message_end_time)
+
+    def rollback(self):
+        """Drop the chunk that failed: truncate to the last complete chunk, forget its messages."""
+        offset, n_chunks, stats, start, end = self.committed
+        if not self.bio.closed:
+            self.bio.truncate(offset)
+        del self.chunks[n_chunks:]
+        for cid in self.channel_stats:
+            self.channel_stats[cid] = stats.get(cid, 0)
+        self.message_start_time, self.message_end_time = start, end
+        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+
+    def close(self, version, metadata):
+        """
+        Write the summary and footer; on a write error leave the file as a readable unclosed one.
+
+        :raises OSError: the summary could not be written (the file ends with its last complete
+            chunk: ``bag_recorder --recover`` reads it)
+        """
+        try:
+            super().close(version, metadata)
+        except OSError:
+            self.rollback()
+            self.bio.close()
+            raise
 
     def add_connection(self, connection, offered_qos_profiles):
         """
@@ -257,9 +349,18 @@ class _McapStorage(McapWriter):
             self.close_chunk()
 
     def close_chunk(self):
-        """Write the pending chunk and its message indexes, then flush them to the OS."""
-        super().close_chunk()
-        self.bio.flush()
+        """
+        Write the pending chunk and its message indexes (straight to the OS).
+
+        :raises OSError: the write failed; the chunk's messages are dropped and the file is cut
+            back to the previous chunk (:meth:`rollback`)
+        """
+        try:
+            super().close_chunk()
+        except OSError:
+            self.rollback()
+            raise
+        self._commit()
 
     @property
     def pending_messages(self):
@@ -318,7 +419,9 @@ class BagWriter:
         self.connections = []
         self.custom_data = {}
         self.files = []
+        self.error = ''             #: the write error that stopped the writer, if any
         self._storage = None
+        self._closed = False
         self._dumped_qos = {}
 
     # -- life cycle ---------------------------------------------------------------------------
@@ -331,7 +434,11 @@ class BagWriter:
             self.path.mkdir(mode=0o755, parents=True)
         except OSError as err:
             raise BagError(f'cannot create bag directory {self.path}: {err.strerror}') from None
-        self._open_file()
+        try:
+            self._open_file()
+        except OSError as err:
+            raise BagWriteError(f'cannot create the bag file in {self.path}: '
+                                f'{err.strerror or err}') from None
 
     def _open_file(self):
         """Start ``<bag>_<i>.mcap`` and register every known connection in it."""
@@ -392,16 +499,24 @@ class BagWriter:
         :param connection: a connection returned by :meth:`add_connection`
         :param timestamp: log time [ns]
         :param data: serialized (CDR) message
+        :raises BagWriteError: a write failed (e.g. ENOSPC); the bag keeps the complete chunks
+            written before, and :meth:`close` still writes what it can
         """
+        if self.error:
+            raise BagWriteError(self.error)
         stats = self.files[-1]
-        if stats.count and (
-                (self.max_file_size and self._storage.size >= self.max_file_size)
-                or (self.max_file_duration
-                    and timestamp - stats.start >= self.max_file_duration)):
-            self._close_file()
-            self._open_file()
-            stats = self.files[-1]
-        self._storage.write(connection, timestamp, data)
+        try:
+            if stats.count and (
+                    (self.max_file_size and self._storage.size >= self.max_file_size)
+                    or (self.max_file_duration
+                        and timestamp - stats.start >= self.max_file_duration)):
+                self._close_file(self._storage)
+                self._storage = None
+                self._open_file()
+                stats = self.files[-1]
+            self._storage.write(connection, timestamp, data)
+        except OSError as err:
+            self._failed(err)
         stats.count += 1
         stats.counts[connection.id] = stats.counts.get(connection.id, 0) + 1
         stats.start = min(stats.start, timestamp)
@@ -412,22 +527,65 @@ class BagWriter:
         Close the chunk in memory, if it holds messages, and flush it to the OS.
 
         :returns: the number of messages flushed
+        :raises BagWriteError: the write failed (see :meth:`write`)
         """
-        pending = self._storage.pending_messages if self._storage else 0
+        pending = self._storage.pending_messages if self._storage and not self.error else 0
         if pending:
-            self._storage.close_chunk()
+            try:
+                self._storage.close_chunk()
+            except OSError as err:
+                self._failed(err)
         return pending
 
+    def _failed(self, err):
+        """Record a write error, keep the counts of what is complete on disk, raise."""
+        storage = self._storage
+        name = self.files[-1].path if self.files else self.path.name
+        if storage is not None:
+            _, _, counts, start, end = storage.committed
+            stats = self.files[-1]
+            stats.counts = {cid: n for cid, n in counts.items() if n}
+            stats.count = sum(stats.counts.values())
+            stats.start, stats.end = start, end
+        self.error = f'cannot write {self.path / name}: {err.strerror or err}'
+        raise BagWriteError(self.error) from None
+
     def close(self):
-        """Finish the open file (summary, footer) and write ``metadata.yaml``."""
-        if self._storage is None:
+        """
+        Finish the open file (summary, footer) and write ``metadata.yaml``.
+
+        After a write error it writes what it can: the summary of the complete chunks and
+        ``metadata.yaml`` counting the messages in them.
+
+        :raises BagWriteError: the summary or ``metadata.yaml`` could not be written (the
+            message says which; ``bag_recorder --recover`` reads a file without summary)
+        """
+        if self._closed:
             return
-        self._close_file()
-        self._storage = None
+        self._closed = True
+        storage, self._storage = self._storage, None
+        problems = []
+        summary_lost = ''
+        if storage is not None and storage.bio.closed:   # its summary failed at a split
+            summary_lost = self.error
+        elif storage is not None:
+            try:
+                self._close_file(storage)
+            except OSError as err:
+                summary_lost = err.strerror or str(err)
+        if summary_lost:
+            problems.append(f'summary of {storage.path.name} not written ({summary_lost}); '
+                            f'bag_recorder --recover {self.path} rewrites it')
         text = self._dump_yaml({'rosbag2_bagfile_information': self._metadata(self.files)})
         tmp = self.path / 'metadata.yaml.tmp'
-        tmp.write_text(text, encoding='utf-8')
-        tmp.replace(self.path / 'metadata.yaml')
+        try:
+            tmp.write_text(text, encoding='utf-8')
+            tmp.replace(self.path / 'metadata.yaml')
+        except OSError as err:
+            tmp.unlink(missing_ok=True)
+            problems.append(f'metadata.yaml not written ({err.strerror or err})')
+        if problems:
+            raise BagWriteError('; '.join(problems))
 
     def abort(self):
         """Close the open file without summary or metadata."""
@@ -514,10 +672,10 @@ class BagWriter:
             'ros_distro': 'jazzy',
         }
 
-    def _close_file(self):
-        """Finish the open file, embedding its rosbag2 metadata as MCAP metadata record."""
+    def _close_file(self, storage):
+        """Finish ``storage``, embedding its rosbag2 metadata as MCAP metadata record."""
         text = self._dump_yaml(self._metadata([self.files[-1]])).strip()
-        self._storage.close(JAZZY_METADATA_VERSION, text)
+        storage.close(JAZZY_METADATA_VERSION, text)
 
 
 # -- reading ----------------------------------------------------------------------------------

@@ -64,6 +64,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from .errors import StartupError
 from .node_main import refuse_undeclared, run_node
+from .parameters import CONTROLLER_PARAMETERS
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, LATCHED_QOS, SENSOR_QOS
 
 __all__ = ['ControllerNode', 'ControllerNodeConfig', 'main', 'NODE_NAME', 'STATE_NAMES',
@@ -94,47 +95,8 @@ _OK, _WARN, _ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatu
 #: most incomplete sample sets kept while waiting for their other topics (``sync: exact``)
 _MAX_PENDING = 64
 
-# name, default, description, (lo, hi) or None
-_PARAMS = [
-    ('mode', 'path_following', 'path_following (velocity field, eqs. 65-67) or tracking '
-     '(time-parameterised EIC, eqs. 43-61)', None),
-    ('reference', 'eq68', 'reference: a type name (eq68, eq69, general_track, eight_r25) or a '
-     'YAML mapping {type: ..., fields} in odom (ENU) numbers; see moto_control.reference_spec',
-     None),
-    ('reference_file', '', 'optional scenario YAML whose reference: section is used instead '
-     'of the reference parameter', None),
-    ('params_file', 'table1_racing', "the controller's model: a name in config/params/ or a "
-     'path', None),
-    ('rate_hz', 100.0, 'control rate [Hz]: the sensor rate in sync exact; the estimator and '
-     'EIC integration step is 1/rate_hz', (1.0, 1000.0)),
-    ('sync', 'exact', 'exact (answer each complete sample set, same stamp) or latest (timer '
-     'at rate_hz, latest samples; for hardware)', None),
-    ('b1', 1.728, 'external position gain of (51) [1/s^3]', (1e-6, 1e4)),
-    ('b2', 4.32, 'external velocity gain of (51) [1/s^2]', (1e-6, 1e4)),
-    ('b3', 3.6, 'external acceleration gain of (51) [1/s]', (1e-6, 1e4)),
-    ('a1', 64.0, 'internal roll gain of (57b) [1/s^2]', (1e-6, 1e5)),
-    ('a2', 16.0, 'internal roll-rate gain of (57b) [1/s]', (1e-6, 1e4)),
-    ('beta', 4.0, 'dynamic-inverter gain of (61) [rad s/m]', (1e-6, 1e3)),
-    ('beta1', 0.0025, 'potential gain of (65) [1/m^2]', (1e-9, 1e3)),
-    ('beta2', 100.0, 'self-pacing gain of (66)-(67) [1]', (0.0, 1e5)),
-    ('field_gain', 1.0, 'velocity-field gain, the "h" of (66) [1/s]', (0.0, 1e3)),
-    ('length_scale', 10.0, 'length scale of the cosines in (65)-(66) [m]', (1e-3, 1e4)),
-    ('path_v_max', 0.0, "cap of the path speed |P'| tau' [m/s]; 0: off (velocity_field."
-     'top_speed_cap)', (0.0, 1e3)),
-    ('jerk_feedforward', 0.0, "gain of the turning field's jerk and snap in the special "
-     'trajectory [1]; 0: as printed (velocity_field.special_trajectory)', (0.0, 1.0)),
-    ('eic_preset', 'default', 'EIC option set (moto_control.eic.EIC_PRESETS): default, or agile '
-     'for tight turns at 3.5-5 m/s (eq. 69)', None),
-    ('noise_roll', math.radians(0.3), 'estimator: IMU roll noise [rad]', (1e-6, 1.0)),
-    ('noise_yaw', math.radians(0.6), 'estimator: yaw noise [rad]', (1e-6, 1.0)),
-    ('noise_velocity', 0.02, 'estimator: odometry velocity noise [m/s]', (1e-6, 10.0)),
-    ('noise_gyro', 0.002, 'estimator: gyro noise [rad/s]', (1e-6, 10.0)),
-    ('stale_timeout', 0.1, 'a sensor silent this long (node clock) is stale [s]',
-     (1e-3, 60.0)),
-    ('brake_decel', 1.0, 'safe command: wheel-speed ramp-down [m/s^2]', (0.0, 20.0)),
-    ('diagnostics_period', 1.0, 'node-clock time between periodic /diagnostics [s]',
-     (1e-3, 3600.0)),
-]
+# name, default, description, (lo, hi) or None: one table with the scenario check
+_PARAMS = CONTROLLER_PARAMETERS
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,8 @@ from moto_dynamics.multibody_params import load_multibody_params
 from moto_dynamics.params import config_dir, load_params
 from moto_dynamics.sensors import NoiseConfig
 
+from .parameters import parameter_range, range_problem
+
 __all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_scenarios']
 
 _TOP = {'name', 'description', 'plant', 'controller', 'reference', 'start', 'duration',
@@ -99,6 +101,20 @@ def _num(src: str, where: str, value: Any, lo: float = -math.inf, hi: float = ma
     if not (math.isfinite(value) and lo <= value <= hi):
         raise ScenarioError(f'{src}: {where}: {value} is outside [{lo}, {hi}]')
     return value
+
+
+def _ranged(src: str, where: str, value: Any, node: str, name: str, angle: bool = False) -> float:
+    """Return the number at ``where``, checked against the range of ``node``'s ``name``."""
+    value = _num(src, where, value, angle=angle)
+    _check_range(src, where, value, node, name)
+    return value
+
+
+def _check_range(src: str, where: str, value: float, node: str, name: str) -> None:
+    """Refuse ``value`` outside the range the node checks (moto_sim_node.parameters)."""
+    problem = range_problem(node, name, value)
+    if problem:
+        raise ScenarioError(f'{src}: {where}: {problem}')
 
 
 def _mapping(src: str, where: str, value: Any, allowed: set) -> Mapping:
@@ -173,17 +189,21 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
     start = _mapping(src, 'start', start, set(auto))
     st = {k: _num(src, f'start.{k}', start[k], angle=k in ('yaw', 'roll')) if k in start
           else auto[k] for k in auto}
-    if not 0.0 <= st['v'] <= 100.0:
-        raise ScenarioError(f"{src}: start.v: {st['v']} m/s is outside [0, 100]")
+    for k in auto:      # the ranges sim_node checks: x0, y0, yaw0, v0, roll0
+        _check_range(src, f'start.{k}' + ('' if k in start else ' (from the reference)'),
+                     st[k], 'sim_node', f'{k}0')
     if abs(st['roll']) >= pp.roll_limit:
         raise ScenarioError(f'{src}: start.roll: beyond the roll limit {pp.roll_limit} rad')
     duration = _num(src, 'duration', data.get('duration', 60.0), 0.01, 1e6)
     seed = data.get('seed', 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31:
-        raise ScenarioError(f'{src}: seed: expected an integer in [0, 2^31), got {seed!r}')
+    seed_lo, seed_hi = parameter_range('sim_node', 'seed')
+    if isinstance(seed, bool) or not isinstance(seed, int) or not seed_lo <= seed <= seed_hi:
+        raise ScenarioError(f'{src}: seed: expected an integer in [{seed_lo}, {seed_hi}], '
+                            f'got {seed!r}')
     noise_fields = {f.name for f in fields(NoiseConfig)}
     noise_in = _mapping(src, 'noise', data.get('noise'), noise_fields)
-    noise = {k: _num(src, f'noise.{k}', v, 0.0, 100.0, angle=True) for k, v in noise_in.items()}
+    noise = {k: _ranged(src, f'noise.{k}', v, 'sim_node', f'noise_{k}', angle=True)
+             for k, v in noise_in.items()}
     defaults = NoiseConfig()
     full_noise = {f.name: noise.get(f.name, getattr(defaults, f.name))
                   for f in fields(NoiseConfig)}
@@ -199,10 +219,13 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
                                     f'{sorted(EIC_PRESETS)}, got {v!r}')
             controller[k] = v
         else:
-            controller[k] = _num(src, f'controller.gains.{k}', v, 0.0,
-                                 1.0 if k == 'jerk_feedforward' else math.inf)
-    for k, floor in (('roll', 1e-6), ('yaw', 1e-6), ('velocity', 1e-6)):
-        controller[f'noise_{k}'] = max(full_noise[k], floor)
+            controller[k] = _ranged(src, f'controller.gains.{k}', v, 'controller_node', k)
+    for k in ('roll', 'yaw', 'velocity'):   # the estimator's design noise: the sim's levels
+        name = f'noise_{k}'
+        floor = parameter_range('controller_node', name)[0]
+        controller[name] = max(full_noise[k], floor)
+        _check_range(src, f"noise.{k} (as the controller's {name})", controller[name],
+                     'controller_node', name)
     name = data.get('name', path.stem)
     return Scenario(str(name), path, str(data.get('description', '')), model, plant_params,
                     mode, duration, seed, sim, controller)

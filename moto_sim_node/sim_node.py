@@ -89,6 +89,7 @@ from moto_dynamics.simulator import (COMMAND_NAMES, FailsafeConfig, InitialState
 from moto_sim_node import qos
 from moto_sim_node.errors import StartupError
 from moto_sim_node.node_main import refuse_undeclared, run_node
+from moto_sim_node.parameters import SIM_PARAMETERS
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -144,49 +145,9 @@ def _irange(lo: int, hi: int) -> list:
 
 def _parameter_table() -> list:
     """Return ``(name, default, description, range, read_only)`` of every parameter."""
-    two_pi = 2.0 * math.pi
-    table = [
-        ('model', 'lagrangian', 'plant model: lagrangian (seed 002, the default) or '
-         'multibody (seed 000, 11 DoF, with steering-servo and wheel-speed inner loops)',
-         None, True),
-        ('params_file', '', 'plant parameter set: a name in config/params/ (without .yaml) '
-         "or a path to a YAML file; empty: the model's default (lagrangian: table1_racing, "
-         'multibody: nehaoua_2013)', None, True),
-        ('mode', 'realtime', 'realtime (paced by the wall clock times rate_factor) or '
-         'lockstep (one period per command, as fast as possible)', None, True),
-        ('rate_factor', 1.0, 'realtime mode: sim seconds per wall second [1]',
-         _frange(0.01, 100.0), True),
-        ('rate_hz', 100.0, 'sensor and control rate [Hz]; its period must be a whole '
-         'number of plant steps (dt of the parameter set)', _frange(1.0, 1000.0), True),
-        ('x0', 0.0, 'initial C2 position east in odom [m] (used at start and on ~/reset)',
-         _frange(-1e6, 1e6), False),
-        ('y0', 0.0, 'initial C2 position north in odom [m]', _frange(-1e6, 1e6), False),
-        ('yaw0', 0.0, 'initial yaw, counter-clockwise from east [rad]',
-         _frange(-two_pi, two_pi), False),
-        ('v0', 0.1, 'initial forward speed, rolling freely [m/s]', _frange(0.0, 100.0), False),
-        ('roll0', 0.0, 'initial roll, positive right side down [rad]; must be inside the '
-         'roll limit of the parameter set', _frange(-1.5, 1.5), False),
-    ]
-    for f in fields(NoiseConfig):
-        table.append((f'noise_{f.name}', float(f.default),
-                      f'noise standard deviation of {f.metadata["doc"]} '
-                      f'[{f.metadata["unit"]}]', _frange(0.0, 100.0), True))
-    table += [
-        ('seed', 0, 'seed of the sensor noise (numpy default_rng) [1]',
-         _irange(0, 2 ** 31 - 1), True),
-        ('command_timeout', 0.5, 'sim time without a good /moto/command before the failsafe '
-         '[s]', _frange(0.001, 3600.0), True),
-        ('failsafe_brake_decel', 1.0, 'failsafe deceleration of the wheel-speed commands '
-         '(steering held) [m/s^2]', _frange(0.0, 20.0), True),
-        ('start_time', 0.0, 'sim time of sample 0 [s]', _frange(0.0, 1e9), True),
-        ('lockstep_wall_timeout', 2.0, 'lockstep: wall time to wait for the command before '
-         're-publishing the pending sample once [s]', _frange(0.01, 3600.0), True),
-        ('lockstep_min_subscribers', 1, 'lockstep: subscribers each sensor topic needs '
-         'before sample 0 is published [1]', _irange(0, 100), True),
-        ('diagnostics_period', 1.0, 'sim time between periodic /diagnostics [s]',
-         _frange(0.001, 3600.0), True),
-    ]
-    return table
+    return [(name, default, text, None if rng is None else
+             (_frange if isinstance(default, float) else _irange)(*rng), read_only)
+            for name, default, text, rng, read_only in SIM_PARAMETERS]
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,14 @@ CASES = {
     'demo_bad_option': ('demo', ['--duration', 'long'], 2, ['demo: error:', '--duration']),
     'demo_no_scenario': ('demo', ['--scenario', '/no/such.yaml'], 2,
                          ['demo:', '/no/such.yaml', 'no such scenario']),
+    'demo_start_x': ('demo', ['--scenario', '{tmp}/far.yaml', '--out', '{tmp}/far'], 2,
+                     ['demo:', 'far.yaml: start.x:', 'sim_node parameter x0']),
+    'demo_gain': ('demo', ['--scenario', '{tmp}/gain.yaml', '--out', '{tmp}/gain'], 2,
+                  ['demo:', 'gain.yaml: controller.gains.beta2:', 'controller_node parameter']),
 }
+SCENARIOS = {'far.yaml': 'reference: {type: eq68}\nstart: {x: 1.0e+300}\nduration: 5.0\n',
+             'gain.yaml': 'reference: {type: eq68}\ncontroller: {gains: {beta2: 1.0e+300}}\n'
+                          'duration: 5.0\n'}
 
 
 def _start(module, args, **kwargs):
@@ -77,7 +84,9 @@ def _kill_group(proc):
 
 
 def test_every_executable_refuses_bad_input_in_one_line(tmp_path):
-    """Bad parameters, undeclared ones, bad ROS arguments and options: one line, exit 1 or 2."""
+    """Bad parameters, undeclared ones, ROS arguments, options, scenarios: one line, exit 1/2."""
+    for name, text in SCENARIOS.items():
+        (tmp_path / name).write_text(text)
     results = {}
     names = list(CASES)
     for i in range(0, len(names), 4):        # four at a time: 2 cores, ~1.5 s of imports each
@@ -101,6 +110,7 @@ def test_every_executable_refuses_bad_input_in_one_line(tmp_path):
             assert w in lines[0], (name, w, out)
     assert not (tmp_path / 'rec').exists()      # refused before the bag was created
     assert not (tmp_path / 'rec2').exists()
+    assert not (tmp_path / 'far').exists()      # refused before any process started
 
 
 def _wait_file_text(path: Path, text: str, proc, timeout: float) -> None:

@@ -63,3 +63,42 @@ def test_missing_scenario_lists_the_shipped_ones():
     """An unknown name says so and lists what exists."""
     with pytest.raises(ScenarioError, match='figure8_path_following'):
         load_scenario('no_such_scenario')
+
+
+@pytest.mark.parametrize('text,field', [
+    ('start: {x: 1.0e+300}\n', 'start.x'),
+    ('controller: {gains: {beta2: 1.0e+300}}\n', 'controller.gains.beta2'),
+    ('controller: {gains: {b1: 0.0}}\n', 'controller.gains.b1'),
+    ('start: {v: 150.0}\n', 'start.v'),
+    ('start: {yaw: 7.0}\n', 'start.yaw'),
+    ('noise: {position: 200.0}\n', 'noise.position'),
+    ('noise: {velocity: 20.0}\n', "noise.velocity (as the controller's noise_velocity)"),
+])
+def test_numbers_no_bike_can_have_are_refused_with_the_nodes_ranges(tmp_path, text, field):
+    """The ranges the nodes check (moto_sim_node.parameters) refuse the field at load time."""
+    f = tmp_path / 'bad.yaml'
+    f.write_text('reference: {type: eq68}\n' + text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(f)
+    msg = str(info.value)
+    assert f'{f}: {field}: ' in msg and 'the range of' in msg, msg
+
+
+def test_a_start_taken_from_the_reference_is_checked_too(tmp_path):
+    f = tmp_path / 'far.yaml'
+    f.write_text('reference: {type: circle, radius: 2.0e+6, speed: 5.0}\n')
+    with pytest.raises(ScenarioError, match=r'start\.x \(from the reference\): .*sim_node '
+                                            r'parameter x0'):
+        load_scenario(f)
+
+
+def test_scenario_ranges_are_the_node_descriptors_ranges():
+    """One source: the nodes declare their descriptors from the tables the scenario checks."""
+    from moto_sim_node import controller_node, parameters, sim_node
+    assert controller_node._PARAMS is parameters.CONTROLLER_PARAMETERS
+    declared = {row[0]: row[3] for row in sim_node._parameter_table()}
+    for name, _, _, rng, _ in parameters.SIM_PARAMETERS:
+        if rng is None:
+            assert declared[name] is None, name
+        else:
+            assert (declared[name][0].from_value, declared[name][0].to_value) == rng, name

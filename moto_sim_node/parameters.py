@@ -1,0 +1,130 @@
+"""
+The parameter tables of ``sim_node`` and ``controller_node``: names, defaults, units, ranges.
+
+No ROS imports: this is the one source of the ranges for both the nodes and the scenario
+check. The nodes declare every parameter from these tables (a range becomes the
+descriptor's ``FloatingPointRange`` / ``IntegerRange``, which rclpy enforces on an override),
+and :mod:`moto_sim_node.scenario` checks a scenario's numbers against the same ranges before
+any node runs, naming the scenario field (:func:`range_problem`).
+"""
+
+from dataclasses import fields
+import math
+
+from moto_dynamics.sensors import NoiseConfig
+
+__all__ = ['CONTROLLER_PARAMETERS', 'parameter_range', 'range_problem', 'SIM_PARAMETERS']
+
+_TWO_PI = 2.0 * math.pi
+_sim = [
+    ('model', 'lagrangian', 'plant model: lagrangian (seed 002, the default) or '
+     'multibody (seed 000, 11 DoF, with steering-servo and wheel-speed inner loops)',
+     None, True),
+    ('params_file', '', 'plant parameter set: a name in config/params/ (without .yaml) '
+     "or a path to a YAML file; empty: the model's default (lagrangian: table1_racing, "
+     'multibody: nehaoua_2013)', None, True),
+    ('mode', 'realtime', 'realtime (paced by the wall clock times rate_factor) or '
+     'lockstep (one period per command, as fast as possible)', None, True),
+    ('rate_factor', 1.0, 'realtime mode: sim seconds per wall second [1]',
+     (0.01, 100.0), True),
+    ('rate_hz', 100.0, 'sensor and control rate [Hz]; its period must be a whole '
+     'number of plant steps (dt of the parameter set)', (1.0, 1000.0), True),
+    ('x0', 0.0, 'initial C2 position east in odom [m] (used at start and on ~/reset)',
+     (-1e6, 1e6), False),
+    ('y0', 0.0, 'initial C2 position north in odom [m]', (-1e6, 1e6), False),
+    ('yaw0', 0.0, 'initial yaw, counter-clockwise from east [rad]',
+     (-_TWO_PI, _TWO_PI), False),
+    ('v0', 0.1, 'initial forward speed, rolling freely [m/s]', (0.0, 100.0), False),
+    ('roll0', 0.0, 'initial roll, positive right side down [rad]; must be inside the '
+     'roll limit of the parameter set', (-1.5, 1.5), False),
+]
+_sim += [(f'noise_{f.name}', float(f.default), f'noise standard deviation of '
+          f'{f.metadata["doc"]} [{f.metadata["unit"]}]', (0.0, 100.0), True)
+         for f in fields(NoiseConfig)]
+_sim += [
+    ('seed', 0, 'seed of the sensor noise (numpy default_rng) [1]',
+     (0, 2 ** 31 - 1), True),
+    ('command_timeout', 0.5, 'sim time without a good /moto/command before the failsafe '
+     '[s]', (0.001, 3600.0), True),
+    ('failsafe_brake_decel', 1.0, 'failsafe deceleration of the wheel-speed commands '
+     '(steering held) [m/s^2]', (0.0, 20.0), True),
+    ('start_time', 0.0, 'sim time of sample 0 [s]', (0.0, 1e9), True),
+    ('lockstep_wall_timeout', 2.0, 'lockstep: wall time to wait for the command before '
+     're-publishing the pending sample once [s]', (0.01, 3600.0), True),
+    ('lockstep_min_subscribers', 1, 'lockstep: subscribers each sensor topic needs '
+     'before sample 0 is published [1]', (0, 100), True),
+    ('diagnostics_period', 1.0, 'sim time between periodic /diagnostics [s]',
+     (0.001, 3600.0), True),
+]
+#: sim_node: ``(name, default, description, (lo, hi) or None, read_only)``
+SIM_PARAMETERS = tuple(_sim)
+del _sim
+
+#: controller_node: ``(name, default, description, (lo, hi) or None)``
+CONTROLLER_PARAMETERS = (
+    ('mode', 'path_following', 'path_following (velocity field, eqs. 65-67) or tracking '
+     '(time-parameterised EIC, eqs. 43-61)', None),
+    ('reference', 'eq68', 'reference: a type name (eq68, eq69, general_track, eight_r25) or a '
+     'YAML mapping {type: ..., fields} in odom (ENU) numbers; see moto_control.reference_spec',
+     None),
+    ('reference_file', '', 'optional scenario YAML whose reference: section is used instead '
+     'of the reference parameter', None),
+    ('params_file', 'table1_racing', "the controller's model: a name in config/params/ or a "
+     'path', None),
+    ('rate_hz', 100.0, 'control rate [Hz]: the sensor rate in sync exact; the estimator and '
+     'EIC integration step is 1/rate_hz', (1.0, 1000.0)),
+    ('sync', 'exact', 'exact (answer each complete sample set, same stamp) or latest (timer '
+     'at rate_hz, latest samples; for hardware)', None),
+    ('b1', 1.728, 'external position gain of (51) [1/s^3]', (1e-6, 1e4)),
+    ('b2', 4.32, 'external velocity gain of (51) [1/s^2]', (1e-6, 1e4)),
+    ('b3', 3.6, 'external acceleration gain of (51) [1/s]', (1e-6, 1e4)),
+    ('a1', 64.0, 'internal roll gain of (57b) [1/s^2]', (1e-6, 1e5)),
+    ('a2', 16.0, 'internal roll-rate gain of (57b) [1/s]', (1e-6, 1e4)),
+    ('beta', 4.0, 'dynamic-inverter gain of (61) [rad s/m]', (1e-6, 1e3)),
+    ('beta1', 0.0025, 'potential gain of (65) [1/m^2]', (1e-9, 1e3)),
+    ('beta2', 100.0, 'self-pacing gain of (66)-(67) [1]', (0.0, 1e5)),
+    ('field_gain', 1.0, 'velocity-field gain, the "h" of (66) [1/s]', (0.0, 1e3)),
+    ('length_scale', 10.0, 'length scale of the cosines in (65)-(66) [m]', (1e-3, 1e4)),
+    ('path_v_max', 0.0, "cap of the path speed |P'| tau' [m/s]; 0: off (velocity_field."
+     'top_speed_cap)', (0.0, 1e3)),
+    ('jerk_feedforward', 0.0, "gain of the turning field's jerk and snap in the special "
+     'trajectory [1]; 0: as printed (velocity_field.special_trajectory)', (0.0, 1.0)),
+    ('eic_preset', 'default', 'EIC option set (moto_control.eic.EIC_PRESETS): default, or agile '
+     'for tight turns at 3.5-5 m/s (eq. 69)', None),
+    ('noise_roll', math.radians(0.3), 'estimator: IMU roll noise [rad]', (1e-6, 1.0)),
+    ('noise_yaw', math.radians(0.6), 'estimator: yaw noise [rad]', (1e-6, 1.0)),
+    ('noise_velocity', 0.02, 'estimator: odometry velocity noise [m/s]', (1e-6, 10.0)),
+    ('noise_gyro', 0.002, 'estimator: gyro noise [rad/s]', (1e-6, 10.0)),
+    ('stale_timeout', 0.1, 'a sensor silent this long (node clock) is stale [s]',
+     (1e-3, 60.0)),
+    ('brake_decel', 1.0, 'safe command: wheel-speed ramp-down [m/s^2]', (0.0, 20.0)),
+    ('diagnostics_period', 1.0, 'node-clock time between periodic /diagnostics [s]',
+     (1e-3, 3600.0)),
+)
+
+_TABLES = {'sim_node': SIM_PARAMETERS, 'controller_node': CONTROLLER_PARAMETERS}
+
+
+def parameter_range(node: str, name: str):
+    """Return the ``(lo, hi)`` range of parameter ``name`` of ``node``, None if it has none."""
+    for row in _TABLES[node]:
+        if row[0] == name:
+            return row[3]
+    raise KeyError(f'{node} has no parameter {name!r}')
+
+
+def range_problem(node: str, name: str, value: float) -> str:
+    """
+    Return why ``value`` is outside the range of ``node``'s parameter ``name`` ('' if inside).
+
+    :param node: ``sim_node`` or ``controller_node``
+    :param name: the parameter
+    :param value: the value a scenario gives it
+    """
+    rng = parameter_range(node, name)
+    if not math.isfinite(value):
+        return f'{value} is not finite'
+    if rng is not None and not rng[0] <= value <= rng[1]:
+        return (f'{value:g} is outside [{rng[0]:g}, {rng[1]:g}] (the range of {node} '
+                f'parameter {name})')
+    return ''

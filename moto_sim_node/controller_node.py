@@ -94,6 +94,13 @@ _NS = 1_000_000_000
 _OK, _WARN, _ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 #: most incomplete sample sets kept while waiting for their other topics (``sync: exact``)
 _MAX_PENDING = 64
+#: /odom plausibility (_JumpCheck): position margin [m], speed margin [m/s], the speed no
+#: bike reaches (a larger measured one counts as this) [m/s], and the consecutive consistent
+#: samples after a jump that are accepted as the new track
+_JUMP_MARGIN = 1.0
+_JUMP_SPEED_MARGIN = 5.0
+_MAX_SPEED = 100.0
+_JUMP_REBASE = 5
 
 # name, default, description, (lo, hi) or None: one table with the scenario check
 _PARAMS = CONTROLLER_PARAMETERS
@@ -163,6 +170,60 @@ def _reading(imu: Imu, odom: Odometry, js: JointState) -> SensorReading:
     if not math.isfinite(sum(z)):
         raise ValueError('non-finite sensor value')
     return z
+
+
+def _odom_point(odom: Odometry, k: int) -> tuple:
+    """Return ``(stamp [ns], x, y [m], speed [m/s], position sigma [m])`` of an odometry."""
+    p, tw, cov = odom.pose.pose.position, odom.twist.twist.linear, odom.pose.covariance
+    var = max(cov[0], 0.0) + max(cov[7], 0.0)
+    speed = math.hypot(tw.x, tw.y)
+    return (k, p.x, p.y, min(speed, _MAX_SPEED) if math.isfinite(speed) else _MAX_SPEED,
+            math.sqrt(var) if math.isfinite(var) else 0.0)
+
+
+def _jump(prev: tuple, cur: tuple) -> str:
+    """Return why the step ``prev`` -> ``cur`` (see :func:`_odom_point`) is implausible, or ''."""
+    dt = (cur[0] - prev[0]) * 1e-9
+    if dt <= 0.0:
+        return ''
+    dist = math.hypot(cur[1] - prev[1], cur[2] - prev[2])
+    allowed = ((max(prev[3], cur[3]) + _JUMP_SPEED_MARGIN) * dt + _JUMP_MARGIN
+               + 6.0 * (prev[4] + cur[4]))
+    if dist <= allowed:
+        return ''
+    return (f'{TOPIC_ODOM} position jumped {dist:.4g} m in {dt:.4g} s; the measured speed '
+            f'allows {allowed:.3g} m')
+
+
+class _JumpCheck:
+    """
+    Plausibility of the ``/odom`` position: a step that the measured speed cannot make.
+
+    A step from the last accepted sample longer than ``(v + _JUMP_SPEED_MARGIN) dt +
+    _JUMP_MARGIN + 6 (sigma_prev + sigma_now)`` is implausible (``v``: the larger measured
+    speed of the two samples, at most ``_MAX_SPEED``; sigma from the pose covariance). After a
+    real jump (a sim ``~/reset``, a re-initialised localisation) :data:`_JUMP_REBASE`
+    consecutive samples that are plausible with each other become the new track.
+    """
+
+    def __init__(self):
+        self.ref = None         # the last accepted sample (_odom_point)
+        self.track = []         # consecutive rejected samples, plausible with each other
+
+    def check(self, odom: Odometry, k: int) -> tuple:
+        """Return ``(problem, rebased)``: why the sample is rejected ('' if accepted)."""
+        cur = _odom_point(odom, k)
+        problem = _jump(self.ref, cur) if self.ref is not None else ''
+        if not problem:
+            self.ref, self.track = cur, []
+            return '', False
+        if self.track and _jump(self.track[-1], cur):
+            self.track = []
+        self.track.append(cur)
+        if len(self.track) >= _JUMP_REBASE:
+            self.ref, self.track = cur, []
+            return problem, True
+        return problem, False
 
 
 class ControllerNode(Node):
@@ -257,6 +318,7 @@ class ControllerNode(Node):
         self._t0_ns = None
         self._v_last = None          # last estimated forward speed [m/s]
         self._safe = None            # (start time [s], speed at start [m/s]) while safe
+        self._jumps = _JumpCheck()   # /odom position plausibility
         # diagnostics: the standing condition, latched events, per-period limit counts
         self._cond = (_WARN, 'waiting', 'waiting for the first sample of: '
                       + ', '.join(SENSOR_TOPICS))
@@ -269,7 +331,8 @@ class ControllerNode(Node):
         self._period_limited = 0
         self._period_flags = [0] * len(LIMIT_FLAGS)
         self._counts = {'steps': 0, 'safe_commands': 0, 'bad_samples': 0,
-                        'controller_errors': 0, 'limited_steps': 0, 'ignored_stamps': 0}
+                        'implausible_samples': 0, 'controller_errors': 0, 'limited_steps': 0,
+                        'ignored_stamps': 0}
         self._cmd_msg = JointState()
         self._cmd_msg.name = list(COMMAND_NAMES)
         self._state_msg = JointState()
@@ -424,6 +487,16 @@ class ControllerNode(Node):
             self._publish_safe(imu.header.stamp)
             return
         k = _stamp_ns(imu)
+        problem, rebased = self._jumps.check(odom, k)
+        if rebased:
+            self.get_logger().warning(f'{problem}, but {_JUMP_REBASE} samples since agree: '
+                                      'accepted as the new track; the controller restarts')
+        elif problem:
+            self._counts['implausible_samples'] += 1
+            self._condition(_WARN, 'implausible', f'implausible sample set rejected ({problem}); '
+                            'safe command (steering held, braking)')
+            self._publish_safe(imu.header.stamp)
+            return
         self._check_period(k)
         dt = self.cfg.est.dt
         try:

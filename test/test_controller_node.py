@@ -356,6 +356,42 @@ def test_nan_sample_gives_safe_command_error_and_recovery():
     assert not any(k * PERIOD_NS in state_stamps for k in range(20, 30))
 
 
+def _moved(k, v, dx=0.0, dy=0.0):
+    imu, odom, js = sample_set(k, v)
+    odom.pose.pose.position.x += dx
+    odom.pose.pose.position.y += dy
+    return imu, odom, js
+
+
+def test_position_jump_is_rejected_with_a_warning_and_a_lasting_one_rebased():
+    """A 1e6 m jump on /odom: safe command, WARN naming it; a lasting jump becomes the track."""
+    v = 6.0
+    with controller({}, sim_time=True) as (node, feeder):
+        for k in range(20):
+            lockstep(feeder, k, sample_set(k, v))
+        jump = lockstep(feeder, 20, _moved(20, v, dx=1e6))
+        after = [lockstep(feeder, k, sample_set(k, v)) for k in range(21, 30)]
+        wait_until(lambda: any('jumped' in s.message for s in feeder.statuses()),
+                   what='the plausibility diagnostic')
+        # the track itself moved 500 m (a sim ~/reset): five consistent samples re-base it
+        moved = [lockstep(feeder, k, _moved(k, v, dy=500.0)) for k in range(30, 40)]
+        state_stamps = {_ns(m.header.stamp) for m in feeder.get('/moto/controller_state')}
+        warn = [s for s in feeder.statuses() if 'jumped' in s.message][0]
+        implausible = node._counts['implausible_samples']
+    assert jump[0] == 0.0 and jump[1] == jump[2]          # safe: steering held, braking
+    assert 20 * PERIOD_NS not in state_stamps             # no control step on that set
+    assert warn.level == DiagnosticStatus.WARN
+    assert '/odom position jumped 1e+06 m in 0.01 s' in warn.message, warn.message
+    assert 'safe command' in warn.message
+    assert all(math.isfinite(x) for c in after for x in c)
+    assert all(k * PERIOD_NS in state_stamps for k in range(21, 30))
+    assert all(c[0] == 0.0 for c in moved[:4])            # rejected while unconfirmed
+    assert not any(k * PERIOD_NS in state_stamps for k in range(30, 34))
+    assert all(k * PERIOD_NS in state_stamps for k in range(34, 40))   # the new track
+    assert implausible == 1 + 4
+    assert 'implausible_samples' in {kv.key for kv in warn.values}
+
+
 def test_stale_sensor_gives_safe_command_and_error():
     """/odom stops while sim time runs on: safe commands and an ERROR naming /odom."""
     with controller({'stale_timeout': 0.1}, sim_time=True) as (node, feeder):

@@ -31,8 +31,10 @@ are missing (WARN). A sensor silent for more than ``stale_timeout`` (node clock,
 works), a sample with NaN/Inf or a controller error gives a safe command (steering held:
 zero steer rate; both wheel speeds ramping down from the last estimated speed at
 ``brake_decel``) and an ERROR diagnostic; the controller restarts from the estimate with the
-next good sample set. A reference that is not C^4 or is infeasible for the bike, or a bad
-gain, stops the node at start-up with a message naming the parameter (exit code 1).
+next good sample set. An ``/odom`` position step that the measured speed cannot make
+(:class:`_JumpCheck`) rejects the set the same way, with a WARN naming the jump. A reference
+that is not C^4 or is infeasible for the bike, or a bad gain, stops the node at start-up
+with a message naming the parameter (exit code 1).
 """
 
 from dataclasses import dataclass

@@ -22,6 +22,11 @@ names the field and the file::
     noise: {velocity: 0.02, acceleration: 0.005, roll: {deg: 0.3}, yaw: {deg: 0.6}}
     seed: 0
 
+Numbers are checked against the ranges the nodes check (:mod:`moto_sim_node.parameters`, the
+one table both nodes declare their parameters from): ``start`` against ``x0`` ... ``roll0``
+(also when taken from the reference), ``noise`` against ``noise_*`` of both nodes, ``seed``,
+and ``controller.gains`` against the controller's; the error names the field.
+
 ``start: from_reference`` (or omitted ``x``/``y``/``yaw``/``v``) starts on the reference at
 t = 0 with its heading and speed, as a tracking run needs. Noise keys are those of
 :class:`moto_dynamics.sensors.NoiseConfig`; omitted ones are the paper's Sec. 5.4 levels

@@ -102,3 +102,17 @@ def test_scenario_ranges_are_the_node_descriptors_ranges():
             assert declared[name] is None, name
         else:
             assert (declared[name][0].from_value, declared[name][0].to_value) == rng, name
+
+
+def test_the_tables_and_the_scenario_check_need_no_ros():
+    """parameters, scenario and cli import with rclpy and the message packages blocked."""
+    import subprocess
+    import sys
+    code = ('import sys\n'
+            "for m in ('rclpy', 'rcl_interfaces', 'sensor_msgs', 'nav_msgs', 'std_msgs'):\n"
+            '    sys.modules[m] = None\n'
+            'import moto_sim_node.cli, moto_sim_node.parameters, moto_sim_node.scenario\n'
+            "moto_sim_node.scenario.load_scenario('figure8_path_following')\n")
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr

@@ -7,6 +7,9 @@ Usage::
     bag_recorder --recover BAG [-o NEW_BAG]
     python -m moto_sim_node.bag_recorder ...   (same thing)
 
+Exit status: 0 closed; 1 a write error stopped the recording (what was complete is kept and
+closed); 2 bad input (option, parameter, output directory), one line each.
+
 With no topics it records every topic that has a publisher; ``--ros-args -p name:=value``
 sets any parameter below (see ``config/bag_recorder.yaml``).
 
@@ -39,6 +42,14 @@ How it records:
   in the DDS readers (up to ``drain_timeout`` [s]), writes the summary and ``metadata.yaml``.
   rclpy's own signal handlers are not installed: they shut the context down at once, and the
   queued messages could no longer be taken. A second signal skips the drain.
+- **Write errors** (a full disk, ENOSPC, or any other ``OSError`` on write): the recording
+  stops at once, without a drain. The chunk that failed is dropped and the file cut back to
+  the last complete chunk; then the summary and ``metadata.yaml`` are written for what is
+  there (counts included). One line says so, ``bag_recorder: error: recording stopped:
+  cannot write <file>: No space left on device; <bag> keeps N messages on M topic(s)
+  (summary and metadata.yaml written)``, and the exit code is 1. When not even the summary
+  fits, the line says so: the file then reads as a killed recorder's, and ``--recover``
+  rewrites it.
 - **Housekeeping timers** (discovery, chunk flush, status) run on the steady clock, not the
   node clock: they must run before ``/clock`` starts and while sim time is paused.
 - **Custom data** in ``metadata.yaml``: ``wall_time_s``, the wall time over which the log
@@ -48,7 +59,6 @@ How it records:
   start a new ``<bag>_<i>.mcap`` in the same directory, as rosbag2 does.
 """
 
-import argparse
 from dataclasses import dataclass
 import datetime
 import signal
@@ -70,12 +80,17 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosgraph_msgs.msg import Clock
 
 from . import bagio
+from .cli import ArgumentParser, EXIT_BAD_INPUT
 from .errors import StartupError
+from .node_main import refuse_undeclared, ros_init, startup_message
 from .qos import SENSOR_QOS
 
 __all__ = ['BagRecorder', 'RecorderConfig', 'declare_string_array', 'main', 'qos_to_rosbags',
            'split_ros_args', 'subscription_qos']
 
+#: Exit code when a write error (disk full) stopped the recording; the bag keeps what was
+#: complete before it.
+EXIT_WRITE_ERROR = 1
 #: Most messages taken from one topic per executor callback [messages].
 _BURST = 256
 
@@ -251,6 +266,7 @@ class BagRecorder(Node):
                 lo=0.0, hi=60.0)).value)
         if cfg.compression not in ('none', 'zstd'):
             raise StartupError('compression', f"{cfg.compression!r} is not 'none' or 'zstd'")
+        refuse_undeclared(self)
         self.cfg = cfg
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -276,6 +292,10 @@ class BagRecorder(Node):
                                                 reliability=ReliabilityPolicy.BEST_EFFORT))
         self._last_status = (self._wall_open, 0)
         self._closed = False
+        #: the write error (e.g. ENOSPC) that stopped the recording; '' while recording
+        self.error = ''
+        #: what close() could not write after such an error; '' when everything was closed
+        self.close_problem = ''
 
         steady = RosClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(cfg.discovery_period, self.discover, clock=steady)
@@ -374,8 +394,14 @@ class BagRecorder(Node):
         Taking directly from the subscription spares the executor's per-message overhead,
         which otherwise caps the recorder at a few thousand messages per second.
         """
+        if self.error:
+            return
         conn = entry.conn
-        self._record(conn, data)
+        try:
+            self._record(conn, data)
+        except bagio.BagWriteError as err:
+            self._write_failed(err)
+            return
         sub = entry.sub
         for _ in range(_BURST):
             try:
@@ -385,7 +411,11 @@ class BagRecorder(Node):
                 return
             if info is None:
                 return
-            self._record(conn, info[0])
+            try:
+                self._record(conn, info[0])
+            except bagio.BagWriteError as err:
+                self._write_failed(err)
+                return
 
     def _on_clock(self, msg):
         self._sim_now = int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
@@ -419,8 +449,16 @@ class BagRecorder(Node):
             self._writer.write(conn, stamp, data)
 
     def _flush_chunk(self):
-        if not self._closed:
-            self._writer.flush_chunk()
+        if not self._closed and not self.error:
+            try:
+                self._writer.flush_chunk()
+            except bagio.BagWriteError as err:
+                self._write_failed(err)
+
+    def _write_failed(self, err):
+        """Stop recording after a write error (disk full): main() closes what was written."""
+        if not self.error:
+            self.error = str(err)
 
     def _status(self):
         now = time.monotonic()
@@ -469,18 +507,26 @@ class BagRecorder(Node):
                 break
 
     def close(self):
-        """Stop recording, write the summary and ``metadata.yaml``."""
+        """
+        Stop recording, write the summary and ``metadata.yaml``.
+
+        After a write error (:attr:`error`) it writes what it can and says in
+        :attr:`close_problem` what it could not.
+        """
         if self._closed:
             return
         self._closed = True
         for entry in self._subscriptions_by_topic.values():
             self.destroy_subscription(entry.sub)
-        if self._pending:
+        if self._pending and not self.error:
             stamp = self._now()
             if stamp is None:
                 stamp = time.time_ns()
                 self.get_logger().warn('no /clock arrived: held messages get the system time')
-            self._write_pending(stamp)
+            try:
+                self._write_pending(stamp)
+            except bagio.BagWriteError as err:
+                self._write_failed(err)
         wall = 0.0
         if self._wall_first is not None:
             wall = self._wall_last - self._wall_first
@@ -490,10 +536,22 @@ class BagRecorder(Node):
             'recording_wall_time_s': f'{time.monotonic() - self._wall_open:.6f}',
             'use_sim_time': str(self._use_sim_time).lower(),
         })
-        self._writer.close()
-        counts = self._writer.counts()
-        self.get_logger().info(
-            f'closed {self.cfg.output}: {sum(counts.values())} msgs on {len(counts)} topics')
+        try:
+            self._writer.close()
+        except bagio.BagWriteError as err:
+            self.close_problem = str(err)
+        if not self.error:
+            counts = self._writer.counts()
+            self.get_logger().info(
+                f'closed {self.cfg.output}: {sum(counts.values())} msgs on {len(counts)} topics')
+
+    def failure_line(self):
+        """Return the one line that reports a recording stopped by a write error."""
+        counts = {t: n for t, n in self._writer.counts().items() if n}
+        kept = (f'{self.cfg.output} keeps {sum(counts.values())} messages on {len(counts)} '
+                'topic(s)')
+        closed = self.close_problem or 'summary and metadata.yaml written'
+        return f'recording stopped: {self.error}; {kept} ({closed})'
 
 
 class _StopRequest:
@@ -515,7 +573,7 @@ class _StopRequest:
 
 
 def _parse_cli(argv):
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='bag_recorder', description='Record topics into a rosbag2 directory (MCAP).')
     parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
     parser.add_argument('-o', '--output', help='bag directory to create')
@@ -579,7 +637,10 @@ def main(args=None):
     opts = _parse_cli(own[1:])
     if opts.recover:
         return _recover(opts)
-    rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    problem = ros_init(ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    if problem:
+        print(f'bag_recorder: error: {problem}', file=sys.stderr)
+        return EXIT_BAD_INPUT
     stop = _StopRequest()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
@@ -590,19 +651,22 @@ def main(args=None):
         node = BagRecorder(parameter_overrides=_overrides(opts))
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not stop.stop:
+        while rclpy.ok() and not stop.stop and not node.error:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (bagio.BagError, StartupError, ParameterException) as err:
-        print(f'bag_recorder: error: {err}', file=sys.stderr)
-        code = 2
+        print(f'bag_recorder: error: {startup_message(err)}', file=sys.stderr)
+        code = EXIT_BAD_INPUT
     finally:
         if node is not None:
-            if executor is not None and rclpy.ok():
+            if executor is not None and rclpy.ok() and not node.error:
                 node.drain(executor, lambda: stop.hurry)
             node.close()
             node.destroy_node()
+            if node.error:      # a write error (disk full): one line, what was kept
+                print(f'bag_recorder: error: {node.failure_line()}', file=sys.stderr)
+                code = EXIT_WRITE_ERROR
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown()

@@ -67,10 +67,11 @@ a reference-point topic.
 - ``message_counts`` per topic, ``plots`` written, ``warnings``.
 
 Exit status: 0 done; 2 bad input (missing bag, corrupt or truncated file, a topic of an
-unknown or unexpected message type, nothing to report), with one line naming the problem.
+unknown or unexpected message type, nothing to report, no plant data: none of the truth or
+sensor topics has a message, e.g. a bag of ``/clock`` only), with one line naming the
+problem; 130 Ctrl-C.
 """
 
-import argparse
 from dataclasses import dataclass, field
 import json
 import math
@@ -82,6 +83,7 @@ from moto_dynamics import frames
 import numpy as np
 
 from . import bagio
+from .cli import ArgumentParser, EXIT_INTERRUPTED
 
 __all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'load_bag', 'main',
            'make_report', 'polyline_errors', 'summarise']
@@ -104,6 +106,8 @@ TOPICS = {
     'clock': ('/clock', 'rosgraph_msgs/msg/Clock'),
     'controller_state': ('/moto/controller_state', 'sensor_msgs/msg/JointState'),
 }
+#: Series that describe the bike (truth or sensors); a bag with none of them has no report.
+PLANT_KEYS = ('gt_odom', 'gt_state', 'odom', 'imu', 'joints')
 #: Controller quantities plotted against the plant's, by the names they may have in
 #: ``/moto/controller_state`` (``"<quantity> [<unit>]"``; first choice) or, as keys, in
 #: ``/diagnostics`` (key ``"<quantity> [<unit>]"`` or ``"<quantity>"``).
@@ -335,6 +339,11 @@ def _read(reader, path):
         elif key == 'path':
             paths.append(np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses],
                                   dtype=float).reshape(-1, 2))
+    if not any(data.has(k) for k in PLANT_KEYS):
+        found = ', '.join(f'{t} ({n})' for t, n in sorted(data.message_counts.items()))
+        raise bagio.BagError(f'{path}: no plant data: none of '
+                             + ', '.join(TOPICS[k][0] for k in PLANT_KEYS)
+                             + f' has a message (messages: {found or "none"})')
     if paths:
         data.reference_path = paths[-1]
         if len(paths) > 1 and any(len(p) != len(paths[-1]) or not np.array_equal(p, paths[-1])
@@ -775,7 +784,7 @@ def make_report(bag, report_dir=None, summary_path=None, *, wall_time=None, plot
 
 
 def _parse_cli(argv):
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='bag_report', description='Turn a bag into PNG plots and summary.json.')
     parser.add_argument('bag', help='bag directory, or .mcap / .db3 file')
     parser.add_argument('--out', metavar='DIR',
@@ -805,6 +814,9 @@ def main(args=None):
         print(f'bag_report: error: {err.filename or ""}: {err.strerror or err}',
               file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print('bag_report: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
     print(json.dumps(result, indent=2))
     return 0
 

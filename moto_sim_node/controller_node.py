@@ -33,8 +33,10 @@ are missing (WARN). A sensor silent for more than ``stale_timeout`` (node clock,
 works), a sample with NaN/Inf or a controller error gives a safe command (steering held:
 zero steer rate; both wheel speeds ramping down from the last estimated speed at
 ``brake_decel``) and an ERROR diagnostic; the controller restarts from the estimate with the
-next good sample set. A reference that is not C^4 or is infeasible for the bike, or a bad
-gain, stops the node at start-up with a message naming the parameter (exit code 1).
+next good sample set. An ``/odom`` position step that the measured speed cannot make
+(:class:`_JumpCheck`) rejects the set the same way, with a WARN naming the jump. A reference
+that is not C^4 or is infeasible for the bike, or a bad gain, stops the node at start-up
+with a message naming the parameter (exit code 1).
 """
 
 import dataclasses
@@ -62,13 +64,13 @@ from moto_dynamics.params import load_params
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from .errors import EnvelopeRefusal, StartupError
+from .node_main import refuse_undeclared, run_node
+from .parameters import CONTROLLER_PARAMETERS
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, LATCHED_QOS, SENSOR_QOS
 
 __all__ = ['ControllerNode', 'ControllerNodeConfig', 'main', 'NODE_NAME', 'STATE_NAMES',
@@ -100,64 +102,16 @@ _NS = 1_000_000_000
 _OK, _WARN, _ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 #: most incomplete sample sets kept while waiting for their other topics (``sync: exact``)
 _MAX_PENDING = 64
+#: /odom plausibility (_JumpCheck): position margin [m], speed margin [m/s], the speed no
+#: bike reaches (a larger measured one counts as this) [m/s], and the consecutive consistent
+#: samples after a jump that are accepted as the new track
+_JUMP_MARGIN = 1.0
+_JUMP_SPEED_MARGIN = 5.0
+_MAX_SPEED = 100.0
+_JUMP_REBASE = 5
 
-# name, default, description, (lo, hi) or None
-_PARAMS = [
-    ('mode', 'path_following', 'path_following (velocity field, eqs. 65-67) or tracking '
-     '(time-parameterised EIC, eqs. 43-61)', None),
-    ('reference', 'eq68', 'reference: a type name (eq68, eq69, general_track, eight_r25) or a '
-     'YAML mapping {type: ..., fields} in odom (ENU) numbers; see moto_control.reference_spec',
-     None),
-    ('reference_file', '', 'optional scenario YAML whose reference: section is used instead '
-     'of the reference parameter', None),
-    ('params_file', 'table1_racing', "the controller's model: a name in config/params/ or a "
-     'path', None),
-    ('rate_hz', 100.0, 'control rate [Hz]: the sensor rate in sync exact; the estimator and '
-     'EIC integration step is 1/rate_hz', (1.0, 1000.0)),
-    ('sync', 'exact', 'exact (answer each complete sample set, same stamp) or latest (timer '
-     'at rate_hz, latest samples; for hardware)', None),
-    ('b1', 0.0, 'external position gain of (51) [1/s^3]; 0: from eic_preset (bike: '
-     'poles at 0.33 of the capsize rate)', (0.0, 1e4)),
-    ('b2', 0.0, 'external velocity gain of (51) [1/s^2]; 0: from eic_preset', (0.0, 1e4)),
-    ('b3', 0.0, 'external acceleration gain of (51) [1/s]; 0: from eic_preset', (0.0, 1e4)),
-    ('a1', 0.0, 'internal roll gain of (57b) [1/s^2]; 0: from eic_preset (bike: poles at '
-     '2.2 times the capsize rate)', (0.0, 1e5)),
-    ('a2', 0.0, 'internal roll-rate gain of (57b) [1/s]; 0: from eic_preset', (0.0, 1e4)),
-    ('beta', 0.0, 'dynamic-inverter gain of (61) [rad s/m]; 0: from eic_preset (4.0)',
-     (0.0, 1e3)),
-    ('beta1', 0.0025, 'potential gain of (65) [1/m^2]', (1e-9, 1e3)),
-    ('beta2', 100.0, 'self-pacing gain of (66)-(67) [1]', (0.0, 1e5)),
-    ('field_gain', 1.0, 'velocity-field gain, the "h" of (66) [1/s]', (0.0, 1e3)),
-    ('length_scale', 10.0, 'length scale of the cosines in (65)-(66) [m]', (1e-3, 1e4)),
-    ('path_v_max', 0.0, "cap of the path speed |P'| tau' [m/s]; 0: off (velocity_field."
-     'top_speed_cap)', (0.0, 1e3)),
-    ('jerk_feedforward', 1.0, "gain of the turning field's jerk and snap in the special "
-     'trajectory [1]; 0: as printed (velocity_field.special_trajectory)', (0.0, 1.0)),
-    ('eic_preset', 'bike', 'EIC option set (moto_control.eic.EIC_PRESETS): bike (derived from '
-     'params_file), paper (the eq. 68 tuning of Table 1) or agile (paper with the eq. 69 '
-     'options)', None),
-    ('lock_fraction', 0.0, 'lateral bound: share of the steering lock sigma_max v^2 / l [1]; '
-     '0: from eic_preset (bike 0.85, paper 0.35)', (0.0, 1.0)),
-    ('v_blend_width', 0.0, 'the EIC steering fades in over [v*, v* + width] [m/s]; 0: from '
-     'eic_preset (bike 0.2 v*)', (0.0, 100.0)),
-    ('v_lat_lo', 0.0, 'below: no lateral demand [m/s]; 0: from eic_preset (bike 1.2 v*)',
-     (0.0, 100.0)),
-    ('v_lat_hi', 0.0, 'above: full lateral demand [m/s]; 0: from eic_preset (bike 1.45 v*)',
-     (0.0, 100.0)),
-    ('slip_margin', 0.0, 'share of the peak slip the allocation uses [1]; 0: from eic_preset '
-     '(0.95)', (0.0, 1.0)),
-    ('envelope_check', True, "refuse a reference that leaves params_file's operating "
-     'envelope (moto_control.envelope) at start-up', None),
-    ('noise_roll', math.radians(0.3), 'estimator: IMU roll noise [rad]', (1e-6, 1.0)),
-    ('noise_yaw', math.radians(0.6), 'estimator: yaw noise [rad]', (1e-6, 1.0)),
-    ('noise_velocity', 0.02, 'estimator: odometry velocity noise [m/s]', (1e-6, 10.0)),
-    ('noise_gyro', 0.002, 'estimator: gyro noise [rad/s]', (1e-6, 10.0)),
-    ('stale_timeout', 0.1, 'a sensor silent this long (node clock) is stale [s]',
-     (1e-3, 60.0)),
-    ('brake_decel', 1.0, 'safe command: wheel-speed ramp-down [m/s^2]', (0.0, 20.0)),
-    ('diagnostics_period', 1.0, 'node-clock time between periodic /diagnostics [s]',
-     (1e-3, 3600.0)),
-]
+# name, default, description, (lo, hi) or None: one table with the scenario check
+_PARAMS = CONTROLLER_PARAMETERS
 
 
 @dataclass(frozen=True)
@@ -226,6 +180,60 @@ def _reading(imu: Imu, odom: Odometry, js: JointState) -> SensorReading:
     return z
 
 
+def _odom_point(odom: Odometry, k: int) -> tuple:
+    """Return ``(stamp [ns], x, y [m], speed [m/s], position sigma [m])`` of an odometry."""
+    p, tw, cov = odom.pose.pose.position, odom.twist.twist.linear, odom.pose.covariance
+    var = max(cov[0], 0.0) + max(cov[7], 0.0)
+    speed = math.hypot(tw.x, tw.y)
+    return (k, p.x, p.y, min(speed, _MAX_SPEED) if math.isfinite(speed) else _MAX_SPEED,
+            math.sqrt(var) if math.isfinite(var) else 0.0)
+
+
+def _jump(prev: tuple, cur: tuple) -> str:
+    """Return why the step ``prev`` -> ``cur`` (see :func:`_odom_point`) is implausible, or ''."""
+    dt = (cur[0] - prev[0]) * 1e-9
+    if dt <= 0.0:
+        return ''
+    dist = math.hypot(cur[1] - prev[1], cur[2] - prev[2])
+    allowed = ((max(prev[3], cur[3]) + _JUMP_SPEED_MARGIN) * dt + _JUMP_MARGIN
+               + 6.0 * (prev[4] + cur[4]))
+    if dist <= allowed:
+        return ''
+    return (f'{TOPIC_ODOM} position jumped {dist:.4g} m in {dt:.4g} s; the measured speed '
+            f'allows {allowed:.3g} m')
+
+
+class _JumpCheck:
+    """
+    Plausibility of the ``/odom`` position: a step that the measured speed cannot make.
+
+    A step from the last accepted sample longer than ``(v + _JUMP_SPEED_MARGIN) dt +
+    _JUMP_MARGIN + 6 (sigma_prev + sigma_now)`` is implausible (``v``: the larger measured
+    speed of the two samples, at most ``_MAX_SPEED``; sigma from the pose covariance). After a
+    real jump (a sim ``~/reset``, a re-initialised localisation) :data:`_JUMP_REBASE`
+    consecutive samples that are plausible with each other become the new track.
+    """
+
+    def __init__(self):
+        self.ref = None         # the last accepted sample (_odom_point)
+        self.track = []         # consecutive rejected samples, plausible with each other
+
+    def check(self, odom: Odometry, k: int) -> tuple:
+        """Return ``(problem, rebased)``: why the sample is rejected ('' if accepted)."""
+        cur = _odom_point(odom, k)
+        problem = _jump(self.ref, cur) if self.ref is not None else ''
+        if not problem:
+            self.ref, self.track = cur, []
+            return '', False
+        if self.track and _jump(self.track[-1], cur):
+            self.track = []
+        self.track.append(cur)
+        if len(self.track) >= _JUMP_REBASE:
+            self.ref, self.track = cur, []
+            return problem, True
+        return problem, False
+
+
 class ControllerNode(Node):
     """Thin ROS wrapper around the moto_control estimator, velocity field and EIC step."""
 
@@ -264,6 +272,7 @@ class ControllerNode(Node):
 
     def _setup(self) -> None:
         v = self._declare()
+        refuse_undeclared(self)     # a typo such as ratehz:=50.0 is not ignored silently
         if v['mode'] not in MODES:
             raise StartupError('mode', f"must be one of {list(MODES)}, got {v['mode']!r}")
         if v['sync'] not in SYNCS:
@@ -327,6 +336,7 @@ class ControllerNode(Node):
         self._t0_ns = None
         self._v_last = None          # last estimated forward speed [m/s]
         self._safe = None            # (start time [s], speed at start [m/s]) while safe
+        self._jumps = _JumpCheck()   # /odom position plausibility
         # diagnostics: the standing condition, latched events, per-period limit counts
         self._cond = (_WARN, 'waiting', 'waiting for the first sample of: '
                       + ', '.join(SENSOR_TOPICS))
@@ -339,7 +349,8 @@ class ControllerNode(Node):
         self._period_limited = 0
         self._period_flags = [0] * len(LIMIT_FLAGS)
         self._counts = {'steps': 0, 'safe_commands': 0, 'bad_samples': 0,
-                        'controller_errors': 0, 'limited_steps': 0, 'ignored_stamps': 0}
+                        'implausible_samples': 0, 'controller_errors': 0, 'limited_steps': 0,
+                        'ignored_stamps': 0}
         self._cmd_msg = JointState()
         self._front_passive = bool(self.cfg.eic.params.front_passive)
         self._cmd_msg.name = list(ACTUATED_NAMES if self._front_passive else COMMAND_NAMES)
@@ -505,6 +516,16 @@ class ControllerNode(Node):
             self._publish_safe(imu.header.stamp)
             return
         k = _stamp_ns(imu)
+        problem, rebased = self._jumps.check(odom, k)
+        if rebased:
+            self.get_logger().warning(f'{problem}, but {_JUMP_REBASE} samples since agree: '
+                                      'accepted as the new track; the controller restarts')
+        elif problem:
+            self._counts['implausible_samples'] += 1
+            self._condition(_WARN, 'implausible', f'implausible sample set rejected ({problem}); '
+                            'safe command (steering held, braking)')
+            self._publish_safe(imu.header.stamp)
+            return
         self._check_period(k)
         dt = self.cfg.est.dt
         try:
@@ -673,29 +694,10 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> int:
-    """Run the node until interrupted; return 1 with the reason on a bad start-up."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ControllerNode()
-        # everything allocated so far (modules, the reference, the path) lives as long as the
-        # process: keep it out of the cyclic collector's scans (about 30 % of a step's cost)
-        gc.freeze()
-        rclpy.spin(node)
-    except StartupError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f'cannot start: {exc}')
-        code = 2 if isinstance(exc, EnvelopeRefusal) else 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:   # a callback racing the SIGINT shutdown (context already invalid)
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Run the node until interrupted; exit 1 after one ``cannot start`` line (run_node)."""
+    # everything allocated once the node is built (modules, the reference, the path) lives as
+    # long as the process: gc.freeze keeps it out of the collector's scans (~30 % of a step)
+    return run_node(ControllerNode, NODE_NAME, args, before_spin=gc.freeze)
 
 
 if __name__ == '__main__':

@@ -19,3 +19,5 @@ class StartupError(MotoSimNodeError):
 
 class EnvelopeRefusal(StartupError):
     """The reference leaves the bike's operating envelope (the node exits with status 2)."""
+
+    exit_code = 2

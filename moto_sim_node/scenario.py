@@ -22,6 +22,11 @@ names the field and the file::
     noise: {velocity: 0.02, acceleration: 0.005, roll: {deg: 0.3}, yaw: {deg: 0.6}}
     seed: 0
 
+Numbers are checked against the ranges the nodes check (:mod:`moto_sim_node.parameters`, the
+one table both nodes declare their parameters from): ``start`` against ``x0`` ... ``roll0``
+(also when taken from the reference), ``noise`` against ``noise_*`` of both nodes, ``seed``,
+and ``controller.gains`` against the controller's; the error names the field.
+
 ``start: from_reference`` (or omitted ``x``/``y``/``yaw``/``v``) starts on the reference at
 t = 0 with its heading and speed, as a tracking run needs. A whole ``start: from_reference``
 (or no ``start``) on a reference that curves at t = 0 (``|kappa| > 1e-6 1/m``) starts in the
@@ -55,6 +60,8 @@ from moto_dynamics.params import config_dir, load_params
 from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.steady_turn import KAPPA_MIN, path_curvature, start_state
 
+from .parameters import parameter_range, range_problem
+
 __all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_scenarios']
 
 _TOP = {'name', 'description', 'plant', 'controller', 'reference', 'start', 'duration',
@@ -62,8 +69,6 @@ _TOP = {'name', 'description', 'plant', 'controller', 'reference', 'start', 'dur
 _GAINS = {'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'beta1', 'beta2', 'field_gain',
           'length_scale', 'path_v_max', 'jerk_feedforward', 'eic_preset', 'lock_fraction',
           'v_blend_width', 'v_lat_lo', 'v_lat_hi', 'slip_margin', 'envelope_check'}
-#: gains whose value is a share in [0, 1]
-_SHARES = {'jerk_feedforward', 'lock_fraction', 'slip_margin'}
 
 
 class ScenarioError(ValueError):
@@ -112,6 +117,20 @@ def _num(src: str, where: str, value: Any, lo: float = -math.inf, hi: float = ma
     if not (math.isfinite(value) and lo <= value <= hi):
         raise ScenarioError(f'{src}: {where}: {value} is outside [{lo}, {hi}]')
     return value
+
+
+def _ranged(src: str, where: str, value: Any, node: str, name: str, angle: bool = False) -> float:
+    """Return the number at ``where``, checked against the range of ``node``'s ``name``."""
+    value = _num(src, where, value, angle=angle)
+    _check_range(src, where, value, node, name)
+    return value
+
+
+def _check_range(src: str, where: str, value: float, node: str, name: str) -> None:
+    """Refuse ``value`` outside the range the node checks (moto_sim_node.parameters)."""
+    problem = range_problem(node, name, value)
+    if problem:
+        raise ScenarioError(f'{src}: {where}: {problem}')
 
 
 def _mapping(src: str, where: str, value: Any, allowed: set) -> Mapping:
@@ -209,17 +228,21 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
     start = _mapping(src, 'start', start, set(auto))
     st = {k: _num(src, f'start.{k}', start[k], angle=k in ('yaw', 'roll')) if k in start
           else auto[k] for k in auto}
-    if not 0.0 <= st['v'] <= 100.0:
-        raise ScenarioError(f"{src}: start.v: {st['v']} m/s is outside [0, 100]")
+    for k in auto:      # the ranges sim_node checks: x0, y0, yaw0, v0, roll0
+        _check_range(src, f'start.{k}' + ('' if k in start else ' (from the reference)'),
+                     st[k], 'sim_node', f'{k}0')
     if abs(st['roll']) >= pp.roll_limit:
         raise ScenarioError(f'{src}: start.roll: beyond the roll limit {pp.roll_limit} rad')
     duration = _num(src, 'duration', data.get('duration', 60.0), 0.01, 1e6)
     seed = data.get('seed', 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 31:
-        raise ScenarioError(f'{src}: seed: expected an integer in [0, 2^31), got {seed!r}')
+    seed_lo, seed_hi = parameter_range('sim_node', 'seed')
+    if isinstance(seed, bool) or not isinstance(seed, int) or not seed_lo <= seed <= seed_hi:
+        raise ScenarioError(f'{src}: seed: expected an integer in [{seed_lo}, {seed_hi}], '
+                            f'got {seed!r}')
     noise_fields = {f.name for f in fields(NoiseConfig)}
     noise_in = _mapping(src, 'noise', data.get('noise'), noise_fields)
-    noise = {k: _num(src, f'noise.{k}', v, 0.0, 100.0, angle=True) for k, v in noise_in.items()}
+    noise = {k: _ranged(src, f'noise.{k}', v, 'sim_node', f'noise_{k}', angle=True)
+             for k, v in noise_in.items()}
     defaults = NoiseConfig()
     full_noise = {f.name: noise.get(f.name, getattr(defaults, f.name))
                   for f in fields(NoiseConfig)}
@@ -241,8 +264,7 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
                                     f'false, got {v!r}')
             controller[k] = v
         else:
-            controller[k] = _num(src, f'controller.gains.{k}', v, 0.0,
-                                 1.0 if k in _SHARES else math.inf)
+            controller[k] = _ranged(src, f'controller.gains.{k}', v, 'controller_node', k)
     if controller.get('envelope_check', True):
         try:
             check_envelope(traj, load_envelope(ctl_params),
@@ -252,8 +274,12 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
             raise ScenarioError(f'{src}: reference: {exc} (see python -m moto_control.envelope '
                                 f'{ctl_params}; controller.gains.envelope_check: false runs it '
                                 'anyway)') from None
-    for k, floor in (('roll', 1e-6), ('yaw', 1e-6), ('velocity', 1e-6)):
-        controller[f'noise_{k}'] = max(full_noise[k], floor)
+    for k in ('roll', 'yaw', 'velocity'):   # the estimator's design noise: the sim's levels
+        name = f'noise_{k}'
+        floor = parameter_range('controller_node', name)[0]
+        controller[name] = max(full_noise[k], floor)
+        _check_range(src, f"noise.{k} (as the controller's {name})", controller[name],
+                     'controller_node', name)
     name = data.get('name', path.stem)
     return Scenario(str(name), path, str(data.get('description', '')), model, plant_params,
                     mode, duration, seed, sim, controller)

@@ -75,7 +75,7 @@ def test_missing_scenario_lists_the_shipped_ones():
 @pytest.mark.parametrize('text,field', [
     ('start: {x: 1.0e+300}\n', 'start.x'),
     ('controller: {gains: {beta2: 1.0e+300}}\n', 'controller.gains.beta2'),
-    ('controller: {gains: {b1: 0.0}}\n', 'controller.gains.b1'),
+    ('controller: {gains: {b1: -1.0}}\n', 'controller.gains.b1'),
     ('start: {v: 150.0}\n', 'start.v'),
     ('start: {yaw: 7.0}\n', 'start.yaw'),
     ('noise: {position: 200.0}\n', 'noise.position'),

@@ -19,6 +19,16 @@ Kinds (``type``), fields in SI (angles in rad; an angle may be written ``{deg: x
 - ``waypoints``: ``points`` ([[X, Y], ...]), optional ``speed`` (constant; omitted: a
   curvature-dependent profile from ``v_max, a_lat_max, a_long_max``), ``closed``,
   ``smoothing``.
+- ``slalom``: ``speed, amplitude, wavelength, cycles`` (a multiple of 0.5) and optional
+  ``lead`` (straight before it; default one wavelength), ``tail`` (after it; default
+  ``lead``), ``X_0, Y_0, theta_0``: a sine of the amplitude along a straight baseline, its
+  phase rate blended in and out (C^4; every peak is the amplitude, the first to the left).
+- ``double_lane_change``: ``speed`` and optional ``scale`` (default 1: the ISO 3888-1 car
+  course, sections 15/30/25/25/15 m and a 3.5 m offset; every length and the offset are
+  multiplied by it), ``lead`` and ``tail`` (entry and exit straights; default ``15 scale``),
+  ``X_0, Y_0, theta_0``.
+- A random smooth closed curve ("spline") is ``waypoints`` with ``closed: true`` and a
+  ``speed``: a periodic quintic through the points.
 - ``general_track``: the Sec. 4.3 closed track; optional ``v_max, a_lat_max, a_long_max``.
 - ``eight_r25``: the Sec. 4.3 "8" of two 25 m loops; optional ``radius, v_mean,
   v_amplitude``.
@@ -35,7 +45,7 @@ from .errors import TrajectoryError
 __all__ = ['build_reference', 'parse_reference_text', 'REFERENCE_TYPES']
 
 REFERENCE_TYPES = ('eq68', 'eq69', 'lissajous', 'circle', 'straights_arcs', 'waypoints',
-                   'general_track', 'eight_r25')
+                   'slalom', 'double_lane_change', 'general_track', 'eight_r25')
 
 _FIELDS = {
     'eq68': ((), ()),
@@ -45,6 +55,9 @@ _FIELDS = {
     'straights_arcs': (('items', 'speed'), ('transition', 'closed', 'X_0', 'Y_0', 'theta_0')),
     'waypoints': (('points',), ('speed', 'closed', 'smoothing', 'v_max', 'a_lat_max',
                                 'a_long_max')),
+    'slalom': (('speed', 'amplitude', 'wavelength', 'cycles'),
+               ('lead', 'tail', 'X_0', 'Y_0', 'theta_0')),
+    'double_lane_change': (('speed',), ('scale', 'lead', 'tail', 'X_0', 'Y_0', 'theta_0')),
     'general_track': ((), ('v_max', 'a_lat_max', 'a_long_max')),
     'eight_r25': ((), ('radius', 'v_mean', 'v_amplitude')),
 }
@@ -143,6 +156,10 @@ def build_reference(spec: Mapping[str, Any]) -> tr.Trajectory:
         if kind == 'waypoints':
             pts = kw.pop('points')
             return tr.waypoint_trajectory(pts, **kw)
+        if kind == 'slalom':
+            return tr.slalom(**kw)
+        if kind == 'double_lane_change':
+            return tr.double_lane_change(**kw)
         if kind == 'general_track':
             return tr.general_track(**kw)
         return tr.figure_eight(**kw)

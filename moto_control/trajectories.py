@@ -31,6 +31,11 @@ Kinds of reference, and the choices made where the paper is silent:
   ``k = 5``, optional smoothing, periodic when closed), then re-parameterised by arc length
   by a 7th-degree interpolating spline on a fine arc-length grid (so the path derivatives
   in s are those of one C^6 spline; ``|P_s| = 1`` to about 1e-7).
+- :func:`offset_path`: a C^4 lateral offset ``y(x)`` along a straight baseline, with the
+  same arc-length re-parameterisation. :func:`slalom` (a sine blended in and out over a
+  quarter wavelength by the 9th-order smoothstep, so every peak is the amplitude) and
+  :func:`double_lane_change` (ISO 3888-1 sections 15/30/25/25/15 m and a 3.5 m offset, all
+  times ``scale``; the two changes are 9th-order smoothstep blends) are built on it.
 - :class:`PathTrajectory`: a path in arc length and a :class:`SpeedProfile` ``v(s)``;
   ``s(t)`` solves ``ds/dt = v(s)`` (table plus a Newton step on the exact quadrature), and
   the time derivatives follow by the chain rule (Faa di Bruno). A C^3 speed profile gives a
@@ -69,7 +74,8 @@ __all__ = ['Trajectory', 'Lissajous', 'Circle', 'Line', 'Arc', 'ArcLengthPath', 
            'PathTrajectory', 'ClosestPoint', 'ReferenceLimits', 'ReferenceReport',
            'eq68', 'eq69', 'segment_path', 'straights_and_arcs', 'stadium', 'general_track',
            'figure_eight', 'waypoint_path', 'waypoint_trajectory', 'curvature_speed',
-           'check_reference', 'smoothstep7']
+           'check_reference', 'smoothstep7', 'smoothstep9', 'offset_path', 'slalom_offset',
+           'slalom', 'double_lane_change', 'ISO3888_SECTIONS', 'ISO3888_OFFSET']
 
 _GL8_X, _GL8_W = np.polynomial.legendre.leggauss(8)
 _GL8 = tuple(zip(_GL8_X.tolist(), _GL8_W.tolist()))
@@ -660,9 +666,11 @@ def segment_path(items: Sequence[Union[Line, Arc]], transition: float = 10.0,
 @dataclass(frozen=True, eq=False)
 class SplinePath(ArcLengthPath):
     """
-    Waypoints smoothed by a quintic B-spline, re-parameterised by arc length.
+    A parametric curve re-parameterised by arc length (a 7th-degree spline in s).
 
-    Built by :func:`waypoint_path`; ``spline`` is a scipy ``BSpline`` of degree 7 in s.
+    Built by :func:`waypoint_path` (waypoints through a quintic B-spline) and
+    :func:`offset_path` (a lateral offset along a straight baseline); ``spline`` is a scipy
+    ``BSpline`` of degree 7 in s.
     """
 
     spline: object = field(repr=False)
@@ -686,6 +694,49 @@ class SplinePath(ArcLengthPath):
         return np.array([self.spline(s, nu) for nu in range(5)])
 
 
+def _arc_length_spline(curve, u0: float, u1: float, n: int, closed: bool, spacing: float):
+    """
+    Re-parameterise a parametric curve by arc length: ``(BSpline of degree 7 in s, length)``.
+
+    ``curve(u, der)`` returns the ``(X, Y)`` arrays of the curve (``der = 0``) or of its
+    derivative in u (``der = 1``) at the array ``u`` in ``[u0, u1]``. The arc length is
+    integrated (8-point Gauss-Legendre on ``n`` intervals), inverted on a grid of ``spacing``
+    by three Newton steps, and the positions there are interpolated by a 7th-degree spline
+    (periodic when ``closed``), whose derivatives in s are then those of one C^6 curve.
+    """
+    from scipy.interpolate import make_interp_spline
+    u = np.linspace(u0, u1, n + 1)
+    seg = np.zeros(n)
+    for xg, wg in _GL8:
+        uu = u[:-1] + 0.5 * (u[1:] - u[:-1]) * (xg + 1.0)
+        dx, dy = curve(uu, 1)
+        seg += 0.5 * (u[1:] - u[:-1]) * wg * np.hypot(dx, dy)
+    s_u = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(s_u[-1])
+    m = max(64, int(math.ceil(total / spacing)))
+    s_grid = np.linspace(0.0, total, m + 1)
+    u_grid = np.interp(s_grid, s_u, u)
+    for _ in range(3):  # Newton: make u(s_grid) exact for the arc length
+        uu = np.clip(u_grid, u0, u1)
+        dx, dy = curve(uu, 1)
+        speed = np.hypot(dx, dy)
+        idx = np.clip(np.searchsorted(u, uu, side='right') - 1, 0, n - 1)
+        part = np.zeros_like(uu)
+        for xg, wg in _GL8:
+            q = u[idx] + 0.5 * (uu - u[idx]) * (xg + 1.0)
+            ex, ey = curve(q, 1)
+            part += 0.5 * (uu - u[idx]) * wg * np.hypot(ex, ey)
+        u_grid = uu - (s_u[idx] + part - s_grid) / speed
+    u_grid[0], u_grid[-1] = u0, u1
+    xy = np.column_stack(curve(np.clip(u_grid, u0, u1), 0))
+    if closed:
+        xy[-1] = xy[0]
+        spl = make_interp_spline(s_grid, xy, k=7, bc_type='periodic')
+    else:
+        spl = make_interp_spline(s_grid, xy, k=7)
+    return spl, total
+
+
 def waypoint_path(points: Sequence[Sequence[float]], closed: bool = True,
                   smoothing: float = 0.0, spacing: float = 0.5,
                   name: str = 'waypoints') -> SplinePath:
@@ -699,7 +750,7 @@ def waypoint_path(points: Sequence[Sequence[float]], closed: bool = True,
     :param spacing: arc-length grid of the re-parameterisation [m]
     :param name: label used in messages
     """
-    from scipy.interpolate import make_interp_spline, splev, splprep
+    from scipy.interpolate import splev, splprep
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
         raise TrajectoryError(f'{name}: waypoints must be finite (X, Y) pairs')
@@ -713,38 +764,102 @@ def waypoint_path(points: Sequence[Sequence[float]], closed: bool = True,
                               f'got {len(pts)}')
     data = np.vstack([pts, pts[:1]]) if closed else pts
     tck, _ = splprep(data.T, k=5, s=smoothing, per=1 if closed else 0)
-    # arc length of the quintic in its own parameter u in [0, 1]
-    n = max(400, 40 * len(pts))
-    u = np.linspace(0.0, 1.0, n + 1)
-    seg = np.zeros(n)
-    for xg, wg in _GL8:
-        uu = u[:-1] + 0.5 * (u[1:] - u[:-1]) * (xg + 1.0)
-        dx, dy = splev(uu, tck, der=1)
-        seg += 0.5 * (u[1:] - u[:-1]) * wg * np.hypot(dx, dy)
-    s_u = np.concatenate([[0.0], np.cumsum(seg)])
-    total = float(s_u[-1])
-    m = max(64, int(math.ceil(total / spacing)))
-    s_grid = np.linspace(0.0, total, m + 1)
-    u_grid = np.interp(s_grid, s_u, u)
-    for _ in range(3):  # Newton: make u(s_grid) exact for the arc length
-        uu = np.clip(u_grid, 0.0, 1.0)
-        dx, dy = splev(uu, tck, der=1)
-        speed = np.hypot(dx, dy)
-        idx = np.clip(np.searchsorted(u, uu, side='right') - 1, 0, n - 1)
-        part = np.zeros_like(uu)
-        for xg, wg in _GL8:
-            q = u[idx] + 0.5 * (uu - u[idx]) * (xg + 1.0)
-            ex, ey = splev(q, tck, der=1)
-            part += 0.5 * (uu - u[idx]) * wg * np.hypot(ex, ey)
-        u_grid = uu - (s_u[idx] + part - s_grid) / speed
-    u_grid[0], u_grid[-1] = 0.0, 1.0
-    xy = np.column_stack(splev(np.clip(u_grid, 0.0, 1.0), tck))
-    if closed:
-        xy[-1] = xy[0]
-        spl = make_interp_spline(s_grid, xy, k=7, bc_type='periodic')
-    else:
-        spl = make_interp_spline(s_grid, xy, k=7)
+    spl, total = _arc_length_spline(lambda u, der: splev(u, tck, der=der), 0.0, 1.0,
+                                    max(400, 40 * len(pts)), closed, spacing)
     return SplinePath(spl, total, bool(closed), name)
+
+
+def smoothstep9(u):
+    """
+    Return ``(S, S')`` of the 9th-order smoothstep at ``u`` (a float or an array).
+
+    ``S(u) = 126u^5 - 420u^6 + 540u^7 - 315u^8 + 70u^9``, ``S' = 630 u^4 (1 - u)^4``: the
+    first four derivatives vanish at both ends, so a curve blended with it is C^4 (the
+    7th-order :func:`smoothstep7` blends curvature, one order lower). Clamped outside [0, 1].
+
+    :param u: normalised position [1]
+    """
+    u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+    u2 = u * u
+    S = u2 * u2 * u * (126.0 - 420.0 * u + 540.0 * u2 - 315.0 * u2 * u + 70.0 * u2 * u2)
+    w = u * (1.0 - u)
+    return S, 630.0 * w ** 4
+
+
+def offset_path(offset, length: float, X_0: float = 0.0, Y_0: float = 0.0,
+                theta_0: float = 0.0, spacing: float = 0.5,
+                name: str = 'offset') -> SplinePath:
+    """
+    Return the path ``x -> (x, y(x))`` along a baseline, re-parameterised by arc length.
+
+    The baseline starts at ``(X_0, Y_0)`` with heading ``theta_0``; ``y > 0`` is to the left
+    of it (towards +Y for ``theta_0 = 0``). ``offset(x)`` returns ``(y, dy/dx)`` arrays at
+    the array ``x`` in ``[0, length]``; a C^4 ``y`` gives a C^4 path.
+
+    :param offset: the lateral offset function
+    :param length: baseline length [m]
+    :param X_0: start X [m]
+    :param Y_0: start Y [m]
+    :param theta_0: baseline heading [rad]
+    :param spacing: arc-length grid of the re-parameterisation [m]
+    :param name: label used in messages
+    """
+    if not length > 0.0:
+        raise TrajectoryError(f'{name}: length must be > 0')
+    c, s = math.cos(theta_0), math.sin(theta_0)
+
+    def curve(x, der):
+        y, dy = offset(x)
+        if der == 0:
+            return X_0 + c * x - s * y, Y_0 + s * x + c * y
+        return c - s * dy, s + c * dy
+
+    n = max(400, int(math.ceil(4.0 * length / spacing)))
+    spl, total = _arc_length_spline(curve, 0.0, float(length), n, False, spacing)
+    return SplinePath(spl, total, False, name)
+
+
+def slalom_offset(amplitude: float, wavelength: float, cycles: float, lead: float):
+    """
+    Return the slalom's offset function for :func:`offset_path`.
+
+    ``y = A sin(phi(x))``: the phase rate ``phi' = k w(x)`` (``k = 2 pi / wavelength``) rises
+    from 0 to k over half a wavelength after ``lead`` and falls back to 0 over the last half
+    (:func:`smoothstep9`), so the path leaves and rejoins the baseline C^4-flat, every peak
+    is exactly ``A`` (``|sin| = 1``), and the total phase is ``2 pi cycles`` over a baseline
+    length of ``(cycles + 1/2) wavelength``.
+
+    :param amplitude: peak lateral offset A [m]
+    :param wavelength: one full left-right cycle at full phase rate [m]
+    :param cycles: number of cycles (a multiple of 0.5) [1]
+    :param lead: straight before the slalom [m]
+    """
+    k = 2.0 * math.pi / wavelength
+    ramp = 0.5 * wavelength
+    end = lead + cycles * wavelength + ramp
+
+    def phase(x):
+        # int_lead^x w: the rising ramp's integral, the plateau, minus the falling one's
+        u_in = np.clip((x - lead) / ramp, 0.0, 1.0)
+        u_out = np.clip((x - (end - ramp)) / ramp, 0.0, 1.0)
+        return k * (ramp * (_smoothstep9_integral(u_in) - _smoothstep9_integral(u_out))
+                    + np.clip(x - lead - ramp, 0.0, None) - np.clip(x - end, 0.0, None))
+
+    def offset(x):
+        x = np.asarray(x, dtype=float)
+        a, _ = smoothstep9((x - lead) / ramp)
+        b, _ = smoothstep9((end - x) / ramp)
+        ph = phase(x)
+        return amplitude * np.sin(ph), amplitude * np.cos(ph) * k * a * b
+
+    return offset
+
+
+def _smoothstep9_integral(u):
+    """Return ``int_0^u S(v) dv`` of :func:`smoothstep9` for ``u`` in [0, 1] (1/2 at 1)."""
+    u2 = u * u
+    u3 = u2 * u
+    return u3 * u3 * (21.0 - 60.0 * u + 67.5 * u2 - 35.0 * u3 + 7.0 * u2 * u2)
 
 
 # ----------------------------------------------------------------------------------------
@@ -1142,6 +1257,88 @@ def waypoint_trajectory(points: Sequence[Sequence[float]],
     else:
         prof = speed
     return PathTrajectory(path, prof, name=name)
+
+
+def slalom(speed: float, amplitude: float, wavelength: float, cycles: float = 3.0,
+           lead: Optional[float] = None, tail: Optional[float] = None, X_0: float = 0.0,
+           Y_0: float = 0.0, theta_0: float = 0.0) -> PathTrajectory:
+    """
+    Return a slalom: a straight lead-in, ``cycles`` sine cycles of ``amplitude``, a lead-out.
+
+    The first swing goes to the left (+Y for ``theta_0 = 0``). The slalom itself takes
+    ``(cycles + 1/2) wavelength`` of baseline (:func:`slalom_offset`).
+
+    :param speed: constant speed [m/s]
+    :param amplitude: peak lateral offset [m]
+    :param wavelength: length of one cycle along the baseline [m]
+    :param cycles: number of cycles, a positive multiple of 0.5 [1]
+    :param lead: straight before the slalom [m] (default: one wavelength)
+    :param tail: straight after it [m] (default: ``lead``)
+    :param X_0: start X [m]
+    :param Y_0: start Y [m]
+    :param theta_0: baseline heading [rad]
+    """
+    if not (amplitude > 0.0 and wavelength > 0.0 and speed > 0.0):
+        raise TrajectoryError('slalom: need amplitude > 0, wavelength > 0 and speed > 0')
+    if not (cycles >= 0.5 and abs(2.0 * cycles - round(2.0 * cycles)) < 1e-9):
+        raise TrajectoryError(f'slalom: cycles must be a positive multiple of 0.5, got {cycles}')
+    lead = wavelength if lead is None else float(lead)
+    tail = lead if tail is None else float(tail)
+    if lead < 0.0 or tail < 0.0:
+        raise TrajectoryError('slalom: lead and tail must be >= 0')
+    length = lead + (cycles + 0.5) * wavelength + tail
+    spacing = min(0.5, wavelength / 60.0)
+    path = offset_path(slalom_offset(amplitude, wavelength, cycles, lead), length, X_0, Y_0,
+                       theta_0, spacing, name='slalom')
+    return PathTrajectory(path, ConstantSpeed(float(speed)), name='slalom')
+
+
+#: ISO 3888-1 double lane change for a car: section lengths [m] (entry, lane change, side
+#: lane, lane change back, exit) and the lateral offset of the side lane [m].
+ISO3888_SECTIONS = (15.0, 30.0, 25.0, 25.0, 15.0)
+ISO3888_OFFSET = 3.5
+
+
+def double_lane_change(speed: float, scale: float = 1.0, lead: Optional[float] = None,
+                       tail: Optional[float] = None, X_0: float = 0.0, Y_0: float = 0.0,
+                       theta_0: float = 0.0) -> PathTrajectory:
+    """
+    Return the ISO 3888-1 double lane change, every length and the offset times ``scale``.
+
+    Centre line: straight entry (15 m), a lane change to the left by 3.5 m over 30 m, the side
+    lane (25 m, offset exactly ``3.5 scale``), the change back over 25 m, the exit (15 m).
+    The two changes are :func:`smoothstep9` blends of the offset (the standard's cones give
+    the lanes, not the curve), so the path is C^4 and straight in the lanes.
+
+    :param speed: constant speed [m/s]
+    :param scale: factor on every length and on the offset [1]
+    :param lead: entry straight [m] (default ``15 scale``)
+    :param tail: exit straight [m] (default ``15 scale``)
+    :param X_0: start X [m]
+    :param Y_0: start Y [m]
+    :param theta_0: entry heading [rad]
+    """
+    if not (scale > 0.0 and speed > 0.0):
+        raise TrajectoryError('double_lane_change: need scale > 0 and speed > 0')
+    entry, change, side, back, exit_ = (scale * L for L in ISO3888_SECTIONS)
+    lead = entry if lead is None else float(lead)
+    tail = exit_ if tail is None else float(tail)
+    if lead < 0.0 or tail < 0.0:
+        raise TrajectoryError('double_lane_change: lead and tail must be >= 0')
+    A = ISO3888_OFFSET * scale
+    x1 = lead
+    x2 = lead + change + side
+
+    def offset(x):
+        x = np.asarray(x, dtype=float)
+        a, da = smoothstep9((x - x1) / change)
+        b, db = smoothstep9((x - x2) / back)
+        return A * (a - b), A * (da / change - db / back)
+
+    length = x2 + back + tail
+    spacing = min(0.5, change / 60.0)
+    path = offset_path(offset, length, X_0, Y_0, theta_0, spacing, name='double_lane_change')
+    return PathTrajectory(path, ConstantSpeed(float(speed)), name='double_lane_change')
 
 
 # ----------------------------------------------------------------------------------------

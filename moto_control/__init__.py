@@ -15,6 +15,10 @@ z down), SI.
   special trajectory of Sec. 5.3.2.
 - :mod:`moto_control.estimator`: sensor-only state estimation (IMU, odometry, encoders).
 - :mod:`moto_control.offline`: the closed loop without ROS (tests and benchmarks).
+- :mod:`moto_control.reference_spec`: references from plain mappings (scenario files).
+- :mod:`moto_control.path_errors`: cross-track error against a reference's path.
+- :mod:`moto_control.random_refs`: seeded random references inside a bike's envelope.
+- :mod:`moto_control.sweep`: closed-loop sweeps of such references on dask.distributed.
 - :mod:`moto_control.balance`: the lean-steer test law of the smoke demo.
 """
 

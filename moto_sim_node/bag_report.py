@@ -78,6 +78,8 @@ import os
 from pathlib import Path
 import sys
 
+from moto_control.path_errors import ERROR_WINDOW_START, finite_max_abs as _finite_max_abs
+from moto_control.path_errors import polyline_errors, rms as _rms
 from moto_dynamics import frames
 import numpy as np
 
@@ -86,8 +88,6 @@ from . import bagio
 __all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'load_bag', 'main',
            'make_report', 'polyline_errors', 'summarise']
 
-#: Samples before this time after the first are left out of the error statistics [s].
-ERROR_WINDOW_START = 5.0
 #: ``|roll|`` taken as a fall when no ground truth or diagnostic says so (70 deg) [rad].
 FALL_ROLL = math.radians(70.0)
 
@@ -345,55 +345,6 @@ def _read(reader, path):
 
 
 # -- metrics ----------------------------------------------------------------------------------
-
-def polyline_errors(points, polyline):
-    """
-    Project points onto a polyline.
-
-    :param points: (N, 2) positions [m]
-    :param polyline: (M, 2) vertices [m], M >= 2
-    :returns: ``(distance, signed, s)``: distance to the polyline [m], the same signed
-        (positive left of the polyline's direction) [m], and the arc length of the projection
-        [m]
-    """
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    poly = np.asarray(polyline, dtype=float).reshape(-1, 2)
-    a, d = poly[:-1], np.diff(poly, axis=0)
-    seg2 = np.einsum('ij,ij->i', d, d)
-    keep = seg2 > 0.0
-    a, d, seg2 = a[keep], d[keep], seg2[keep]
-    seg = np.sqrt(seg2)
-    s0 = np.concatenate(([0.0], np.cumsum(seg)[:-1]))
-    dist = np.empty(len(pts))
-    signed = np.empty(len(pts))
-    s = np.empty(len(pts))
-    chunk = max(1, 2_000_000 // max(len(a), 1))
-    for i in range(0, len(pts), chunk):
-        p = pts[i:i + chunk]
-        ap = p[:, None, :] - a[None, :, :]
-        u = np.clip(np.einsum('nmk,mk->nm', ap, d) / seg2, 0.0, 1.0)
-        off = ap - u[:, :, None] * d[None, :, :]
-        d2 = np.einsum('nmk,nmk->nm', off, off)
-        j = np.argmin(d2, axis=1)
-        rows = np.arange(len(p))
-        dist[i:i + chunk] = np.sqrt(d2[rows, j])
-        cross = d[j, 0] * ap[rows, j, 1] - d[j, 1] * ap[rows, j, 0]
-        signed[i:i + chunk] = np.where(cross >= 0.0, 1.0, -1.0) * dist[i:i + chunk]
-        s[i:i + chunk] = s0[j] + u[rows, j] * seg[j]
-    return dist, signed, s
-
-
-def _finite_max_abs(values):
-    values = np.asarray(values, dtype=float)
-    values = values[np.isfinite(values)]
-    return float(np.max(np.abs(values))) if len(values) else None
-
-
-def _rms(values):
-    values = np.asarray(values, dtype=float)
-    values = values[np.isfinite(values)]
-    return float(np.sqrt(np.mean(values ** 2))) if len(values) else None
-
 
 def _find(names, *candidates):
     """Return the first ground-truth name whose quantity is one of ``candidates``."""

@@ -1,0 +1,356 @@
+"""
+Seeded random references inside a bike's operating envelope (issue 8).
+
+:func:`random_reference` draws one reference mapping (the plain, YAML-able form that
+:func:`~moto_control.reference_spec.build_reference` and scenario files take);
+:func:`random_suite` draws a list of sweep cases cycling over the kinds and modes.
+
+Envelope interface (the only attributes used): ``env.name``, ``env.v_min``, ``env.v_max``
+[m/s], ``env.phi_limit(v)`` [rad], ``env.a_lat_limit(v)`` [m/s^2], ``env.R_min(v)`` [m],
+``env.wheelbase`` [m].
+
+A reference is *inside* the envelope when, at every sample of its path (one lap, or the
+whole of an open path) with speed v and curvature kappa:
+
+- ``env.v_min <= v <= env.v_max``;
+- the implied steady lean ``atan(v^2 kappa / g) <= MARGIN env.phi_limit(v)``;
+- the lateral acceleration ``v^2 kappa <= MARGIN env.a_lat_limit(v)``;
+- the curvature ``kappa <= MARGIN / env.R_min(v)``.
+
+``MARGIN`` = 0.8: references use at most 80 % of each limit, so a case that fails is the
+controller's failure, not a reference on the edge. Every draw is checked on the built
+reference and redrawn (up to 50 times) if it leaves the envelope.
+
+Kinds (speeds uniform in the envelope's range, then sized so that the tightest curve has a
+radius 1-3 times the smallest radius allowed at that speed, ``R_lo(v)``):
+
+- ``circle``: radius ``R_lo(v)`` times 1-4 (log-uniform), either direction.
+- ``lane_change``: ``straights_arcs`` of a straight lead-in, two opposite arcs of radius
+  ``R`` (curvature blended over half of each arc) and a straight; lateral offset 1.5-4
+  wheelbases.
+- ``double_lane_change``: ISO 3888-1 with ``scale = max(wheelbase / 2.7 m, 0.3)`` times
+  1-1.5 (a car's 2.7 m wheelbase drives the standard course; 0.3 keeps a very small bike's
+  course from shrinking to a few metres), raised where the speed needs a larger radius.
+- ``slalom``: amplitude 0.5-1.5 wheelbases, wavelength from the curvature ``A k^2``, 1-3
+  cycles.
+- ``lissajous``: a figure 8 like eq. (68), ``X = A_x sin(2 w t + phi)``, ``Y = A_y cos(w t)``
+  (frequency ratio 1:2, aspect ``A_y / A_x`` 1-2, random phase ``|phi| <= 0.35`` rad;
+  larger phases fold the 8 into a slow parabola); the speed varies along it.
+- ``spline``: a closed ``waypoints`` curve through 7-9 points on a perturbed ellipse
+  (aspect 0.5-1, radii +-15 %, angles jittered), at constant speed.
+
+Open kinds (lane changes, slalom) begin with a straight lead-in of 2-4 s and end with a
+straight long enough for the case's ``duration``; their entry is ``'straight'``. Closed
+kinds get entry ``'straight'`` (start upright on the reference) or ``'steady'`` (start in the
+steady turn of the reference's start point); the runner interprets the flag.
+"""
+
+import math
+from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from .errors import TrajectoryError
+from .reference_spec import build_reference
+from .trajectories import ISO3888_SECTIONS
+
+__all__ = ['KINDS', 'MARGIN', 'MODES', 'G', 'envelope_report', 'inside_envelope',
+           'path_samples', 'R_lo', 'random_reference', 'random_suite']
+
+#: Kinds drawn by :func:`random_suite`, in cycling order.
+KINDS = ('circle', 'lane_change', 'double_lane_change', 'slalom', 'lissajous', 'spline')
+#: Controller modes.
+MODES = ('tracking', 'path_following')
+#: Fraction of each envelope limit a reference may use [1].
+MARGIN = 0.8
+#: Gravity of the implied lean [m/s^2].
+G = 9.80665
+#: A car's wheelbase, the scale-1 bike of ISO 3888-1 [m].
+ISO_WHEELBASE = 2.7
+#: Smallest scale of the double lane change [1].
+ISO_SCALE_FLOOR = 0.3
+_OPEN = ('lane_change', 'double_lane_change', 'slalom')
+_TRIES = 50
+
+
+def R_lo(env, v: float, margin: float = MARGIN) -> float:
+    """
+    Return the smallest radius [m] inside the envelope at speed ``v`` with the margin.
+
+    :param env: the envelope
+    :param v: speed [m/s]
+    :param margin: fraction of each limit used [1]
+    """
+    lean = v * v / (G * math.tan(margin * env.phi_limit(v)))
+    lat = v * v / (margin * env.a_lat_limit(v))
+    return max(env.R_min(v) / margin, lean, lat)
+
+
+def path_samples(traj, n: int = 1500):
+    """
+    Return ``(t, v, kappa)`` sampled over one lap (or the whole of an open reference).
+
+    :param traj: a :class:`~moto_control.trajectories.Trajectory`
+    :param n: number of samples [1]
+    """
+    t = np.linspace(0.0, traj.span, n + 1)
+    D = traj.evaluate_many(t)
+    vel, acc = D[:, 1], D[:, 2]
+    v = np.hypot(vel[:, 0], vel[:, 1])
+    cross = vel[:, 0] * acc[:, 1] - vel[:, 1] * acc[:, 0]
+    kappa = np.abs(cross) / np.maximum(v, 1e-9) ** 3
+    return t, v, kappa
+
+
+def _per_speed(fn, v):
+    """Return ``fn`` at every speed of ``v`` (evaluated once per distinct speed)."""
+    vr = np.round(np.asarray(v, dtype=float), 9)
+    uniq, inv = np.unique(vr, return_inverse=True)
+    return np.array([float(fn(float(u))) for u in uniq])[inv]
+
+
+def envelope_report(traj, env, n: int = 1500) -> Dict[str, float]:
+    """
+    Return the reference's use of the envelope: speeds, tightest radius, the largest ratios.
+
+    ``lean_ratio`` is ``max atan(v^2 kappa / g) / phi_limit(v)``, ``a_lat_ratio`` and
+    ``kappa_ratio`` (``kappa R_min(v)``) alike; a reference inside the envelope with the
+    margin has all three at most ``MARGIN``.
+
+    :param traj: the reference
+    :param env: the envelope
+    :param n: number of samples [1]
+    """
+    _, v, kappa = path_samples(traj, n)
+    a_lat = v * v * kappa
+    lean = np.arctan(a_lat / G)
+    return {
+        'v_min': float(v.min()), 'v_max': float(v.max()), 'v_mean': float(v.mean()),
+        'kappa_max': float(kappa.max()),
+        'R_min': float(1.0 / kappa.max()) if kappa.max() > 0.0 else math.inf,
+        'lean_max': float(lean.max()),
+        'lean_ratio': float(np.max(lean / _per_speed(env.phi_limit, v))),
+        'a_lat_ratio': float(np.max(a_lat / _per_speed(env.a_lat_limit, v))),
+        'kappa_ratio': float(np.max(kappa * _per_speed(env.R_min, v))),
+    }
+
+
+def inside_envelope(report: Dict[str, float], env, margin: float = MARGIN) -> bool:
+    """
+    Return whether an :func:`envelope_report` is inside the envelope with the margin.
+
+    :param report: from :func:`envelope_report`
+    :param env: the envelope
+    :param margin: fraction of each limit allowed [1]
+    """
+    tol = 1e-6
+    return (report['v_min'] >= env.v_min * (1.0 - tol)
+            and report['v_max'] <= env.v_max * (1.0 + tol)
+            and all(report[k] <= margin * (1.0 + 1e-3)
+                    for k in ('lean_ratio', 'a_lat_ratio', 'kappa_ratio')))
+
+
+def _speed(env, rng) -> float:
+    return float(rng.uniform(env.v_min, env.v_max))
+
+
+def _tail(v: float, duration: float, used: float) -> float:
+    """Length of the closing straight so the reference lasts ``duration`` + 2 s [m]."""
+    return max(5.0, v * (duration + 2.0) - used)
+
+
+def _circle(env, rng, duration):
+    v = _speed(env, rng)
+    R = R_lo(env, v) * math.exp(rng.uniform(0.0, math.log(4.0)))
+    return {'type': 'circle', 'radius': R, 'speed': v,
+            'direction': int(rng.choice([-1, 1]))}
+
+
+def _lane_change(env, rng, duration):
+    v = _speed(env, rng)
+    d = float(rng.uniform(1.5, 4.0)) * env.wheelbase
+    R = max(R_lo(env, v) * float(rng.uniform(1.05, 3.0)), d)
+    a = math.acos(1.0 - d / (2.0 * R))
+    side = float(rng.choice([-1.0, 1.0]))
+    lead = v * float(rng.uniform(2.0, 4.0))
+    tail = _tail(v, duration, lead + 2.0 * R * a)
+    return {'type': 'straights_arcs', 'speed': v, 'closed': False, 'transition': 0.5 * R * a,
+            'items': [{'line': lead}, {'arc': {'radius': R, 'angle': side * a}},
+                      {'arc': {'radius': R, 'angle': -side * a}}, {'line': tail}]}
+
+
+_DLC_KAPPA1 = []
+
+
+def _dlc_kappa1() -> float:
+    """Largest curvature of the scale-1 double lane change [1/m] (computed once)."""
+    if not _DLC_KAPPA1:
+        traj = build_reference({'type': 'double_lane_change', 'speed': 1.0})
+        _DLC_KAPPA1.append(float(path_samples(traj, 4000)[2].max()))
+    return _DLC_KAPPA1[0]
+
+
+def _double_lane_change(env, rng, duration):
+    v = _speed(env, rng)
+    base = max(env.wheelbase / ISO_WHEELBASE, ISO_SCALE_FLOOR) * float(rng.uniform(1.0, 1.5))
+    scale = max(base, _dlc_kappa1() * R_lo(env, v) * float(rng.uniform(1.05, 1.3)))
+    lead = v * float(rng.uniform(2.0, 4.0))
+    course = scale * sum(ISO3888_SECTIONS[1:4])
+    return {'type': 'double_lane_change', 'speed': v, 'scale': scale, 'lead': lead,
+            'tail': _tail(v, duration, lead + course)}
+
+
+def _slalom(env, rng, duration):
+    v = _speed(env, rng)
+    A = float(rng.uniform(0.5, 1.5)) * env.wheelbase
+    R = R_lo(env, v) * float(rng.uniform(1.05, 3.0))
+    wavelength = 2.0 * math.pi * math.sqrt(A * R)     # A k^2 = 1 / R
+    cycles = float(rng.choice([1.0, 1.5, 2.0, 2.5, 3.0]))
+    lead = v * float(rng.uniform(2.0, 4.0))
+    return {'type': 'slalom', 'speed': v, 'amplitude': A, 'wavelength': wavelength,
+            'cycles': cycles, 'lead': lead,
+            'tail': _tail(v, duration, lead + (cycles + 0.5) * wavelength)}
+
+
+def _fit_scale(env, v, kappa_unit, rng):
+    """Return a geometry scale G >= the smallest that keeps ``kappa_unit / G`` in bounds."""
+    g_min = max(float(k) * R_lo(env, float(s)) for k, s in zip(kappa_unit, v))
+    return g_min * float(rng.uniform(1.05, 2.5))
+
+
+def _lissajous(env, rng, duration):
+    aspect = float(rng.uniform(1.0, 2.0))
+    phase = float(rng.uniform(-0.35, 0.35))
+    unit = {'type': 'lissajous', 'A_x': 1.0, 'omega_x': 2.0, 'A_y': aspect, 'omega_y': 1.0,
+            'phi_x': phase}
+    _, sp, kap = path_samples(build_reference(unit), 2000)
+    lo, hi = env.v_min * sp.mean() / sp.min(), env.v_max * sp.mean() / sp.max()
+    if not hi > lo:
+        return None
+    v_mean = float(rng.uniform(lo, hi))
+    v = v_mean * sp / sp.mean()
+    scale = _fit_scale(env, v, kap, rng)
+    w = v_mean / (scale * sp.mean())
+    return {'type': 'lissajous', 'A_x': scale, 'omega_x': 2.0 * w, 'A_y': scale * aspect,
+            'omega_y': w, 'phi_x': phase}
+
+
+def _spline(env, rng, duration):
+    n = int(rng.integers(7, 10))
+    aspect = float(rng.uniform(0.5, 1.0))
+    ang = 2.0 * math.pi * (np.arange(n) + rng.uniform(-0.2, 0.2, n)) / n
+    r = 1.0 + rng.uniform(-0.15, 0.15, n)
+    rot = float(rng.uniform(0.0, 2.0 * math.pi))
+    x, y = r * np.cos(ang), aspect * r * np.sin(ang)
+    c, s = math.cos(rot), math.sin(rot)
+    unit = np.column_stack([c * x - s * y, s * x + c * y])
+    size0 = 30.0   # build at a nominal size; the spline fit scales exactly
+    traj = build_reference({'type': 'waypoints', 'points': (size0 * unit).tolist(),
+                            'closed': True, 'speed': 1.0})
+    _, _, kap = path_samples(traj, 2000)
+    v = _speed(env, rng)
+    scale = _fit_scale(env, np.full_like(kap, v), kap * size0, rng)
+    return {'type': 'waypoints', 'closed': True, 'speed': v,
+            'points': [[float(px), float(py)] for px, py in scale * unit]}
+
+
+_DRAW = {'circle': _circle, 'lane_change': _lane_change,
+         'double_lane_change': _double_lane_change, 'slalom': _slalom,
+         'lissajous': _lissajous, 'spline': _spline}
+
+
+def _plain(value):
+    """Return ``value`` with numpy scalars and arrays turned into Python ones (YAML-able)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    return value
+
+
+def _draw(env, rng, kind, duration):
+    """Return ``(spec, envelope report)`` of a reference of ``kind`` inside the envelope."""
+    if kind not in _DRAW:
+        raise TrajectoryError(f'random_reference: kind must be one of {list(KINDS)}, '
+                              f'got {kind!r}')
+    last = None
+    for _ in range(_TRIES):
+        spec = _DRAW[kind](env, rng, duration)
+        if spec is None:
+            continue
+        spec = _plain(spec)
+        try:
+            rep = envelope_report(build_reference(spec), env)
+        except TrajectoryError as exc:
+            last = exc
+            continue
+        if inside_envelope(rep, env):
+            return spec, rep
+        last = rep
+    raise TrajectoryError(f'random_reference: no {kind} inside the envelope of {env.name} '
+                          f'in {_TRIES} draws (last: {last})')
+
+
+def random_reference(env, rng, kind: Optional[str] = None, mode: str = 'tracking',
+                     duration: float = 30.0) -> Dict[str, Any]:
+    """
+    Return a random reference mapping inside the envelope (see the module docstring).
+
+    The mode does not change the draw: a path-following reference is driven at most at its
+    own speed (the velocity field's time suspension only slows it), so the same bounds hold.
+
+    :param env: the envelope
+    :param rng: a ``numpy.random.Generator``
+    :param kind: one of :data:`KINDS` (None: a random one)
+    :param mode: ``'tracking'`` or ``'path_following'``
+    :param duration: how long the reference must last (open kinds) [s]
+    """
+    if mode not in MODES:
+        raise TrajectoryError(f'random_reference: mode must be one of {list(MODES)}, '
+                              f'got {mode!r}')
+    if kind is None:
+        kind = str(rng.choice(KINDS))
+    return _draw(env, rng, kind, duration)[0]
+
+
+def random_suite(env, n: int, seed: int, modes: Sequence[str] = MODES,
+                 duration: float = 30.0, bike: Optional[str] = None,
+                 kinds: Sequence[str] = KINDS) -> List[Dict[str, Any]]:
+    """
+    Return ``n`` sweep cases, cycling over the kinds and then the modes.
+
+    Case ``i`` has kind ``kinds[i % len(kinds)]`` and mode
+    ``modes[(i // len(kinds)) % len(modes)]``, so every kind meets every mode. Its ``seed``
+    comes from ``numpy.random.SeedSequence(seed)`` and alone reproduces the case: the
+    reference is drawn from ``default_rng(case seed)``, and the runner uses the same seed for
+    the sensor noise. Each case is a plain dict: ``index, bike, kind, mode, entry, seed,
+    duration, spec`` and ``design`` (the :func:`envelope_report` of the reference).
+
+    :param env: the envelope
+    :param n: number of cases [1]
+    :param seed: suite seed [1]
+    :param modes: controller modes to cycle over
+    :param duration: run length of each case [s]
+    :param bike: parameter-set name for the runner (default ``env.name``)
+    :param kinds: kinds to cycle over
+    """
+    for m in modes:
+        if m not in MODES:
+            raise TrajectoryError(f'random_suite: mode must be one of {list(MODES)}, got {m!r}')
+    seeds = np.random.SeedSequence(int(seed)).spawn(int(n))
+    cases = []
+    for i, ss in enumerate(seeds):
+        case_seed = int(ss.generate_state(1)[0])
+        rng = np.random.default_rng(case_seed)
+        kind = kinds[i % len(kinds)]
+        mode = modes[(i // len(kinds)) % len(modes)]
+        spec, rep = _draw(env, rng, kind, duration)
+        entry = 'straight' if kind in _OPEN else str(rng.choice(['straight', 'steady']))
+        cases.append({'index': i, 'bike': bike or env.name, 'kind': kind, 'mode': mode,
+                      'entry': entry, 'seed': case_seed, 'duration': float(duration),
+                      'spec': spec, 'design': rep})
+    return cases

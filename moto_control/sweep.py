@@ -1,0 +1,367 @@
+"""
+Closed-loop sweeps of random references on dask.distributed (issue 8; no ROS).
+
+:func:`run_case` runs one case (a plain dict, as :func:`~moto_control.random_refs.random_suite`
+makes) offline, :func:`run_closed_loop` with the paper's sensor noise and the case's seed, and
+returns one flat row; :func:`run_sweep` runs many on a ``LocalCluster`` (or a given scheduler)
+and keeps the rows in case order. Usage::
+
+    python -m moto_control.sweep --bike pocket_bike --n 50 --seed 0 --out runs/sweep
+        [--scheduler ADDR] [--workers 2] [--duration 30] [--modes tracking path_following]
+
+writes ``table.csv`` (one row per case), ``cases.yaml`` (the inputs, each ``spec`` a
+scenario ``reference:`` mapping), ``summary.json``, ``envelope_map.png`` (speed x tightest
+radius, coloured by the largest cross-track error, falls marked x, with the envelope's
+smallest radius) and ``error_hist.png``.
+
+Case fields: ``bike`` (parameter set), ``kind``, ``mode`` (``'tracking'`` or
+``'path_following'``), ``entry`` (``'straight'``: upright at the reference's start point,
+heading and speed; ``'steady'``: in the steady turn there, from
+``moto_dynamics.steady_turn.steady_state`` when that module exists, else upright, and the
+row says ``steady_fallback``), ``seed`` (sensor noise), ``duration`` [s], ``spec``; optional
+``perturb`` (factors on the *plant's* ``m, k_gamma, k_phi, k_lambda, h, I_x``; the controller
+keeps the nominal set), ``transient`` [s] (left out of the error figures; default
+:data:`~moto_control.path_errors.ERROR_WINDOW_START`), ``design`` (copied into the row as
+``design_*``).
+
+Row figures: ``fallen``, ``t_end`` [s], ``cross_track_max`` and ``cross_track_rms`` [m]
+(distance to the nearest point of the reference path, samples after the transient),
+``position_error_max`` [m] (to the moving reference point, same window), ``max_abs_roll``,
+``max_abs_steer`` [rad], ``wall_time`` [s], and the reference's own ``ref_v_min, ref_v_max,
+ref_R_min, ref_lean_max``.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+from pathlib import Path
+import sys
+import time
+from typing import Any, Dict, List, Mapping, Optional, Sequence
+
+from moto_dynamics.lagrangian import initial_state, S
+from moto_dynamics.params import load_params
+from moto_dynamics.sensors import NoiseConfig
+import numpy as np
+
+from .eic import EICConfig
+from .offline import run_closed_loop
+from .path_errors import cross_track, ERROR_WINDOW_START, finite_max_abs, rms
+from .random_refs import G, MODES, path_samples
+from .reference_spec import build_reference
+from .velocity_field import VelocityFieldGains
+
+__all__ = ['PERTURBABLE', 'controller_for', 'plant_params', 'run_case', 'run_sweep',
+           'start_state', 'summarise', 'main']
+
+#: Plant parameters a case may scale by a factor (``perturb``).
+PERTURBABLE = ('m', 'k_gamma', 'k_phi', 'k_lambda', 'h', 'I_x')
+#: Row fields that vary from run to run of the same case.
+WALL_FIELDS = ('wall_time', 'loop_wall_time')
+
+
+def plant_params(case: Mapping[str, Any]):
+    """
+    Return ``(plant, nominal)`` parameters: the case's bike, the plant with ``perturb``.
+
+    :param case: the case
+    """
+    nominal = load_params(case['bike'])
+    factors = dict(case.get('perturb') or {})
+    bad = set(factors) - set(PERTURBABLE)
+    if bad:
+        raise ValueError(f'perturb: unknown parameter(s) {sorted(bad)}; allowed {PERTURBABLE}')
+    plant = dataclasses.replace(nominal, **{k: getattr(nominal, k) * float(f)
+                                            for k, f in factors.items()})
+    return plant, nominal
+
+
+def controller_for(params, case: Mapping[str, Any]):
+    """
+    Return ``(EICConfig, VelocityFieldGains)`` for a case (one place to swap the tuning).
+
+    Today: the defaults with the bike's nominal model, as the paper's examples use.
+
+    :param params: the controller's model (nominal parameters)
+    :param case: the case
+    """
+    return EICConfig(params=params), VelocityFieldGains()
+
+
+def _steady_state_fn():
+    try:
+        from moto_dynamics.steady_turn import steady_state
+    except ImportError:
+        return None
+    return steady_state
+
+
+def start_state(params, traj, entry: str):
+    """
+    Return ``(x0, entry_used)``: the plant state at the reference's start.
+
+    ``'straight'``: upright, rolling freely at the start speed, heading along the reference.
+    ``'steady'``: ``steady_state(params, v, kappa)`` of ``moto_dynamics.steady_turn`` with
+    the signed curvature of the start point (> 0 turning from +X to +Y), moved to the start
+    point and turned so that the rear contact's velocity is along the reference; without
+    that module (or on a straight start) the straight start, ``entry_used`` saying so.
+
+    :param params: plant parameters
+    :param traj: the reference
+    :param entry: ``'straight'`` or ``'steady'``
+    """
+    if entry not in ('straight', 'steady'):
+        raise ValueError(f"entry must be 'straight' or 'steady', got {entry!r}")
+    D = traj.evaluate(0.0)
+    v0 = float(math.hypot(D[1, 0], D[1, 1]))
+    course = float(math.atan2(D[1, 1], D[1, 0]))
+    kappa = float((D[1, 0] * D[2, 1] - D[1, 1] * D[2, 0]) / v0 ** 3)
+    steady = _steady_state_fn() if entry == 'steady' else None
+    if steady is None or abs(kappa) < 1e-9:
+        return initial_state(params, v0=v0, X=float(D[0, 0]), Y=float(D[0, 1]),
+                             psi=course), 'straight'
+    x0 = np.array(steady(params, v0, kappa), dtype=float)
+    x0[S.X], x0[S.Y] = D[0, 0], D[0, 1]
+    x0[S.psi] = course - math.atan2(x0[S.v_ry], x0[S.v_rx])
+    return x0, 'steady'
+
+
+def _flat_inputs(case: Mapping[str, Any]) -> Dict[str, Any]:
+    """Return the case's inputs as flat row fields."""
+    row = {k: case[k] for k in ('index', 'bike', 'kind', 'mode', 'entry', 'seed', 'duration')
+           if k in case}
+    spec = case['spec']
+    row['ref_type'] = spec.get('type')
+    for k, v in spec.items():
+        if k != 'type' and isinstance(v, (int, float, bool)):
+            row[f'spec_{k}'] = v
+    row['spec_json'] = json.dumps(spec, sort_keys=True)
+    for k in PERTURBABLE:
+        row[f'perturb_{k}'] = float((case.get('perturb') or {}).get(k, 1.0))
+    for k, v in (case.get('design') or {}).items():
+        row[f'design_{k}'] = v
+    return row
+
+
+def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
+    """
+    Run one case offline and return its flat row (see the module docstring).
+
+    A pure function of the case: the same case gives the same row but for ``wall_time`` and
+    ``loop_wall_time``.
+
+    :param case: the case (``bike, kind, mode, entry, seed, duration, spec``, optional
+        ``perturb``, ``transient``, ``design``)
+    """
+    wall0 = time.perf_counter()
+    row = _flat_inputs(case)
+    mode = case['mode']
+    if mode not in MODES:
+        raise ValueError(f'mode must be one of {MODES}, got {mode!r}')
+    plant, nominal = plant_params(case)
+    traj = build_reference(case['spec'])
+    _, v, kappa = path_samples(traj, 1000)
+    row.update(ref_v_min=float(v.min()), ref_v_max=float(v.max()),
+               ref_R_min=float(1.0 / kappa.max()) if kappa.max() > 0.0 else math.inf,
+               ref_lean_max=float(np.arctan(np.max(v * v * kappa) / G)))
+    x0, entry_used = start_state(plant, traj, case.get('entry', 'straight'))
+    row['entry_used'] = entry_used
+    row['steady_fallback'] = case.get('entry') == 'steady' and entry_used != 'steady'
+    T = float(case.get('duration', 30.0))
+    if not math.isfinite(traj.period):
+        T = min(T, traj.t_end - 0.05)        # an open reference ends
+    row['T_run'] = T
+    cfg, vf = controller_for(nominal, case)
+    kw = {'reference': traj} if mode == 'tracking' else {'path': traj, 'vf_gains': vf}
+    log = run_closed_loop(plant, cfg, x0, T, noise=NoiseConfig(), seed=int(case['seed']),
+                          **kw)
+    t = log.col('t')
+    xy = np.column_stack([log.col('X'), log.col('Y')])
+    transient = float(case.get('transient', ERROR_WINDOW_START))
+    win = t >= t[0] + transient
+    cross = cross_track(traj, xy[win], spacing=0.1) if win.any() else np.zeros(0)
+    pos = np.hypot(*(xy[win] - np.column_stack([log.col('ref_X'), log.col('ref_Y')])[win]).T)
+
+    def nan_if_none(x):
+        return math.nan if x is None else float(x)
+
+    row.update(
+        fallen=bool(log.fallen), t_end=float(log.t_end), transient=transient,
+        cross_track_max=nan_if_none(finite_max_abs(cross)),
+        cross_track_rms=nan_if_none(rms(cross)),
+        position_error_max=nan_if_none(finite_max_abs(pos)),
+        max_abs_roll=nan_if_none(finite_max_abs(log.col('phi'))),
+        max_abs_steer=nan_if_none(finite_max_abs(log.col('steer'))),
+        loop_wall_time=float(log.wall), wall_time=time.perf_counter() - wall0)
+    return row
+
+
+def _error_row(case, exc):
+    row = _flat_inputs(case)
+    row.update(error=f'{type(exc).__name__}: {exc}', fallen=math.nan)
+    return row
+
+
+def run_sweep(cases: Sequence[Mapping[str, Any]], scheduler: Optional[str] = None,
+              n_workers: int = 2, progress: bool = True, as_frame: bool = True):
+    """
+    Run every case on dask.distributed; return the rows in case order.
+
+    Without ``scheduler`` a ``LocalCluster(n_workers, threads_per_worker=1, processes=True)``
+    is started and closed again; with one, ``Client(scheduler)`` joins it. A case that raises
+    gives a row with its inputs and an ``error`` field instead of stopping the sweep.
+
+    :param cases: the cases
+    :param scheduler: address of a running scheduler (None: a local cluster)
+    :param n_workers: worker processes of the local cluster [1]
+    :param progress: show a tqdm bar over the finished cases
+    :param as_frame: return a ``pandas.DataFrame`` (else a list of dicts)
+    """
+    from dask.distributed import as_completed, Client, LocalCluster
+    cases = list(cases)
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=int(n_workers), threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    rows: List[Optional[Dict[str, Any]]] = [None] * len(cases)
+    try:
+        futures = client.map(run_case, cases, pure=False)
+        where = {f.key: i for i, f in enumerate(futures)}
+        bar = None
+        if progress:
+            from tqdm import tqdm
+            bar = tqdm(total=len(cases), desc='cases', unit='case', file=sys.stderr)
+        for fut in as_completed(futures):
+            i = where[fut.key]
+            try:
+                rows[i] = fut.result()
+            except Exception as exc:   # noqa: B902 - one failed case must not end the sweep
+                rows[i] = _error_row(cases[i], exc)
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    if not as_frame:
+        return rows
+    import pandas as pd
+    return pd.DataFrame(rows)
+
+
+def summarise(df) -> Dict[str, Dict[str, float]]:
+    """
+    Return per bike: cases, fraction still up, 95th percentile and max of the cross-track max.
+
+    The error figures are over the cases that stayed up (a fall's error is not a tracking
+    error); ``errors`` counts cases that raised.
+
+    :param df: the sweep table
+    """
+    out = {}
+    for bike, g in df.groupby('bike'):
+        ok = g[g['fallen'] == False] if 'fallen' in g else g  # noqa: E712 (NaN: raised)
+        err = ok['cross_track_max'].dropna() if 'cross_track_max' in ok else []
+        out[str(bike)] = {
+            'cases': int(len(g)),
+            'fraction_up': float(len(ok) / len(g)) if len(g) else math.nan,
+            'errors': int(g['error'].notna().sum()) if 'error' in g else 0,
+            'cross_track_p95': float(np.percentile(err, 95)) if len(err) else math.nan,
+            'cross_track_max': float(np.max(err)) if len(err) else math.nan,
+        }
+    return out
+
+
+def _plots(df, env, out: Path):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    paths = []
+    fig, ax = plt.subplots(figsize=(7, 5))
+    up = df[df['fallen'] == False]  # noqa: E712
+    down = df[df['fallen'] == True]  # noqa: E712
+    speed = 'design_v_mean' if 'design_v_mean' in df else 'ref_v_max'
+    sc = ax.scatter(up[speed], up['ref_R_min'], c=up['cross_track_max'], cmap='viridis',
+                    s=30, edgecolors='k', linewidths=0.3)
+    fig.colorbar(sc, ax=ax, label='max cross-track error [m]')
+    if len(down):
+        ax.scatter(down[speed], down['ref_R_min'], marker='x', c='red', s=40, label='fell')
+    if env is not None:
+        from .random_refs import MARGIN, R_lo
+        vs = np.linspace(env.v_min, env.v_max, 100)
+        ax.plot(vs, [R_lo(env, v, 1.0) for v in vs], 'k-', label='envelope: smallest R')
+        ax.plot(vs, [R_lo(env, v, MARGIN) for v in vs], 'k--',
+                label=f'{MARGIN:.0%} of the limits')
+    ax.set_yscale('log')
+    ax.set_xlabel('reference speed [m/s]')
+    ax.set_ylabel('tightest radius of the reference [m]')
+    ax.set_title(f'{", ".join(sorted(map(str, df["bike"].unique())))}: {len(df)} cases')
+    ax.legend(loc='upper left', fontsize=8)
+    fig.tight_layout()
+    paths.append(out / 'envelope_map.png')
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for mode, g in up.groupby('mode'):
+        vals = g['cross_track_max'].dropna()
+        if len(vals):
+            ax.hist(vals, bins=20, alpha=0.6, label=f'{mode} ({len(vals)})')
+    ax.set_xlabel('max cross-track error after the transient [m]')
+    ax.set_ylabel('cases')
+    ax.set_title(f'cases up: {len(up)} of {len(df)}')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    paths.append(out / 'error_hist.png')
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def _parse(argv):
+    ap = argparse.ArgumentParser(prog='python -m moto_control.sweep',
+                                 description='Closed-loop sweep of random references.')
+    ap.add_argument('--bike', default='pocket_bike', help='parameter set name or file')
+    ap.add_argument('--n', type=int, default=50, help='number of cases')
+    ap.add_argument('--seed', type=int, default=0, help='suite seed')
+    ap.add_argument('--out', default='runs/sweep', help='output directory')
+    ap.add_argument('--scheduler', default=None, help='dask scheduler address')
+    ap.add_argument('--workers', type=int, default=2, help='local cluster workers')
+    ap.add_argument('--duration', type=float, default=30.0, help='run length per case [s]')
+    ap.add_argument('--modes', nargs='+', default=list(MODES), choices=MODES)
+    ap.add_argument('--no-progress', action='store_true', help='no progress bar')
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    """Run the CLI (see the module docstring); return the exit status."""
+    args = _parse(argv)
+    import yaml
+    from moto_control.envelope import bike_envelope
+    from .random_refs import random_suite
+    env = bike_envelope(load_params(args.bike))
+    cases = random_suite(env, args.n, args.seed, modes=args.modes, duration=args.duration,
+                         bike=args.bike)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / 'cases.yaml', 'w') as fh:
+        yaml.safe_dump(cases, fh, sort_keys=False)
+    df = run_sweep(cases, scheduler=args.scheduler, n_workers=args.workers,
+                   progress=not args.no_progress)
+    df.to_csv(out / 'table.csv', index=False)
+    summary = summarise(df)
+    with open(out / 'summary.json', 'w') as fh:
+        json.dump(summary, fh, indent=2)
+    _plots(df, env, out)
+    print(json.dumps(summary, indent=2))
+    print(f'wrote {out}/table.csv, cases.yaml, summary.json, envelope_map.png, error_hist.png')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,154 @@
+"""
+Random references and the dask sweep (moto_control.random_refs, moto_control.sweep).
+
+The envelope is a stand-in with the interface of ``moto_control.envelope`` (name, v_min,
+v_max, phi_limit(v), a_lat_limit(v), R_min(v), wheelbase), its limits depending on the
+speed so that the per-speed checks matter. Every generated case must be inside it with the
+80 % margin, checked here independently of the generator's own check; the suite must be a
+function of its seed; and a case run through a two-worker LocalCluster must give the same
+row as run locally (all but the wall times).
+"""
+
+import json
+import math
+
+from moto_control.path_errors import cross_track
+from moto_control.random_refs import KINDS, MARGIN, random_reference, random_suite
+from moto_control.reference_spec import build_reference
+from moto_control.sweep import plant_params, run_case, run_sweep, WALL_FIELDS
+from moto_control.trajectories import Circle
+import numpy as np
+import pytest
+import yaml
+
+G = 9.80665
+
+
+class StandInEnvelope:
+    """Pocket-bike-like envelope: lean limit falls and the smallest radius grows with speed."""
+
+    name = 'pocket_bike'
+    v_min = 2.0
+    v_max = 7.0
+    wheelbase = 0.95
+
+    def phi_limit(self, v):
+        """Return the lean limit at ``v`` [rad]."""
+        return math.radians(40.0 - 2.0 * (v - 2.0))
+
+    def a_lat_limit(self, v):
+        """Return the lateral acceleration limit at ``v`` [m/s^2]."""
+        return 0.9 * G * math.tan(self.phi_limit(v))
+
+    def R_min(self, v):
+        """Return the smallest radius at ``v`` [m]."""
+        return 2.0 + 0.2 * v
+
+
+ENV = StandInEnvelope()
+
+
+def _samples(spec, n=3000):
+    traj = build_reference(spec)
+    D = traj.evaluate_many(np.linspace(0.0, traj.span, n + 1))
+    v = np.hypot(D[:, 1, 0], D[:, 1, 1])
+    kappa = np.abs(D[:, 1, 0] * D[:, 2, 1] - D[:, 1, 1] * D[:, 2, 0]) / v ** 3
+    return traj, D, v, kappa
+
+
+def test_suite_is_seeded_and_inside_the_envelope():
+    """Same seed, same suite; every case inside the stand-in envelope with the margin."""
+    cases = random_suite(ENV, 12, seed=7)
+    again = random_suite(ENV, 12, seed=7)
+    assert json.dumps(cases, sort_keys=True) == json.dumps(again, sort_keys=True)
+    other = random_suite(ENV, 12, seed=8)
+    assert json.dumps(cases, sort_keys=True) != json.dumps(other, sort_keys=True)
+    assert [c['kind'] for c in cases] == list(KINDS) * 2
+    assert {c['mode'] for c in cases[:6]} == {'tracking'}
+    assert {c['mode'] for c in cases[6:]} == {'path_following'}
+    assert len({c['seed'] for c in cases}) == 12
+    for c in cases:
+        # plain, YAML-able mappings (the demo runs them as scenario references)
+        assert yaml.safe_load(yaml.safe_dump(c['spec'])) == c['spec']
+        traj, D, v, kappa = _samples(c['spec'])
+        lean = np.arctan(v * v * kappa / G)
+        phi = np.array([ENV.phi_limit(x) for x in v])
+        assert v.min() >= ENV.v_min - 1e-6 and v.max() <= ENV.v_max + 1e-6, c
+        assert np.all(lean <= MARGIN * phi * 1.002), c
+        assert np.all(v * v * kappa <= MARGIN * np.array([ENV.a_lat_limit(x) for x in v])
+                      * 1.002), c
+        assert np.all(kappa <= MARGIN / np.array([ENV.R_min(x) for x in v]) * 1.002), c
+        if c['kind'] in ('lane_change', 'double_lane_change', 'slalom'):
+            assert c['entry'] == 'straight'
+            # a straight lead-in of at least 2 s, and long enough for the run
+            t = np.linspace(0.0, traj.span, len(v))
+            assert np.all(kappa[t < 2.0] < 1e-6)
+            assert traj.t_end >= c['duration']
+        else:
+            assert math.isfinite(traj.period)
+            assert c['entry'] in ('straight', 'steady')
+
+
+def test_random_reference_kinds_and_errors():
+    """Each kind can be drawn alone; an unknown kind or mode is refused."""
+    rng = np.random.default_rng(0)
+    spec = random_reference(ENV, rng, kind='slalom')
+    assert spec['type'] == 'slalom'
+    assert random_reference(ENV, rng, kind='spline')['type'] == 'waypoints'
+    with pytest.raises(ValueError, match='kind'):
+        random_reference(ENV, rng, kind='zigzag')
+    with pytest.raises(ValueError, match='mode'):
+        random_reference(ENV, rng, mode='racing')
+
+
+def test_cross_track_is_distance_to_the_path():
+    """A point on the path but behind the reference point has no cross-track error."""
+    circ = Circle(10.0, 2.0)
+    ang = np.linspace(0.0, 2.0 * np.pi, 37)
+    on = np.column_stack([10.0 * np.cos(ang), 10.0 * np.sin(ang)])
+    np.testing.assert_allclose(cross_track(circ, on), 0.0, atol=2e-4)
+    out = np.column_stack([10.5 * np.cos(ang), 10.5 * np.sin(ang)])
+    # outside a counter-clockwise circle is to the right of the path: negative
+    np.testing.assert_allclose(cross_track(circ, out), -0.5, atol=2e-4)
+
+
+def test_plant_perturbation():
+    """Perturbation factors scale the plant's parameters only; unknown names are refused."""
+    plant, nominal = plant_params({'bike': 'pocket_bike', 'perturb': {'m': 1.2, 'h': 0.9}})
+    assert plant.m == pytest.approx(1.2 * nominal.m)
+    assert plant.h == pytest.approx(0.9 * nominal.h)
+    assert plant.l == nominal.l
+    with pytest.raises(ValueError, match='perturb'):
+        plant_params({'bike': 'pocket_bike', 'perturb': {'wheelbase': 2.0}})
+
+
+def _same(a, b):
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+def test_cluster_rows_equal_local_rows():
+    """Two-worker LocalCluster: rows in case order, identical to run_case but wall times."""
+    suite = random_suite(ENV, 6, seed=3, duration=2.0)
+    cases = [dict(suite[i], transient=0.5) for i in (0, 1, 5)]    # circle, lane change, spline
+    cases[0]['perturb'] = {'m': 1.1}
+    df = run_sweep(cases, n_workers=2, progress=False)
+    assert list(df['index']) == [c['index'] for c in cases]
+    assert 'error' not in df or df['error'].isna().all()
+    local = run_case(cases[1])
+    remote = df.iloc[1].to_dict()
+    for k, v in local.items():
+        if k in WALL_FIELDS:
+            continue
+        r = remote[k]
+        r = r.item() if hasattr(r, 'item') else r
+        assert _same(v, r), (k, v, r)
+    for _, row in df.iterrows():
+        assert row['T_run'] == pytest.approx(2.0, abs=0.06)
+        assert row['wall_time'] > 0.0
+        if row['entry'] == 'steady':
+            # no steady-turn module yet: started upright, and the row says so
+            assert row['entry_used'] in ('steady', 'straight')
+            assert row['steady_fallback'] == (row['entry_used'] != 'steady')
+    assert df.iloc[0]['perturb_m'] == pytest.approx(1.1)

@@ -52,8 +52,8 @@ from .random_refs import G, MODES, path_samples
 from .reference_spec import build_reference
 from .velocity_field import VelocityFieldGains
 
-__all__ = ['PERTURBABLE', 'controller_for', 'plant_params', 'run_case', 'run_sweep',
-           'start_state', 'summarise', 'main']
+__all__ = ['PERTURBABLE', 'WALL_FIELDS', 'controller_for', 'plant_params', 'plot_sweep',
+           'run_case', 'run_sweep', 'start_state', 'summarise', 'main']
 
 #: Plant parameters a case may scale by a factor (``perturb``).
 PERTURBABLE = ('m', 'k_gamma', 'k_phi', 'k_lambda', 'h', 'I_x')
@@ -278,7 +278,14 @@ def summarise(df) -> Dict[str, Dict[str, float]]:
     return out
 
 
-def _plots(df, env, out: Path):
+def plot_sweep(df, env, out: Path) -> List[Path]:
+    """
+    Write ``envelope_map.png`` and ``error_hist.png`` of a sweep table into ``out``.
+
+    :param df: the sweep table
+    :param env: the envelope (None: no envelope line)
+    :param out: output directory
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -315,7 +322,8 @@ def _plots(df, env, out: Path):
     ax.set_xlabel('max cross-track error after the transient [m]')
     ax.set_ylabel('cases')
     ax.set_title(f'cases up: {len(up)} of {len(df)}')
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     paths.append(out / 'error_hist.png')
     fig.savefig(paths[-1], dpi=120)
@@ -342,8 +350,12 @@ def main(argv=None) -> int:
     """Run the CLI (see the module docstring); return the exit status."""
     args = _parse(argv)
     import yaml
-    from moto_control.envelope import bike_envelope
     from .random_refs import random_suite
+    try:
+        from moto_control.envelope import bike_envelope
+    except ImportError as exc:
+        print(f'sweep: needs moto_control.envelope.bike_envelope ({exc})', file=sys.stderr)
+        return 2
     env = bike_envelope(load_params(args.bike))
     cases = random_suite(env, args.n, args.seed, modes=args.modes, duration=args.duration,
                          bike=args.bike)
@@ -357,7 +369,7 @@ def main(argv=None) -> int:
     summary = summarise(df)
     with open(out / 'summary.json', 'w') as fh:
         json.dump(summary, fh, indent=2)
-    _plots(df, env, out)
+    plot_sweep(df, env, out)
     print(json.dumps(summary, indent=2))
     print(f'wrote {out}/table.csv, cases.yaml, summary.json, envelope_map.png, error_hist.png')
     return 0

@@ -1,0 +1,113 @@
+"""
+Benchmark the controller over each bike's operating envelope (issue 8): a randomized suite.
+
+For ``table1_racing`` and ``pocket_bike``: 50 random references each (moto_control.random_refs,
+suite seed 0; circles, lane changes, ISO double lane changes, slaloms, Lissajous 8s and closed
+splines, half tracking and half path following, drawn inside 80 % of the envelope's limits),
+30 s each, with the paper's sensor noise, through moto_control.sweep.run_sweep on a local
+dask cluster of 2 worker processes.
+
+Prints per bike: cases, fraction still up at the end, the 95th percentile and the largest
+"max cross-track error" (after the 5 s entry transient, over the cases that stayed up), then
+the fraction up per kind and mode, and the median wall time of a case. Writes each bike's
+``table.csv``, ``cases.yaml`` and plots to ``runs/bench_envelope/<bike>/``. Figures only, no
+timed assertions: falls are expected while the controller is untuned for the envelope.
+
+The envelope is ``moto_control.envelope.bike_envelope(params)``; until that module exists
+a stand-in from the parameters is used and named in the output: speeds ``sqrt(g l)`` to
+``3 sqrt(g l)``, a 35 deg lean limit, ``g tan(35 deg)`` lateral acceleration and the
+kinematic radius at the steer limit ``l / (tan(steer_max) cos(xi))``.
+
+Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]``.
+"""
+
+import json
+import math
+from pathlib import Path
+import sys
+import time
+
+from moto_control.random_refs import random_suite
+from moto_control.sweep import plot_sweep, run_sweep, summarise
+from moto_dynamics.params import load_params
+import numpy as np
+import yaml
+
+BIKES = ('table1_racing', 'pocket_bike')
+OUT = Path('runs/bench_envelope')
+
+
+class ParamsEnvelope:
+    """Stand-in envelope from a parameter set (see the module docstring)."""
+
+    def __init__(self, params, name):
+        """Derive the limits from the wheelbase, steer limit and caster."""
+        self.name = name
+        self.wheelbase = params.l
+        self.v_min = math.sqrt(params.g * params.l)
+        self.v_max = 3.0 * self.v_min
+        self._g = params.g
+        self._R = params.l / (math.tan(params.steer_max) * math.cos(params.xi))
+
+    def phi_limit(self, v):
+        """Return the lean limit [rad]."""
+        return math.radians(35.0)
+
+    def a_lat_limit(self, v):
+        """Return the lateral acceleration limit [m/s^2]."""
+        return self._g * math.tan(self.phi_limit(v))
+
+    def R_min(self, v):
+        """Return the smallest radius [m]."""
+        return self._R
+
+
+def _envelope(params, name):
+    try:
+        from moto_control.envelope import bike_envelope
+    except ImportError:
+        return ParamsEnvelope(params, name), 'stand-in (moto_control.envelope not found)'
+    return bike_envelope(params), 'moto_control.envelope.bike_envelope'
+
+
+def main(argv):
+    """Run the suite per bike and print the summary."""
+    n = int(argv[0]) if argv else 50
+    duration = float(argv[1]) if len(argv) > 1 else 30.0
+    results = {}
+    for bike in BIKES:
+        env, source = _envelope(load_params(bike), bike)
+        print(f'{bike}: envelope {source}: v {env.v_min:.2f}-{env.v_max:.2f} m/s, lean limit '
+              f'{math.degrees(env.phi_limit(env.v_min)):.1f}-'
+              f'{math.degrees(env.phi_limit(env.v_max)):.1f} deg', flush=True)
+        t0 = time.perf_counter()
+        cases = random_suite(env, n, seed=0, duration=duration, bike=bike)
+        t_draw = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        df = run_sweep(cases, n_workers=2, progress=False)
+        t_run = time.perf_counter() - t0
+        out = OUT / bike
+        out.mkdir(parents=True, exist_ok=True)
+        df.to_csv(out / 'table.csv', index=False)
+        with open(out / 'cases.yaml', 'w') as fh:
+            yaml.safe_dump(cases, fh, sort_keys=False)
+        plot_sweep(df, env, out)
+        s = summarise(df)[bike]
+        results[bike] = s
+        print(f'{bike}: {s["cases"]} cases of {duration:g} s (drawn in {t_draw:.1f} s, run in '
+              f'{t_run:.1f} s on 2 workers; median case {np.median(df["wall_time"]):.1f} s)')
+        print(f'  fraction up {s["fraction_up"]:.2f}, errors {s["errors"]}; max cross-track '
+              f'error of the cases up: p95 {s["cross_track_p95"]:.3f} m, max '
+              f'{s["cross_track_max"]:.3f} m')
+        for (kind, mode), g in df.groupby(['kind', 'mode'], sort=False):
+            up = g[g['fallen'] == False]  # noqa: E712
+            err = up['cross_track_max'].dropna()
+            print(f'  {kind:19s} {mode:15s} up {len(up)}/{len(g)}'
+                  + (f', max cross-track median {np.median(err):.3f} m' if len(err) else ''))
+        print(f'  wrote {out}/', flush=True)
+    print(json.dumps(results, indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main(sys.argv[1:]))

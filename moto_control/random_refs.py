@@ -113,6 +113,7 @@ def envelope_report(traj, env, n: int = 1500) -> Dict[str, float]:
     """
     Return the reference's use of the envelope: speeds, tightest radius, the largest ratios.
 
+    ``v_at_R_min`` is the speed where the curve is tightest (the point an envelope map plots);
     ``lean_ratio`` is ``max atan(v^2 kappa / g) / phi_limit(v)``, ``a_lat_ratio`` and
     ``kappa_ratio`` (``kappa R_min(v)``) alike; a reference inside the envelope with the
     margin has all three at most ``MARGIN``.
@@ -126,7 +127,7 @@ def envelope_report(traj, env, n: int = 1500) -> Dict[str, float]:
     lean = np.arctan(a_lat / G)
     return {
         'v_min': float(v.min()), 'v_max': float(v.max()), 'v_mean': float(v.mean()),
-        'kappa_max': float(kappa.max()),
+        'kappa_max': float(kappa.max()), 'v_at_R_min': float(v[np.argmax(kappa)]),
         'R_min': float(1.0 / kappa.max()) if kappa.max() > 0.0 else math.inf,
         'lean_max': float(lean.max()),
         'lean_ratio': float(np.max(lean / _per_speed(env.phi_limit, v))),

@@ -28,7 +28,7 @@ Row figures: ``fallen``, ``t_end`` [s], ``cross_track_max`` and ``cross_track_rm
 (distance to the nearest point of the reference path, samples after the transient),
 ``position_error_max`` [m] (to the moving reference point, same window), ``max_abs_roll``,
 ``max_abs_steer`` [rad], ``wall_time`` [s], and the reference's own ``ref_v_min, ref_v_max,
-ref_R_min, ref_lean_max``.
+ref_R_min, ref_v_at_R_min`` (the speed where it is tightest), ``ref_lean_max``.
 """
 
 import argparse
@@ -164,6 +164,7 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     _, v, kappa = path_samples(traj, 1000)
     row.update(ref_v_min=float(v.min()), ref_v_max=float(v.max()),
                ref_R_min=float(1.0 / kappa.max()) if kappa.max() > 0.0 else math.inf,
+               ref_v_at_R_min=float(v[np.argmax(kappa)]),
                ref_lean_max=float(np.arctan(np.max(v * v * kappa) / G)))
     x0, entry_used = start_state(plant, traj, case.get('entry', 'straight'))
     row['entry_used'] = entry_used
@@ -293,7 +294,7 @@ def plot_sweep(df, env, out: Path) -> List[Path]:
     fig, ax = plt.subplots(figsize=(7, 5))
     up = df[df['fallen'] == False]  # noqa: E712
     down = df[df['fallen'] == True]  # noqa: E712
-    speed = 'design_v_mean' if 'design_v_mean' in df else 'ref_v_max'
+    speed = 'ref_v_at_R_min'
     sc = ax.scatter(up[speed], up['ref_R_min'], c=up['cross_track_max'], cmap='viridis',
                     s=30, edgecolors='k', linewidths=0.3)
     fig.colorbar(sc, ax=ax, label='max cross-track error [m]')
@@ -306,7 +307,7 @@ def plot_sweep(df, env, out: Path) -> List[Path]:
         ax.plot(vs, [R_lo(env, v, MARGIN) for v in vs], 'k--',
                 label=f'{MARGIN:.0%} of the limits')
     ax.set_yscale('log')
-    ax.set_xlabel('reference speed [m/s]')
+    ax.set_xlabel('reference speed where it is tightest [m/s]')
     ax.set_ylabel('tightest radius of the reference [m]')
     ax.set_title(f'{", ".join(sorted(map(str, df["bike"].unique())))}: {len(df)} cases')
     ax.legend(loc='upper left', fontsize=8)

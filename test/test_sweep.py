@@ -152,3 +152,25 @@ def test_cluster_rows_equal_local_rows():
             assert row['entry_used'] in ('steady', 'straight')
             assert row['steady_fallback'] == (row['entry_used'] != 'steady')
     assert df.iloc[0]['perturb_m'] == pytest.approx(1.1)
+
+
+def test_cli_writes_table_and_plots(tmp_path, monkeypatch):
+    """The CLI with a stand-in ``moto_control.envelope``: table, cases, summary, two plots."""
+    import sys
+    import types
+
+    import pandas as pd
+
+    from moto_control import sweep
+    fake = types.ModuleType('moto_control.envelope')
+    fake.bike_envelope = lambda params: ENV
+    monkeypatch.setitem(sys.modules, 'moto_control.envelope', fake)
+    out = tmp_path / 'sweep'
+    assert sweep.main(['--bike', 'pocket_bike', '--n', '2', '--seed', '1', '--out', str(out),
+                       '--workers', '1', '--duration', '1.5', '--no-progress']) == 0
+    for name in ('table.csv', 'cases.yaml', 'summary.json', 'envelope_map.png',
+                 'error_hist.png'):
+        assert (out / name).is_file(), name
+    df = pd.read_csv(out / 'table.csv')
+    assert list(df['kind']) == ['circle', 'lane_change']
+    assert set(json.loads((out / 'summary.json').read_text())) == {'pocket_bike'}

@@ -70,27 +70,31 @@ def rms(values):
     return float(np.sqrt(np.mean(values ** 2))) if len(values) else None
 
 
-def reference_polyline(traj, spacing: float = 0.05, max_vertices: int = 40000) -> np.ndarray:
+def reference_polyline(traj, spacing: float = 0.2, max_vertices: int = 40000) -> np.ndarray:
     """
     Return an (M, 2) polyline of a reference over its span (closed again when periodic).
 
-    A chord of length h deviates from an arc of radius R by ``h^2 / (8 R)``: 0.05 m on a 2 m
-    radius is 0.2 mm.
+    Vertices are equally spaced in the reference's parameter, about ``spacing`` apart (at
+    least 1000). A chord of length h deviates from an arc of radius R by ``h^2 / (8 R)``:
+    0.2 m on a 2 m radius is 2.5 mm.
 
     :param traj: a :class:`~moto_control.trajectories.Trajectory`
     :param spacing: target vertex spacing along the path [m]
     :param max_vertices: cap on the number of vertices [1]
     """
     T = traj.span
-    length = traj.arc_length(0.0, T, step=max(T / 200.0, 1e-3))
-    n = int(min(max_vertices, max(200, math.ceil(length / spacing))))
+    n = 1000
     pts = traj.evaluate_many(np.linspace(0.0, T, n + 1))[:, 0, :]
+    length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+    if length > n * spacing:
+        n = int(min(max_vertices, math.ceil(length / spacing)))
+        pts = traj.evaluate_many(np.linspace(0.0, T, n + 1))[:, 0, :]
     if math.isfinite(traj.period):
         pts[-1] = pts[0]
     return pts
 
 
-def cross_track(traj, xy, spacing: float = 0.05) -> np.ndarray:
+def cross_track(traj, xy, spacing: float = 0.2) -> np.ndarray:
     """
     Return the signed cross-track error [m] of positions to a reference's path.
 

@@ -181,7 +181,7 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     xy = np.column_stack([log.col('X'), log.col('Y')])
     transient = float(case.get('transient', ERROR_WINDOW_START))
     win = t >= t[0] + transient
-    cross = cross_track(traj, xy[win], spacing=0.1) if win.any() else np.zeros(0)
+    cross = cross_track(traj, xy[win]) if win.any() else np.zeros(0)
     pos = np.hypot(*(xy[win] - np.column_stack([log.col('ref_X'), log.col('ref_Y')])[win]).T)
 
     def nan_if_none(x):

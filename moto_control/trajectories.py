@@ -688,10 +688,30 @@ class SplinePath(ArcLengthPath):
         """Return whether the path is closed."""
         return self.is_closed
 
+    @cached_property
+    def _pieces(self):
+        """Piecewise-polynomial form: breakpoints, (m, k+1, 2) coefficients, (5, k+1) factors."""
+        from scipy.interpolate import BSpline, PPoly
+        t, cs, k = self.spline.t, np.asarray(self.spline.c), self.spline.k
+        parts = [PPoly.from_spline(BSpline(t, cs[:, j], k)) for j in range(cs.shape[1])]
+        x = parts[0].x
+        coef = np.stack([pp.c for pp in parts], axis=-1)      # (k+1, m, 2)
+        # c[j] multiplies h^(k - j); d^nu/dh^nu h^e = e! / (e - nu)! h^(e - nu)
+        e = np.arange(k, -1, -1)
+        fac = np.array([[math.perm(int(ej), nu) for ej in e] for nu in range(5)], dtype=float)
+        exp = np.maximum(e[None, :] - np.arange(5)[:, None], 0)
+        first = max(int(np.searchsorted(x, 0.0, side='right')) - 1, 0)
+        last = int(np.searchsorted(x, self.total_length, side='left'))
+        return (x[first:last].tolist(),
+                np.ascontiguousarray(coef[:, first:last].transpose(1, 0, 2)), fac, exp)
+
     def derivatives(self, s: float) -> np.ndarray:
         """Return ``[P, P_s, P_ss, P_sss, P_ssss]`` (5, 2) at ``s`` [m]."""
         s = self._wrap(s)
-        return np.array([self.spline(s, nu) for nu in range(5)])
+        x, c, fac, exp = self._pieces
+        i = min(max(bisect.bisect_right(x, s) - 1, 0), len(x) - 1)
+        h = s - x[i]
+        return (fac * h ** exp) @ c[i]
 
 
 def _arc_length_spline(curve, u0: float, u1: float, n: int, closed: bool, spacing: float):

@@ -345,7 +345,7 @@ def random_suite(env, n: int, seed: int, modes: Sequence[str] = MODES,
     seeds = np.random.SeedSequence(int(seed)).spawn(int(n))
     cases = []
     for i, ss in enumerate(seeds):
-        case_seed = int(ss.generate_state(1)[0])
+        case_seed = int(ss.generate_state(1)[0]) & 0x7FFFFFFF     # a scenario's seed range
         rng = np.random.default_rng(case_seed)
         kind = kinds[i % len(kinds)]
         mode = modes[(i // len(kinds)) % len(modes)]

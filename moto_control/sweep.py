@@ -10,7 +10,9 @@ and keeps the rows in case order. Usage::
         [--scheduler ADDR] [--workers 2] [--duration 30] [--modes tracking path_following]
 
 writes ``table.csv`` (one row per case), ``cases.yaml`` (the inputs, each ``spec`` a
-scenario ``reference:`` mapping), ``summary.json``, ``envelope_map.png`` (speed x tightest
+scenario ``reference:`` mapping), ``scenarios/*.yaml`` (each case as a demo scenario,
+:func:`scenario_for`: ``make demo DEMO_ARGS='--scenario runs/sweep/scenarios/NAME.yaml'``),
+``summary.json``, ``envelope_map.png`` (speed x tightest
 radius, coloured by the largest cross-track error, falls marked x, with the envelope's
 smallest radius) and ``error_hist.png``.
 
@@ -53,7 +55,7 @@ from .reference_spec import build_reference
 from .velocity_field import VelocityFieldGains
 
 __all__ = ['PERTURBABLE', 'WALL_FIELDS', 'controller_for', 'plant_params', 'plot_sweep',
-           'run_case', 'run_sweep', 'start_state', 'summarise', 'main']
+           'run_case', 'run_sweep', 'scenario_for', 'start_state', 'summarise', 'main']
 
 #: Plant parameters a case may scale by a factor (``perturb``).
 PERTURBABLE = ('m', 'k_gamma', 'k_phi', 'k_lambda', 'h', 'I_x')
@@ -125,6 +127,26 @@ def start_state(params, traj, entry: str):
     x0[S.X], x0[S.Y] = D[0, 0], D[0, 1]
     x0[S.psi] = course - math.atan2(x0[S.v_ry], x0[S.v_rx])
     return x0, 'steady'
+
+
+def scenario_for(case: Mapping[str, Any]) -> Dict[str, Any]:
+    """
+    Return a scenario mapping (``moto_sim_node.scenario``) that runs the case in the demo.
+
+    The plant is the nominal Lagrangian set (a scenario cannot scale parameters, so
+    ``perturb`` is left out), the start is ``from_reference`` (the ``'straight'`` entry), the
+    noise the paper's, and the seed the case's.
+
+    :param case: the case
+    """
+    return {'name': f"sweep_{case['bike']}_{int(case.get('index', 0)):03d}_{case['kind']}",
+            'description': f"random {case['kind']} from moto_control.random_refs "
+                           f"({case['mode']}, entry {case.get('entry', 'straight')}, "
+                           f"seed {case['seed']})",
+            'plant': {'model': 'lagrangian', 'params': case['bike']},
+            'controller': {'mode': case['mode']},
+            'reference': case['spec'], 'start': 'from_reference',
+            'duration': float(case.get('duration', 30.0)), 'seed': int(case['seed'])}
 
 
 def _flat_inputs(case: Mapping[str, Any]) -> Dict[str, Any]:
@@ -364,6 +386,11 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'cases.yaml', 'w') as fh:
         yaml.safe_dump(cases, fh, sort_keys=False)
+    (out / 'scenarios').mkdir(exist_ok=True)
+    for case in cases:
+        sc = scenario_for(case)
+        with open(out / 'scenarios' / f"{sc['name']}.yaml", 'w') as fh:
+            yaml.safe_dump(sc, fh, sort_keys=False)
     df = run_sweep(cases, scheduler=args.scheduler, n_workers=args.workers,
                    progress=not args.no_progress)
     df.to_csv(out / 'table.csv', index=False)
@@ -372,7 +399,8 @@ def main(argv=None) -> int:
         json.dump(summary, fh, indent=2)
     plot_sweep(df, env, out)
     print(json.dumps(summary, indent=2))
-    print(f'wrote {out}/table.csv, cases.yaml, summary.json, envelope_map.png, error_hist.png')
+    print(f'wrote {out}/table.csv, cases.yaml, scenarios/, summary.json, envelope_map.png, '
+          'error_hist.png')
     return 0
 
 

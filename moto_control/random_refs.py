@@ -113,7 +113,8 @@ def envelope_report(traj, env, n: int = 1500) -> Dict[str, float]:
     """
     Return the reference's use of the envelope: speeds, tightest radius, the largest ratios.
 
-    ``v_at_R_min`` is the speed where the curve is tightest (the point an envelope map plots);
+    ``v_at_R_min`` is the speed where the curve is tightest (the point an envelope map plots),
+    ``a_long_max`` the largest ``|dv/dt|`` (for information: the envelope has no such limit);
     ``lean_ratio`` is ``max atan(v^2 kappa / g) / phi_limit(v)``, ``a_lat_ratio`` and
     ``kappa_ratio`` (``kappa R_min(v)``) alike; a reference inside the envelope with the
     margin has all three at most ``MARGIN``.
@@ -122,10 +123,12 @@ def envelope_report(traj, env, n: int = 1500) -> Dict[str, float]:
     :param env: the envelope
     :param n: number of samples [1]
     """
-    _, v, kappa = path_samples(traj, n)
+    t, v, kappa = path_samples(traj, n)
     a_lat = v * v * kappa
     lean = np.arctan(a_lat / G)
+    a_long = np.abs(np.gradient(v, t)) if len(t) > 2 else np.zeros(1)
     return {
+        'a_long_max': float(a_long.max()),
         'v_min': float(v.min()), 'v_max': float(v.max()), 'v_mean': float(v.mean()),
         'kappa_max': float(kappa.max()), 'v_at_R_min': float(v[np.argmax(kappa)]),
         'R_min': float(1.0 / kappa.max()) if kappa.max() > 0.0 else math.inf,

@@ -11,12 +11,11 @@ Prints per bike: cases, fraction still up at the end, the 95th percentile and th
 "max cross-track error" (after the 5 s entry transient, over the cases that stayed up), then
 the fraction up per kind and mode, and the median wall time of a case. Writes each bike's
 ``table.csv``, ``cases.yaml`` and plots to ``runs/bench_envelope/<bike>/``. Figures only, no
-timed assertions: falls are expected while the controller is untuned for the envelope.
+timed assertions.
 
-The envelope is ``moto_control.envelope.bike_envelope(params)``; until that module exists
-a stand-in from the parameters is used and named in the output: speeds ``sqrt(g l)`` to
-``3 sqrt(g l)``, a 35 deg lean limit, ``g tan(35 deg)`` lateral acceleration and the
-kinematic radius at the steer limit ``l / (tan(steer_max) cos(xi))``.
+The envelope is ``moto_control.envelope.load_envelope(bike)`` (the parameter file with its
+``_envelope`` block; ``python -m moto_control.envelope`` prints it). The controller is the
+node's default (``moto_control.sweep.controller_for``: ``eic_preset`` bike).
 
 Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]``.
 """
@@ -27,47 +26,14 @@ from pathlib import Path
 import sys
 import time
 
+from moto_control.envelope import load_envelope
 from moto_control.random_refs import random_suite
 from moto_control.sweep import plot_sweep, run_sweep, summarise
-from moto_dynamics.params import load_params
 import numpy as np
 import yaml
 
 BIKES = ('table1_racing', 'pocket_bike')
 OUT = Path('runs/bench_envelope')
-
-
-class ParamsEnvelope:
-    """Stand-in envelope from a parameter set (see the module docstring)."""
-
-    def __init__(self, params, name):
-        """Derive the limits from the wheelbase, steer limit and caster."""
-        self.name = name
-        self.wheelbase = params.l
-        self.v_min = math.sqrt(params.g * params.l)
-        self.v_max = 3.0 * self.v_min
-        self._g = params.g
-        self._R = params.l / (math.tan(params.steer_max) * math.cos(params.xi))
-
-    def phi_limit(self, v):
-        """Return the lean limit [rad]."""
-        return math.radians(35.0)
-
-    def a_lat_limit(self, v):
-        """Return the lateral acceleration limit [m/s^2]."""
-        return self._g * math.tan(self.phi_limit(v))
-
-    def R_min(self, v):
-        """Return the smallest radius [m]."""
-        return self._R
-
-
-def _envelope(params, name):
-    try:
-        from moto_control.envelope import bike_envelope
-    except ImportError:
-        return ParamsEnvelope(params, name), 'stand-in (moto_control.envelope not found)'
-    return bike_envelope(params), 'moto_control.envelope.bike_envelope'
 
 
 def main(argv):
@@ -76,8 +42,8 @@ def main(argv):
     duration = float(argv[1]) if len(argv) > 1 else 30.0
     results = {}
     for bike in BIKES:
-        env, source = _envelope(load_params(bike), bike)
-        print(f'{bike}: envelope {source}: v {env.v_min:.2f}-{env.v_max:.2f} m/s, lean limit '
+        env = load_envelope(bike)
+        print(f'{bike}: envelope: v {env.v_min:.2f}-{env.v_max:.2f} m/s, lean limit '
               f'{math.degrees(env.phi_limit(env.v_min)):.1f}-'
               f'{math.degrees(env.phi_limit(env.v_max)):.1f} deg', flush=True)
         t0 = time.perf_counter()

@@ -83,12 +83,21 @@ def controller_for(params, case: Mapping[str, Any]):
     """
     Return ``(EICConfig, VelocityFieldGains)`` for a case (one place to swap the tuning).
 
-    Today: the defaults with the bike's nominal model, as the paper's examples use.
+    The node's defaults: the EIC derived from the bike's nominal model
+    (``EICConfig.preset('bike')``) and the velocity field with its jerk feedforward on
+    (``controller_node``'s ``jerk_feedforward`` default, 1). A case's ``controller`` mapping
+    may name ``eic_preset`` and :class:`EICConfig` or :class:`VelocityFieldGains` fields.
 
     :param params: the controller's model (nominal parameters)
     :param case: the case
     """
-    return EICConfig(params=params), VelocityFieldGains()
+    design = dict(case.get('controller') or {})
+    preset = design.pop('eic_preset', 'bike')
+    vf_names = {f.name for f in dataclasses.fields(VelocityFieldGains)}
+    vf_kw = {'jerk_feedforward': 1.0}
+    vf_kw.update({k: v for k, v in design.items() if k in vf_names})
+    eic_kw = {k: v for k, v in design.items() if k not in vf_names}
+    return EICConfig.preset(preset, params=params, **eic_kw), VelocityFieldGains(**vf_kw)
 
 
 def _steady_state_fn():
@@ -374,12 +383,14 @@ def main(argv=None) -> int:
     args = _parse(argv)
     import yaml
     from .random_refs import random_suite
+    from moto_control.envelope import load_envelope
+    from moto_control.errors import MotoControlError
+    from moto_dynamics.errors import MotoDynamicsError
     try:
-        from moto_control.envelope import bike_envelope
-    except ImportError as exc:
-        print(f'sweep: needs moto_control.envelope.bike_envelope ({exc})', file=sys.stderr)
+        env = load_envelope(args.bike)
+    except (MotoControlError, MotoDynamicsError) as exc:
+        print(f'sweep: --bike {args.bike}: {exc}', file=sys.stderr)
         return 2
-    env = bike_envelope(load_params(args.bike))
     cases = random_suite(env, args.n, args.seed, modes=args.modes, duration=args.duration,
                          bike=args.bike)
     out = Path(args.out)

@@ -37,6 +37,7 @@ table of a parameter set.
 """
 
 from dataclasses import dataclass, field
+from functools import cached_property
 import math
 import sys
 from typing import Optional
@@ -45,8 +46,10 @@ import numpy as np
 
 from .errors import EnvelopeError
 
-__all__ = ['EnvelopeConfig', 'Envelope', 'bike_envelope', 'steady_roll', 'steady_steer',
-           'capsize_rate', 'check_envelope', 'EnvelopeReport', 'load_envelope', 'main']
+__all__ = ['EnvelopeConfig', 'Envelope', 'bike_envelope', 'steady_roll', 'steady_roll_array',
+           'steady_steer',
+           'capsize_rate', 'check_envelope', 'envelope_use', 'EnvelopeReport', 'load_envelope',
+           'main']
 
 
 @dataclass(frozen=True)
@@ -126,6 +129,24 @@ def steady_roll(params, v: float, kappa: float) -> float:
     return phi
 
 
+def steady_roll_array(params, v: np.ndarray, kappa: np.ndarray) -> np.ndarray:
+    """Return :func:`steady_roll` elementwise for arrays of speed and curvature [rad]."""
+    v = np.asarray(v, dtype=float)
+    kappa = np.asarray(kappa, dtype=float)
+    g, h = params.g, params.h
+    c0 = (v * v - _k_t(params) * params.l) * kappa
+    k2 = h * v * v * kappa * kappa
+    phi = np.arctan(c0 / (g + k2))
+    for _ in range(30):
+        c = np.cos(phi)
+        G = g * np.tan(phi) + k2 * np.sin(phi) - c0
+        step = G / (g / (c * c) + k2 * c)
+        phi = np.clip(phi - step, -0.5 * math.pi + 1e-6, 0.5 * math.pi - 1e-6)
+        if np.all(np.abs(step) < 1e-13):
+            break
+    return phi
+
+
 def steady_steer(params, v: float, kappa: float) -> float:
     """Return the steady-turn steer angle [rad]: ``tan(steer) = l kappa c_phi / c_xi`` (3)."""
     phi = steady_roll(params, v, kappa)
@@ -163,6 +184,17 @@ class Envelope:
     capsize_rate: float      #: sqrt(m g h / (m h^2 + I_x)) [1/s]
     a_long_max: float        #: longitudinal acceleration limit [m/s^2]
     wheelbase: float         #: l [m]
+
+    @cached_property
+    def _kappa_table(self):
+        """Return ``(speeds, kappa_max)`` on a grid from 0.5 v_min to 1.2 v_max."""
+        vs = np.linspace(0.5 * self.v_min, 1.2 * self.v_max, 400)
+        return vs, np.array([self.kappa_max(v) for v in vs])
+
+    def kappa_max_array(self, v: np.ndarray) -> np.ndarray:
+        """Return :meth:`kappa_max` at many speeds, interpolated on a 400-point grid [1/m]."""
+        vs, ks = self._kappa_table
+        return np.interp(v, vs, ks)
 
     def _steer_cap(self) -> float:
         return self.config.lock_fraction * self.params.steer_max
@@ -312,19 +344,8 @@ class EnvelopeReport:
     phi_max: float           #: largest steady roll [rad]
 
 
-def check_envelope(traj, env: Envelope, mode: str = 'tracking', samples: int = 4000,
-                   v_path_max: float = math.inf) -> EnvelopeReport:
-    """
-    Refuse a reference that leaves ``env``; return how much of it the reference uses.
-
-    Tracking: the reference's own time law. Path following: the velocity field runs the
-    path at about ``|P'(tau)|`` (tau' = 1, capped at ``v_path_max``), so the same checks
-    apply in tau. Each sample is checked for speed, turn radius (:meth:`Envelope.R_min`),
-    roll rate of the steady-turn roll along the reference, and longitudinal acceleration.
-
-    :raises EnvelopeError: the first limit exceeded, naming t (or tau), the arc length,
-        the value and the limit
-    """
+def _samples(traj, env: Envelope, mode: str, samples: int, v_path_max: float):
+    """Return the sampled reference: t, arc length, speed, curvature, a_t, phi rate, limits."""
     T = traj.span
     t = np.linspace(0.0, T, samples + 1)
     D = traj.evaluate_many(t)
@@ -342,11 +363,41 @@ def check_envelope(traj, env: Envelope, mode: str = 'tracking', samples: int = 4
     ds = 0.5 * (speed[1:] + speed[:-1]) * np.diff(t)
     s = np.concatenate(([0.0], np.cumsum(ds)))
     p = env.params
-    phi = np.array([steady_roll(p, vi, ki) for vi, ki in zip(v, kappa)])
+    phi = steady_roll_array(p, v, kappa)
     dt_eff = np.gradient(t) / np.maximum(scale, 1e-9)     # time per sample at speed v
     phi_rate = np.abs(np.gradient(phi)) / dt_eff
-    kmax = np.array([env.kappa_max(vi) for vi in v])
-    rr = np.array([env.roll_rate_limit(vi) for vi in v])
+    kmax = env.kappa_max_array(v)
+    rr = np.minimum(env.config.steer_rate_fraction * p.steer_rate_max * math.cos(p.xi) * v * v
+                    / (p.g * p.l), env.config.capsize_fraction * env.capsize_rate)
+    return t, s, v, kappa, a_t, phi, phi_rate, kmax, rr
+
+
+def envelope_use(traj, env: Envelope, mode: str = 'tracking', samples: int = 4000,
+                 v_path_max: float = math.inf) -> EnvelopeReport:
+    """Return how much of ``env`` the reference uses (as :func:`check_envelope`, no refusal)."""
+    t, s, v, kappa, a_t, phi, phi_rate, kmax, rr = _samples(traj, env, mode, samples,
+                                                            v_path_max)
+    return EnvelopeReport(float(v.min()), float(v.max()),
+                          float(np.max(np.abs(kappa) / np.maximum(kmax, 1e-12))),
+                          float(np.max(phi_rate / rr)), float(np.abs(a_t).max()),
+                          float(np.abs(phi).max()))
+
+
+def check_envelope(traj, env: Envelope, mode: str = 'tracking', samples: int = 4000,
+                   v_path_max: float = math.inf) -> EnvelopeReport:
+    """
+    Refuse a reference that leaves ``env``; return how much of it the reference uses.
+
+    Tracking: the reference's own time law. Path following: the velocity field runs the
+    path at about ``|P'(tau)|`` (tau' = 1, capped at ``v_path_max``), so the same checks
+    apply in tau. Each sample is checked for speed, turn radius (:meth:`Envelope.R_min`),
+    roll rate of the steady-turn roll along the reference, and longitudinal acceleration.
+
+    :raises EnvelopeError: the first limit exceeded, naming t (or tau), the arc length,
+        the value and the limit
+    """
+    t, s, v, kappa, a_t, phi, phi_rate, kmax, rr = _samples(traj, env, mode, samples,
+                                                            v_path_max)
     turn_use = np.abs(kappa) / np.maximum(kmax, 1e-12)
     rate_use = phi_rate / rr
     var = 'tau' if mode == 'path' else 't'

@@ -15,7 +15,9 @@ whole of an open path) with speed v and curvature kappa:
 - ``env.v_min <= v <= env.v_max``;
 - the implied steady lean ``atan(v^2 kappa / g) <= MARGIN env.phi_limit(v)``;
 - the lateral acceleration ``v^2 kappa <= MARGIN env.a_lat_limit(v)``;
-- the curvature ``kappa <= MARGIN / env.R_min(v)``.
+- the curvature ``kappa <= MARGIN / env.R_min(v)``;
+- the roll rate of the steady-turn lean along the reference ``<= MARGIN
+  env.roll_rate_limit(v)`` (where the envelope has that limit).
 
 ``MARGIN`` = 0.8: references use at most 80 % of each limit, so a case that fails is the
 controller's failure, not a reference on the edge. Every draw is checked on the built
@@ -136,7 +138,16 @@ def envelope_report(traj, env, n: int = 1500) -> Dict[str, float]:
         'lean_ratio': float(np.max(lean / _per_speed(env.phi_limit, v))),
         'a_lat_ratio': float(np.max(a_lat / _per_speed(env.a_lat_limit, v))),
         'kappa_ratio': float(np.max(kappa * _per_speed(env.R_min, v))),
+        'roll_rate_ratio': _roll_rate_use(traj, env),
     }
+
+
+def _roll_rate_use(traj, env) -> float:
+    """Return the largest roll rate / the envelope's roll-rate limit (0: no such limit)."""
+    if not hasattr(env, 'roll_rate_limit'):
+        return 0.0
+    from .envelope import envelope_use
+    return float(envelope_use(traj, env, samples=1500).roll_rate_use)
 
 
 def inside_envelope(report: Dict[str, float], env, margin: float = MARGIN) -> bool:
@@ -151,7 +162,8 @@ def inside_envelope(report: Dict[str, float], env, margin: float = MARGIN) -> bo
     return (report['v_min'] >= env.v_min * (1.0 - tol)
             and report['v_max'] <= env.v_max * (1.0 + tol)
             and all(report[k] <= margin * (1.0 + 1e-3)
-                    for k in ('lean_ratio', 'a_lat_ratio', 'kappa_ratio')))
+                    for k in ('lean_ratio', 'a_lat_ratio', 'kappa_ratio', 'roll_rate_ratio')
+                    if k in report))
 
 
 def _speed(env, rng) -> float:

@@ -273,7 +273,7 @@ class EICConfig:
 
         Speeds in units of the bike's ``v* = sqrt(k_t l)`` (:func:`v_star`): the EIC steering
         fades in over ``[v*, 1.2 v*]``, the lateral demand over ``[1.2 v*, 1.45 v*]`` (below
-        the envelope's ``v_min = 1.5 v*``), the commanded ``a_ry`` of (58) over
+        the envelope's ``v_min = 1.7 v*``), the commanded ``a_ry`` of (58) over
         ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`); the
         lateral bound at ``lock_fraction`` = 0.85 of the lock (above the envelope's 0.7, so
         that the loop keeps authority for corrections), no lateral jerk beyond it, and the

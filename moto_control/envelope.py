@@ -5,8 +5,12 @@ What a reference may ask of the bike, each limit from a quantity of the set (SI 
 
 - **Speed** ``[v_min, v_max]``: ``v_min = v_min_factor v*`` with ``v* = sqrt(k_t l)``, the
   speed below which the EIC's zero dynamics (the steering) are unstable
-  (:func:`moto_control.eic.v_star`), ``k_t = g b l_t c_xi / (h l)``; and
-  ``v_max = drive_fraction omega_max r`` (the wheel-speed loop's top speed).
+  (:func:`moto_control.eic.v_star`), ``k_t = g b l_t c_xi / (h l)``. The factor 1.7 is the
+  controller's, not the plant's: at 1.5 v* the roll loop drives the 3 rad/s steer-rate limit
+  into a lock-to-lock limit cycle (noise-free, pocket bike at 1.56 v*) and a lane change at
+  1.5 v* falls on both shipped sets with the paper's noise; from 1.7 v* it stays up
+  (docs/errata.md). ``v_max = min(drive_fraction omega_max r, v_max)``: the wheel-speed
+  loop's top speed, or the set's own top speed (its ``_envelope`` block).
 - **Steady turn** of path curvature ``kappa`` at speed ``v``: the roll of eq. (55) at
   ``u_psi = a_ry = 0`` with ``sigma = l kappa`` and ``psi' = v kappa``,
   ``g tan(phi) + h v^2 kappa^2 s_phi = (v^2 - k_t l) kappa`` (:func:`steady_roll`), and the
@@ -56,7 +60,7 @@ __all__ = ['EnvelopeConfig', 'Envelope', 'bike_envelope', 'steady_roll', 'steady
 class EnvelopeConfig:
     """Margins of the envelope (dimensionless shares, or as stated)."""
 
-    v_min_factor: float = 1.5        #: v_min = factor * v* [1]
+    v_min_factor: float = 1.7        #: v_min = factor * v* [1]
     drive_fraction: float = 0.8      #: v_max = fraction * omega_max r [1]
     lock_fraction: float = 0.7       #: steady steer at most this share of the stop [1]
     slip_margin: float = 0.7         #: steady tyre slips at most this share of the peak [1]
@@ -410,8 +414,9 @@ def check_envelope(traj, env: Envelope, mode: str = 'tracking', samples: int = 4
     if lo.any():
         i = int(np.argmax(lo))
         raise EnvelopeError(f'{name}: leaves the envelope of {env.name} {where(i)}: speed '
-                            f'below v_min {env.v_min:.2f} m/s (1.5 v*: the EIC cannot '
-                            'balance by steering near v*)')
+                            f'below v_min {env.v_min:.2f} m/s ({env.config.v_min_factor:g} v*, '
+                            f'v* = {env.v_star:.2f} m/s: the EIC cannot balance by steering '
+                            'near v*)')
     hi = v > env.v_max * (1.0 + 1e-9)
     if hi.any():
         i = int(np.argmax(hi))

@@ -52,8 +52,8 @@ from .errors import EnvelopeError
 
 __all__ = ['EnvelopeConfig', 'Envelope', 'bike_envelope', 'steady_roll', 'steady_roll_array',
            'steady_steer',
-           'capsize_rate', 'check_envelope', 'envelope_use', 'EnvelopeReport', 'load_envelope',
-           'main']
+           'capsize_rate', 'check_envelope', 'dlc_speed_limit', 'envelope_use', 'EnvelopeReport',
+           'load_envelope', 'main']
 
 
 @dataclass(frozen=True)
@@ -445,6 +445,38 @@ def check_envelope(traj, env: Envelope, mode: str = 'tracking', samples: int = 4
                           float(np.abs(phi).max()))
 
 
+def dlc_speed_limit(env: Envelope, scale: Optional[float] = None, samples: int = 1500):
+    """
+    Return ``(v, scale)``: the top speed at which the ISO 3888-1 double lane change is inside.
+
+    The course is scaled to the wheelbase (``scale = l / 2.7 m``, a car's wheelbase, unless
+    given); speeds from ``v_min`` up in steps of 2 % of the range, then refined by bisection.
+    ``v`` is ``nan`` if the course is outside even at ``v_min``.
+    """
+    from .reference_spec import build_reference
+    sc = float(scale if scale is not None else env.wheelbase / 2.7)
+
+    def inside(v):
+        tr = build_reference({'type': 'double_lane_change', 'speed': float(v), 'scale': sc})
+        u = envelope_use(tr, env, samples=samples)
+        return u.turn_use <= 1.0 and u.roll_rate_use <= 1.0 and u.v_max <= env.v_max
+    if not inside(env.v_min):
+        return math.nan, sc
+    lo, hi = env.v_min, None
+    for v in np.linspace(env.v_min, env.v_max, 51)[1:]:
+        if inside(v):
+            lo = v
+        else:
+            hi = v
+            break
+    if hi is None:
+        return env.v_max, sc
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if inside(mid) else (lo, mid)
+    return lo, sc
+
+
 def main(argv=None) -> int:
     """Print the envelope table of parameter sets: ``python -m moto_control.envelope NAME...``."""
     import argparse
@@ -462,6 +494,10 @@ def main(argv=None) -> int:
         if i:
             print()
         print(env.table())
+        v_dlc, sc = dlc_speed_limit(env)
+        mid = 0.5 * (env.v_min + env.v_max)
+        print(f'ISO 3888-1 double lane change scaled by l / 2.7 m = {sc:.2f}: inside up to '
+              f'{v_dlc:.2f} m/s (mid speed {mid:.2f} m/s)')
     return 0
 
 

@@ -19,22 +19,35 @@ controller_node:
     rate_hz: 100.0                # control rate [Hz]; in sync exact the sensor rate (estimator dt)
     sync: exact                   # exact (simulator: answer each stamp) | latest (hardware timer)
 
-    # --- EIC external loop (51): s^3 + b3 s^2 + b2 s + b1, a triple pole at -1.2 rad/s
-    # (EICGains.from_poles(1.2, 8.0, 4.0)). Chosen by closed-loop sweeps on the eq. (68) start
-    # from 0.1 m/s: faster external poles (1.6-3 rad/s) lose the bike in the 2-4 m/s
-    # transition, where the steer-rate limit binds. Must be Hurwitz: b3 b2 > b1 (Routh).
-    b1: 1.728                     # position gain, p^3 [1/s^3]
-    b2: 4.32                      # velocity gain, 3 p^2 [1/s^2]
-    b3: 3.6                       # acceleration gain, 3 p [1/s]
-    # --- EIC internal (roll) loop (57b): s^2 + a2 s + a1, a double pole at -8 rad/s: 6.7x
-    # faster than the external loop and above the 3.7 rad/s capsize rate of the Table 1 bike;
-    # internal poles of 8-11 rad/s all work in the sweeps.
-    a1: 64.0                      # roll gain, p^2 [1/s^2]
-    a2: 16.0                      # roll-rate gain, 2 p [1/s]
-    # --- dynamic inverter (61) for the equilibrium roll phi_e of (55): beta g = 39 /s, stable
-    # under explicit Euler at 100 Hz (beta dF/dphi dt < 2 with dF/dphi = g sec^2(phi_e) up to
-    # the 45 deg clamp: beta < 10.2 at 100 Hz; the node refuses a larger one).
-    beta: 4.0                     # [rad s/m]
+    # --- EIC option set (moto_control.eic.EIC_PRESETS): bike (the default: every gain and
+    # speed knob derived from params_file: poles relative to the bike's capsize rate
+    # sqrt(m g h / (m h^2 + I_x)), fades in units of v* = sqrt(k_t l), lateral bound at 0.85
+    # of the steering lock, speed along the reference, physical a_ry in the roll row of (58));
+    # paper (the eq. 68 tuning of Table 1, which the paper's scenarios name); agile (paper
+    # with the eq. 69 options for tight turns at 3.5-5 m/s)
+    eic_preset: bike
+
+    # --- EIC gains; 0: from eic_preset. bike: external (51) s^3 + b3 s^2 + b2 s + b1 a triple
+    # pole at 0.33 x the capsize rate (Table 1: -1.2 rad/s, pocket bike -1.6), internal (57b)
+    # s^2 + a2 s + a1 a double pole at 2.2 x the capsize rate (Table 1: -8, pocket -10.7),
+    # inverter (61) beta = 4 (beta g = 39 /s, stable under explicit Euler at 100 Hz up to the
+    # 45 deg clamp: beta < 10.2; the node refuses a larger one). paper: b1 1.728, b2 4.32,
+    # b3 3.6, a1 64, a2 16, beta 4. Any nonzero value overrides; b3 b2 > b1 (Routh).
+    b1: 0.0                       # position gain [1/s^3]
+    b2: 0.0                       # velocity gain [1/s^2]
+    b3: 0.0                       # acceleration gain [1/s]
+    a1: 0.0                       # roll gain [1/s^2]
+    a2: 0.0                       # roll-rate gain [1/s]
+    beta: 0.0                     # [rad s/m]
+    # --- the knobs that govern the envelope; 0: from eic_preset (bike / paper)
+    lock_fraction: 0.0            # [1] lateral bound, share of sigma_max v^2 / l (0.85 / 0.35)
+    v_blend_width: 0.0            # [m/s] EIC steering fades in over [v*, v* + w] (0.2 v* / 0.5)
+    v_lat_lo: 0.0                 # [m/s] lateral demand fades in from (1.2 v* / 1.5)
+    v_lat_hi: 0.0                 # [m/s] ... to (1.45 v* / 5.0)
+    slip_margin: 0.0              # [1] share of the peak slip the allocation uses (0.95)
+    # refuse a reference outside params_file's operating envelope (python -m
+    # moto_control.envelope NAME prints it); exit 2 naming where and which limit
+    envelope_check: true
 
     # --- velocity field (65)-(67), path_following only. beta1, beta2: the paper's eq. (68)
     # values. Larger beta2 slows the path parameter more for a given error (tau' =
@@ -48,19 +61,13 @@ controller_node:
     # period 2 pi m and aliases the along-path error of the 0.1 m/s start (the bike falls at
     # about 6 s); with 10 m, U ~ beta1 |e|^2 / 4 for errors up to ~10 m
     length_scale: 10.0            # [m]
-    # progression and feedforward (not in the paper; off here, for eq. 68). The agile eq. (69)
-    # scenario drives its path at path_v_max = 5 m/s (at tau' = 1 its R = 3.4 m turns ask
-    # 8 m/s, 63 deg of roll) with jerk_feedforward = 1: X_d''', X_d'''' of the field's
-    # acceleration turning with it (docs/errata.md, "Eq. (69)"); on eq. (68) the latter
-    # turns velocity noise into jerk
+    # progression and feedforward (not in the paper). The agile eq. (69) scenario drives its
+    # path at path_v_max = 5 m/s (at tau' = 1 its R = 3.4 m turns ask 8 m/s, 63 deg of roll).
+    # jerk_feedforward = 1 (the default): X_d''', X_d'''' of the field's acceleration turning
+    # with it; without it the bike settles outside tight turns (docs/errata.md). On eq. (68)
+    # it turns velocity noise into jerk (+0.05 m): that scenario sets 0
     path_v_max: 0.0               # [m/s] cap of the path speed |P'| tau'; 0: off
-    jerk_feedforward: 0.0         # [1] gain in [0, 1]; 0: X_d''' = X_d'''' = 0 as printed
-
-    # --- EIC option set (moto_control.eic.EIC_PRESETS): default, or agile for tight turns at
-    # 3.5-5 m/s (eq. 69): the lateral bound follows the roll the steering lock can hold at
-    # the speed (8 deg margin) instead of 0.35 of the lock (no tighter than 6.2 m), no lateral
-    # jerk beyond it, and the speed command along the reference velocity, not the heading
-    eic_preset: default
+    jerk_feedforward: 1.0         # [1] gain in [0, 1]; 0: X_d''' = X_d'''' = 0 as printed
 
     # --- estimator design noise (1 sigma): the paper's Sec. 5.4 levels; match the sensors'
     noise_roll: 0.005235987755982988    # [rad] 0.3 deg, IMU roll

@@ -154,17 +154,11 @@ def test_cluster_rows_equal_local_rows():
     assert df.iloc[0]['perturb_m'] == pytest.approx(1.1)
 
 
-def test_cli_writes_table_and_plots(tmp_path, monkeypatch):
-    """The CLI with a stand-in ``moto_control.envelope``: table, cases, summary, two plots."""
-    import sys
-    import types
-
+def test_cli_writes_table_and_plots(tmp_path):
+    """The CLI on the pocket bike's envelope: table, cases, summary, two plots, scenarios."""
     import pandas as pd
 
     from moto_control import sweep
-    fake = types.ModuleType('moto_control.envelope')
-    fake.bike_envelope = lambda params: ENV
-    monkeypatch.setitem(sys.modules, 'moto_control.envelope', fake)
     out = tmp_path / 'sweep'
     assert sweep.main(['--bike', 'pocket_bike', '--n', '2', '--seed', '1', '--out', str(out),
                        '--workers', '1', '--duration', '1.5', '--no-progress']) == 0

@@ -270,6 +270,43 @@ def _spline(env, rng, duration):
             'points': [[float(px), float(py)] for px, py in scale * unit]}
 
 
+def _stretch_lane_change(spec, f):
+    """Return the lane change with ``f`` times the arc radius at the same lateral offset."""
+    arc = spec['items'][1]['arc']
+    R, a = arc['radius'], abs(arc['angle'])
+    side = math.copysign(1.0, arc['angle'])
+    d = 2.0 * R * (1.0 - math.cos(a))
+    R2 = R * f
+    a2 = math.acos(1.0 - d / (2.0 * R2))
+    out = dict(spec)
+    out['transition'] = 0.5 * R2 * a2
+    out['items'] = [spec['items'][0], {'arc': {'radius': R2, 'angle': side * a2}},
+                    {'arc': {'radius': R2, 'angle': -side * a2}}, spec['items'][3]]
+    return out
+
+
+def _stretch_slalom(spec, f):
+    """Return the slalom with ``f`` times the radius at its peaks (the same amplitude)."""
+    out = dict(spec)
+    out['wavelength'] = spec['wavelength'] * math.sqrt(f)
+    out['tail'] = spec['tail'] + (spec['cycles'] + 0.5) * (out['wavelength']
+                                                           - spec['wavelength'])
+    return out
+
+
+def _stretch_dlc(spec, f):
+    """Return the double lane change scaled ``f`` times larger."""
+    out = dict(spec)
+    out['scale'] = spec['scale'] * f
+    return out
+
+
+#: how a draw of a kind is made gentler when its lean changes too fast for the roll-rate
+#: limit: longer transitions at the same offsets
+_STRETCH = {'lane_change': _stretch_lane_change, 'slalom': _stretch_slalom,
+            'double_lane_change': _stretch_dlc}
+
+
 _DRAW = {'circle': _circle, 'lane_change': _lane_change,
          'double_lane_change': _double_lane_change, 'slalom': _slalom,
          'lissajous': _lissajous, 'spline': _spline}
@@ -299,14 +336,20 @@ def _draw(env, rng, kind, duration):
         if spec is None:
             continue
         spec = _plain(spec)
-        try:
-            rep = envelope_report(build_reference(spec), env)
-        except TrajectoryError as exc:
-            last = exc
-            continue
-        if inside_envelope(rep, env):
-            return spec, rep
-        last = rep
+        for _stretch in range(8):
+            try:
+                rep = envelope_report(build_reference(spec), env)
+            except TrajectoryError as exc:
+                last = exc
+                break
+            if inside_envelope(rep, env):
+                return spec, rep
+            last = rep
+            if kind not in _STRETCH or rep.get('roll_rate_ratio', 0.0) <= MARGIN:
+                break
+            # too quick a lean change: stretch the geometry by the excess (roll rate ~ 1/f)
+            f = min(max(rep['roll_rate_ratio'] / MARGIN, 1.1), 4.0)
+            spec = _plain(_STRETCH[kind](spec, f))
     raise TrajectoryError(f'random_reference: no {kind} inside the envelope of {env.name} '
                           f'in {_TRIES} draws (last: {last})')
 

@@ -248,12 +248,13 @@ class Envelope:
         phi = abs(steady_roll(self.params, v, k))
         return self.phi_cap_reason if phi >= self.phi_cap * (1.0 - 1e-6) else 'steering lock'
 
-    def roll_rate_limit(self, v: float) -> float:
-        """Return the roll rate a reference may ask for at ``v`` [rad/s]."""
+    def roll_rate_limit(self, v):
+        """Return the roll rate a reference may ask for at ``v`` [rad/s] (``v`` may be array)."""
         p = self.params
         steer = self.config.steer_rate_fraction * p.steer_rate_max * math.cos(p.xi)
-        return min(steer * v * v / (p.g * p.l),
-                   self.config.capsize_fraction * self.capsize_rate)
+        rate = np.minimum(steer * np.square(v) / (p.g * p.l),
+                          self.config.capsize_fraction * self.capsize_rate)
+        return float(rate) if np.ndim(rate) == 0 else rate
 
     def curvature_rate_limit(self, v: float) -> float:
         """Return the path-curvature rate [1/(m s)] at ``v`` (upright: ``g phi' / v^2``)."""
@@ -370,10 +371,7 @@ def _samples(traj, env: Envelope, mode: str, samples: int, v_path_max: float):
     phi = steady_roll_array(p, v, kappa)
     dt_eff = np.gradient(t) / np.maximum(scale, 1e-9)     # time per sample at speed v
     phi_rate = np.abs(np.gradient(phi)) / dt_eff
-    kmax = env.kappa_max_array(v)
-    rr = np.minimum(env.config.steer_rate_fraction * p.steer_rate_max * math.cos(p.xi) * v * v
-                    / (p.g * p.l), env.config.capsize_fraction * env.capsize_rate)
-    return t, s, v, kappa, a_t, phi, phi_rate, kmax, rr
+    return t, s, v, kappa, a_t, phi, phi_rate, env.kappa_max_array(v), env.roll_rate_limit(v)
 
 
 def envelope_use(traj, env: Envelope, mode: str = 'tracking', samples: int = 4000,

@@ -20,6 +20,7 @@ EXECUTABLES = {
     'bag_report': 'moto_sim_node.bag_report',
     'demo': 'moto_sim_node.demo',
     'lean_steer_node': 'moto_sim_node.lean_steer_node',
+    'envelope': 'moto_control.envelope',
 }
 
 

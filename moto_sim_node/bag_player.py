@@ -34,6 +34,7 @@ import sys
 import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rcl_interfaces.msg import ParameterType
 import rclpy
@@ -51,7 +52,8 @@ from .bag_recorder import declare_string_array, split_ros_args
 from .cli import ArgumentParser, EXIT_BAD_INPUT
 from .errors import StartupError
 from .node_main import refuse_undeclared, ros_init, startup_message
-from .qos import CLOCK_QOS, COMMAND_QOS, SENSOR_QOS
+from .publish_guard import PublishGuard
+from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 
 __all__ = ['BagPlayer', 'PlayerConfig', 'main', 'publisher_qos']
 
@@ -247,6 +249,8 @@ class BagPlayer(Node):
                 self._stamped.add(conn.id)
         if not self._connections:
             raise bagio.BagError(f'{cfg.bag}: none of its topics is selected for replay')
+        self._guard = PublishGuard(self)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', DIAGNOSTICS_QOS)
         self._clock_pub = None
         if cfg.publish_clock:
             self._clock_pub = self.create_publisher(Clock, '/clock', CLOCK_QOS)
@@ -446,13 +450,21 @@ class BagPlayer(Node):
 
     def _publish(self, conn, data):
         pub = self._pubs[(conn.topic, conn.msgtype)]
-        pub.publish(bytes(data))
-        self.published[pub.topic_name] = self.published.get(pub.topic_name, 0) + 1
+        if self._guard.publish(pub, bytes(data)):
+            self.published[pub.topic_name] = self.published.get(pub.topic_name, 0) + 1
+        else:
+            self._report()
+
+    def _report(self):
+        """Report failed publications (a reader that does not take) in diagnostics."""
+        self._guard.report(self._diag_pub, 'bag_player: publish', time.monotonic_ns(),
+                           1_000_000_000)
 
     def _publish_clock(self, t):
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(int(t), 1_000_000_000)
-        self._clock_pub.publish(msg)
+        if not self._guard.publish(self._clock_pub, msg):
+            self._report()
 
     def _sleep_until(self, wall):
         delay = wall - time.monotonic()

@@ -71,7 +71,9 @@ from sensor_msgs.msg import Imu, JointState
 from .errors import EnvelopeRefusal, StartupError
 from .node_main import refuse_undeclared, run_node
 from .parameters import CONTROLLER_PARAMETERS
-from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, LATCHED_QOS, SENSOR_QOS
+from .publish_guard import PublishGuard
+from .qos import (command_publisher, DIAGNOSTICS_QOS, LATCHED_QOS, sensor_subscription,
+                  stream_publisher)
 
 __all__ = ['ControllerNode', 'ControllerNodeConfig', 'main', 'NODE_NAME', 'STATE_NAMES',
            'LIMIT_FLAGS']
@@ -82,9 +84,15 @@ SYNCS = ('exact', 'latest')
 COMMAND_NAMES = ['steering', 'front_wheel', 'rear_wheel']
 #: ``/moto/command`` names of a bike with a passive front wheel (no front actuator).
 ACTUATED_NAMES = ['steering', 'rear_wheel']
-TOPIC_IMU = '/imu/data'
-TOPIC_ODOM = '/odom'
-TOPIC_JOINT_STATES = '/joint_states'
+# relative names, resolved in the node's namespace (-r __ns:=/bike1 moves the whole bike)
+TOPIC_IMU = 'imu/data'
+TOPIC_ODOM = 'odom'
+TOPIC_JOINT_STATES = 'joint_states'
+TOPIC_COMMAND = 'moto/command'
+TOPIC_REFERENCE_PATH = 'moto/reference_path'
+TOPIC_REFERENCE = 'moto/reference'
+TOPIC_CONTROLLER_STATE = 'moto/controller_state'
+TOPIC_DIAGNOSTICS = 'diagnostics'
 SENSOR_TOPICS = (TOPIC_IMU, TOPIC_ODOM, TOPIC_JOINT_STATES)
 #: ``/moto/controller_state`` entries, REP 103 signs (roll positive right side down, lateral
 #: and steer-like quantities positive left), reference point in ``odom``
@@ -316,12 +324,20 @@ class ControllerNode(Node):
         self.traj = self._build_reference(v['reference'], v['reference_file'], model)
         self.ref_sae = _SaeView(self.traj)
 
-        self._pub_cmd = self.create_publisher(JointState, '/moto/command', COMMAND_QOS)
-        self._pub_path = self.create_publisher(Path, '/moto/reference_path', LATCHED_QOS)
-        self._pub_ref = self.create_publisher(PointStamped, '/moto/reference', GROUND_TRUTH_QOS)
-        self._pub_state = self.create_publisher(JointState, '/moto/controller_state',
-                                                GROUND_TRUTH_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics',
+        # QoS by role (moto_sim_node.qos, docs/qos.md): sync exact answers a lockstep sim and
+        # must lose nothing (reliable KEEP_ALL); sync latest is the hardware mode: best-effort
+        # sensor subscriptions match reliable and best-effort drivers, and the command is
+        # KEEP_LAST with a small depth, so no reader can hold the controller up
+        lossless = self.cfg.sync == 'exact'
+        self._guard = PublishGuard(self)
+        self._pub_cmd = self.create_publisher(JointState, TOPIC_COMMAND,
+                                              command_publisher(lossless))
+        self._pub_path = self.create_publisher(Path, TOPIC_REFERENCE_PATH, LATCHED_QOS)
+        self._pub_ref = self.create_publisher(PointStamped, TOPIC_REFERENCE,
+                                              stream_publisher(lossless))
+        self._pub_state = self.create_publisher(JointState, TOPIC_CONTROLLER_STATE,
+                                                stream_publisher(lossless))
+        self._pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                DIAGNOSTICS_QOS)
         self._clock = self.get_clock()
         self._latest = [None, None, None]        # last message of each sensor topic
@@ -350,7 +366,7 @@ class ControllerNode(Node):
         self._period_flags = [0] * len(LIMIT_FLAGS)
         self._counts = {'steps': 0, 'safe_commands': 0, 'bad_samples': 0,
                         'implausible_samples': 0, 'controller_errors': 0, 'limited_steps': 0,
-                        'ignored_stamps': 0}
+                        'ignored_stamps': 0, 'commands_not_published': 0}
         self._cmd_msg = JointState()
         self._front_passive = bool(self.cfg.eic.params.front_passive)
         self._cmd_msg.name = list(ACTUATED_NAMES if self._front_passive else COMMAND_NAMES)
@@ -359,11 +375,12 @@ class ControllerNode(Node):
         self._ref_msg = PointStamped()
         self._ref_msg.header.frame_id = 'odom'
 
-        self.create_subscription(Imu, TOPIC_IMU, lambda m: self._on(_IMU, m), SENSOR_QOS)
+        sensor_qos = sensor_subscription(lossless)
+        self.create_subscription(Imu, TOPIC_IMU, lambda m: self._on(_IMU, m), sensor_qos)
         self.create_subscription(Odometry, TOPIC_ODOM, lambda m: self._on(_ODOM, m),
-                                 SENSOR_QOS)
+                                 sensor_qos)
         self.create_subscription(JointState, TOPIC_JOINT_STATES,
-                                 lambda m: self._on(_JOINTS, m), SENSOR_QOS)
+                                 lambda m: self._on(_JOINTS, m), sensor_qos)
         self._publish_path()
         # sync latest steps on this timer; sync exact steps on the samples and the timer only
         # watches for stale sensors (a quarter of the rate is plenty, and cheaper in lockstep)
@@ -446,7 +463,7 @@ class ControllerNode(Node):
             ps.pose.position.y = y
             ps.pose.orientation.w = 1.0
             msg.poses.append(ps)
-        self._pub_path.publish(msg)
+        self._guard.publish(self._pub_path, msg)
 
     # ------------------------------------------------------------------ samples
     def _on(self, i: int, msg) -> None:
@@ -572,7 +589,7 @@ class ControllerNode(Node):
         self._condition(_OK, 'running', f'{self.cfg.mode} running')
         self._ref_msg.header.stamp = stamp
         self._ref_msg.point.x, self._ref_msg.point.y = float(ref_pt[0]), float(ref_pt[1])
-        self._pub_ref.publish(self._ref_msg)
+        self._guard.publish(self._pub_ref, self._ref_msg)
         self._state_msg.header.stamp = stamp
         self._state_msg.position = [
             frames.roll_to_ros(out.phi_e), frames.roll_to_ros(out.L_phi_e), float(tau_now),
@@ -580,7 +597,7 @@ class ControllerNode(Node):
             frames.lateral_to_ros(out.a_ry), frames.steer_to_ros(out.omega_sigma),
             float(out.lam_fs), float(out.lam_rs), frames.roll_to_ros(xb.phi), float(xb.v_rx),
             float(mask), step_us]
-        self._pub_state.publish(self._state_msg)
+        self._guard.publish(self._pub_state, self._state_msg)
         if mask and (self._pub_level is None or self._pub_level < _WARN):
             self._publish_diag(periodic=False)      # a limit started binding: say so now
         else:
@@ -618,7 +635,10 @@ class ControllerNode(Node):
         if self._front_passive:
             cmd = (cmd[0], cmd[2])
         self._cmd_msg.velocity = [float(c) for c in cmd]
-        self._pub_cmd.publish(self._cmd_msg)
+        if not self._guard.publish(self._pub_cmd, self._cmd_msg):
+            self._counts['commands_not_published'] += 1
+        if self._guard.fresh:
+            self._publish_diag(periodic=False)      # a reader stalled: say so now
 
     def _publish_safe(self, stamp) -> None:
         """Hold the steering (zero rate), ramp both wheel speeds down (gentle brake)."""
@@ -667,12 +687,16 @@ class ControllerNode(Node):
         for m, lv in self._events.items():
             level = max(level, lv)
             parts.append(m)
+        for lv, m in self._guard.conditions():
+            level = max(level, lv)
+            parts.append(m)
         st = DiagnosticStatus()
         st.name = f'{NODE_NAME}: control'
         st.hardware_id = 'moto'
         st.level = level
         st.message = '; '.join(parts)
         st.values = [KeyValue(key=k, value=str(n)) for k, n in self._counts.items()]
+        st.values += [KeyValue(key=k, value=v) for k, v in self._guard.values()]
         st.values += [KeyValue(key='mode', value=self.cfg.mode),
                       KeyValue(key='sync', value=self.cfg.sync),
                       KeyValue(key='reference', value=self.traj.name),
@@ -682,7 +706,8 @@ class ControllerNode(Node):
         now = self._clock.now()
         msg.header.stamp = now.to_msg()
         msg.status = [st]
-        self._pub_diag.publish(msg)
+        self._guard.reported()
+        self._guard.publish(self._pub_diag, msg)
         self._pub_level, self._pub_kind = level, kind
         self._reported.update(self._events)
         self._events = {}

@@ -2,13 +2,18 @@
 Lean-steer test driver: the simplest closed loop around ``sim_node`` (or the real bike).
 
 It is the built-in test input of the smoke demo and a bring-up tool for hardware: it reads
-only the sensor topics (``/imu/data``, ``/joint_states``), steers into the lean with
+only the sensor topics (``imu/data``, ``joint_states``), steers into the lean with
 :func:`moto_control.balance.lean_steer_rate`, and holds a wheel speed for ``speed`` [m/s]. It
 is not one of the paper's controllers (that is ``controller_node``).
 
-Each ``/moto/command`` answers one sensor sample: once an IMU sample and a joint-state sample
+Each ``moto/command`` answers one sensor sample: once an IMU sample and a joint-state sample
 with the same stamp have arrived, it publishes the command with that stamp, which is what
-``sim_node`` in lockstep mode waits for.
+``sim_node`` in lockstep mode waits for. Topic names are relative (``-r __ns:=/bike1`` moves
+the node with its bike). QoS: lossless (reliable KEEP_ALL, :mod:`moto_sim_node.qos`); a reader
+of ``moto/command`` that stops taking cannot stop the node
+(:class:`~moto_sim_node.publish_guard.PublishGuard`): the failure is reported as a WARN
+``lean_steer_node: publish`` status on ``diagnostics``, at once and then every second while it
+lasts.
 
 Parameters: ``speed`` [m/s], ``wheel_radius`` [m], ``k_phi`` [1/s], ``k_phidot`` [1],
 ``k_steer`` [1/s].
@@ -17,6 +22,7 @@ Parameters: ``speed`` [m/s], ``wheel_radius`` [m], ``k_phi`` [1/s], ``k_phidot``
 from dataclasses import dataclass
 import sys
 
+from diagnostic_msgs.msg import DiagnosticArray
 from moto_control.balance import lean_steer_rate, LeanSteerGains
 from moto_dynamics import frames
 from nav_msgs.msg import Odometry
@@ -25,7 +31,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from .node_main import run_node
-from .qos import COMMAND_QOS, SENSOR_QOS
+from .publish_guard import PublishGuard
+from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 
 __all__ = ['LeanSteerConfig', 'LeanSteerNode', 'main']
 
@@ -62,11 +69,13 @@ class LeanSteerNode(Node):
         self._imu = None
         self._joints = None
         self._answered = None
-        self.create_subscription(Imu, '/imu/data', self._on_imu, SENSOR_QOS)
-        self.create_subscription(JointState, '/joint_states', self._on_joints, SENSOR_QOS)
+        self.create_subscription(Imu, 'imu/data', self._on_imu, SENSOR_QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_joints, SENSOR_QOS)
         # odometry is not used by the law, but it is part of the sensor set the sim serves
-        self.create_subscription(Odometry, '/odom', lambda _msg: None, SENSOR_QOS)
-        self._pub = self.create_publisher(JointState, '/moto/command', COMMAND_QOS)
+        self.create_subscription(Odometry, 'odom', lambda _msg: None, SENSOR_QOS)
+        self._pub = self.create_publisher(JointState, 'moto/command', COMMAND_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', DIAGNOSTICS_QOS)
+        self._guard = PublishGuard(self)
 
     def _on_imu(self, msg: Imu) -> None:
         self._imu = msg
@@ -100,8 +109,10 @@ class LeanSteerNode(Node):
         out.header.stamp = imu.header.stamp
         out.name = ['steering', 'front_wheel', 'rear_wheel']
         out.velocity = [float(v) for v in cmd]
-        self._pub.publish(out)
+        self._guard.publish(self._pub, out)
         self._answered = stamp
+        self._guard.report(self._pub_diag, 'lean_steer_node: publish',
+                           self.get_clock().now().nanoseconds, 1_000_000_000)
 
 
 def main(args=None) -> int:

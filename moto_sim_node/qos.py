@@ -1,36 +1,62 @@
 """
-QoS profiles shared by the simulator, the controller and the recorder.
+QoS profiles of the simulator, the controller and the recorder, by role (REP 2003).
 
-Every stream that carries samples is reliable with history KEEP_ALL: nothing is dropped, a
-reader that falls behind slows the writer down instead of losing messages (in lockstep the
-simulator then waits; in realtime the writer's queue grows). Measured on these machines with
-rclpy (../shared/INTERFACE.md): KEEP_LAST with depth 1000 lost 85 % of a 60k msg/s burst, while
-KEEP_ALL held 8000 msg/s with nothing lost. A reliable writer also serves best-effort readers
-(e.g. rclpy's own ``/clock`` subscription of ``use_sim_time``).
+Two kinds of run need different things (../shared/INTERFACE.md, "QoS"; docs/qos.md has the
+table of every topic per mode):
 
-=====================  ===========  ==========  =========  ============================
-profile                reliability  history     depth      durability
-=====================  ===========  ==========  =========  ============================
-``SENSOR_QOS``         reliable     KEEP_ALL    (unused)   volatile
-``COMMAND_QOS``        reliable     KEEP_ALL    (unused)   volatile
-``CLOCK_QOS``          reliable     KEEP_ALL    (unused)   volatile
-``GROUND_TRUTH_QOS``   reliable     KEEP_ALL    (unused)   volatile
-``DIAGNOSTICS_QOS``    reliable     KEEP_LAST   100        volatile
-``LATCHED_QOS``        reliable     KEEP_LAST   1          transient local
-=====================  ===========  ==========  =========  ============================
+- **Lossless** (``sim_node mode: lockstep``, ``controller_node sync: exact``): every sample
+  and every command must arrive, or the loop is neither lossless nor repeatable. Publishers
+  and subscriptions are reliable with history KEEP_ALL. Measured on these machines with
+  rclpy: KEEP_LAST with depth 1000 lost 85 % of a 60k msg/s burst, KEEP_ALL held 8000 msg/s
+  with nothing lost. The price: a KEEP_ALL reader that stops taking fills the writer's
+  history, and after about 10 000 messages ``publish()`` raises ``RCLError: cannot publish
+  data``. Every publish path goes through :class:`moto_sim_node.publish_guard.PublishGuard`,
+  which counts the failure and reports it in ``/diagnostics``; the node keeps running.
+- **Realtime and hardware** (``sim_node mode: realtime``, ``controller_node sync: latest``):
+  only the newest sample or command matters, and no reader, however slow, dead or
+  incompatible, may hold a publisher up. Publishers are reliable KEEP_LAST (a reliable writer
+  serves reliable and best-effort readers alike; a KEEP_LAST writer overwrites what a stalled
+  reader has not acknowledged instead of blocking). Sensor subscriptions are best effort, so
+  they match best-effort drivers (rclcpp's ``SensorDataQoS``) as well as reliable ones; the
+  sim's command subscription keeps only the newest command (best effort, depth 1).
 
-``SENSOR_QOS``: ``/imu/data``, ``/odom``, ``/joint_states``. ``COMMAND_QOS``:
-``/moto/command``. ``GROUND_TRUTH_QOS``: ``/ground_truth/odom``, ``/ground_truth/state``.
-``LATCHED_QOS``: ``/moto/reference_path`` (a late viewer or recorder still gets it).
+=============================  ===========  =========  =====  ===============  =============
+profile                        reliability  history    depth  durability       used for
+=============================  ===========  =========  =====  ===============  =============
+``SENSOR_QOS``                 reliable     KEEP_ALL   --     volatile         lossless
+``COMMAND_QOS``                reliable     KEEP_ALL   --     volatile         lossless
+``CLOCK_QOS``                  reliable     KEEP_ALL   --     volatile         lossless
+``GROUND_TRUTH_QOS``           reliable     KEEP_ALL   --     volatile         lossless
+``STREAM_REALTIME_QOS``        reliable     KEEP_LAST  100    volatile         realtime pub.
+``SENSOR_BEST_EFFORT_QOS``     best effort  KEEP_LAST  10     volatile         realtime sub.
+``COMMAND_REALTIME_QOS``       reliable     KEEP_LAST  10     volatile         realtime pub.
+``COMMAND_NEWEST_QOS``         best effort  KEEP_LAST  1      volatile         realtime sub.
+``DIAGNOSTICS_QOS``            reliable     KEEP_LAST  100    volatile         both
+``LATCHED_QOS``                reliable     KEEP_LAST  1      transient local  both
+=============================  ===========  =========  =====  ===============  =============
+
+The functions :func:`sensor_publisher`, :func:`sensor_subscription`,
+:func:`command_publisher`, :func:`command_subscription` and :func:`stream_publisher` pick the
+profile of a role for a run (``lossless`` True in lockstep / sync exact).
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ['SENSOR_QOS', 'COMMAND_QOS', 'CLOCK_QOS', 'GROUND_TRUTH_QOS', 'DIAGNOSTICS_QOS',
-           'LATCHED_QOS', 'DIAGNOSTICS_DEPTH']
+           'LATCHED_QOS', 'DIAGNOSTICS_DEPTH', 'STREAM_REALTIME_QOS', 'SENSOR_BEST_EFFORT_QOS',
+           'COMMAND_REALTIME_QOS', 'COMMAND_NEWEST_QOS', 'STREAM_DEPTH', 'SENSOR_DEPTH',
+           'COMMAND_DEPTH', 'sensor_publisher', 'sensor_subscription', 'command_publisher',
+           'command_subscription', 'stream_publisher']
 
 #: Depth of the diagnostics history [messages].
 DIAGNOSTICS_DEPTH = 100
+#: Depth of a realtime publisher of samples (1 s at 100 Hz: a recorder may lag that much
+#: without a loss) [messages].
+STREAM_DEPTH = 100
+#: Depth of a best-effort sensor subscription (rclcpp's SensorDataQoS has 5) [messages].
+SENSOR_DEPTH = 10
+#: Depth of a realtime command publisher [messages].
+COMMAND_DEPTH = 10
 
 
 def _keep_all() -> QoSProfile:
@@ -38,19 +64,55 @@ def _keep_all() -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
-#: Sensor topics (plant -> controller).
+def _keep_last(depth: int, reliability=ReliabilityPolicy.RELIABLE) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+#: Sensor topics (plant -> controller), lossless runs.
 SENSOR_QOS = _keep_all()
-#: ``/moto/command`` (controller -> plant).
+#: ``moto/command`` (controller -> plant), lossless runs.
 COMMAND_QOS = _keep_all()
-#: ``/clock``, one message per sample.
+#: ``/clock``, one message per sample, lossless runs.
 CLOCK_QOS = _keep_all()
-#: Ground-truth topics (simulator only).
+#: Ground-truth and controller-output topics, lossless runs.
 GROUND_TRUTH_QOS = _keep_all()
-#: ``/diagnostics``.
-DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DIAGNOSTICS_DEPTH,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE)
-#: Latched topics such as ``/moto/reference_path``.
+#: Any sample stream published in realtime / hardware runs.
+STREAM_REALTIME_QOS = _keep_last(STREAM_DEPTH)
+#: Sensor subscriptions in realtime / hardware runs: match reliable and best-effort drivers.
+SENSOR_BEST_EFFORT_QOS = _keep_last(SENSOR_DEPTH, ReliabilityPolicy.BEST_EFFORT)
+#: ``moto/command`` published in realtime / hardware runs.
+COMMAND_REALTIME_QOS = _keep_last(COMMAND_DEPTH)
+#: ``moto/command`` subscribed by a realtime plant: the newest command only, any publisher.
+COMMAND_NEWEST_QOS = _keep_last(1, ReliabilityPolicy.BEST_EFFORT)
+#: ``diagnostics``.
+DIAGNOSTICS_QOS = _keep_last(DIAGNOSTICS_DEPTH)
+#: Latched topics such as ``moto/reference_path``.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def sensor_publisher(lossless: bool) -> QoSProfile:
+    """Return the QoS of a sensor publisher (``lossless``: lockstep)."""
+    return SENSOR_QOS if lossless else STREAM_REALTIME_QOS
+
+
+def sensor_subscription(lossless: bool) -> QoSProfile:
+    """Return the QoS of a sensor subscription (``lossless``: sync exact)."""
+    return SENSOR_QOS if lossless else SENSOR_BEST_EFFORT_QOS
+
+
+def command_publisher(lossless: bool) -> QoSProfile:
+    """Return the QoS of the command publisher (``lossless``: sync exact)."""
+    return COMMAND_QOS if lossless else COMMAND_REALTIME_QOS
+
+
+def command_subscription(lossless: bool) -> QoSProfile:
+    """Return the QoS of the plant's command subscription (``lossless``: lockstep)."""
+    return COMMAND_QOS if lossless else COMMAND_NEWEST_QOS
+
+
+def stream_publisher(lossless: bool) -> QoSProfile:
+    """Return the QoS of ``/clock``, ground truth and controller outputs."""
+    return GROUND_TRUTH_QOS if lossless else STREAM_REALTIME_QOS

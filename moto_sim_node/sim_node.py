@@ -103,6 +103,7 @@ from moto_sim_node import qos
 from moto_sim_node.errors import StartupError
 from moto_sim_node.node_main import refuse_undeclared, run_node
 from moto_sim_node.parameters import SIM_PARAMETERS
+from moto_sim_node.publish_guard import PublishGuard
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -119,14 +120,16 @@ __all__ = ['SimNode', 'SimNodeConfig', 'main', 'NODE_NAME', 'TOPIC_IMU', 'TOPIC_
            'FRAME_BASE_LINK', 'FRAME_IMU']
 
 NODE_NAME = 'sim_node'
-TOPIC_IMU = '/imu/data'
-TOPIC_ODOM = '/odom'
-TOPIC_JOINT_STATES = '/joint_states'
-TOPIC_COMMAND = '/moto/command'
+# relative names (resolved in the node's namespace: -r __ns:=/bike1 moves the whole bike);
+# /clock is global by ROS convention
+TOPIC_IMU = 'imu/data'
+TOPIC_ODOM = 'odom'
+TOPIC_JOINT_STATES = 'joint_states'
+TOPIC_COMMAND = 'moto/command'
 TOPIC_CLOCK = '/clock'
-TOPIC_GT_ODOM = '/ground_truth/odom'
-TOPIC_GT_STATE = '/ground_truth/state'
-TOPIC_DIAGNOSTICS = '/diagnostics'
+TOPIC_GT_ODOM = 'ground_truth/odom'
+TOPIC_GT_STATE = 'ground_truth/state'
+TOPIC_DIAGNOSTICS = 'diagnostics'
 SENSOR_TOPICS = (TOPIC_IMU, TOPIC_ODOM, TOPIC_JOINT_STATES)
 FRAME_ODOM = 'odom'
 FRAME_BASE_FOOTPRINT = 'base_footprint'
@@ -265,17 +268,23 @@ class SimNode(Node):
                 raise
             raise StartupError('curvature0', str(exc)) from None
 
-        self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, qos.CLOCK_QOS)
-        self._pub_imu = self.create_publisher(Imu, TOPIC_IMU, qos.SENSOR_QOS)
-        self._pub_odom = self.create_publisher(Odometry, TOPIC_ODOM, qos.SENSOR_QOS)
-        self._pub_joints = self.create_publisher(JointState, TOPIC_JOINT_STATES, qos.SENSOR_QOS)
-        self._pub_gt_odom = self.create_publisher(Odometry, TOPIC_GT_ODOM, qos.GROUND_TRUTH_QOS)
-        self._pub_gt_state = self.create_publisher(JointState, TOPIC_GT_STATE,
-                                                   qos.GROUND_TRUTH_QOS)
+        # QoS by role (moto_sim_node.qos, docs/qos.md): lockstep is lossless (reliable
+        # KEEP_ALL); realtime publishes KEEP_LAST, so no reader can hold the sim up, and
+        # applies the newest command only
+        lossless = cfg.mode == 'lockstep'
+        stream = qos.stream_publisher(lossless)
+        sensor = qos.sensor_publisher(lossless)
+        self._guard = PublishGuard(self)
+        self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, stream)
+        self._pub_imu = self.create_publisher(Imu, TOPIC_IMU, sensor)
+        self._pub_odom = self.create_publisher(Odometry, TOPIC_ODOM, sensor)
+        self._pub_joints = self.create_publisher(JointState, TOPIC_JOINT_STATES, sensor)
+        self._pub_gt_odom = self.create_publisher(Odometry, TOPIC_GT_ODOM, stream)
+        self._pub_gt_state = self.create_publisher(JointState, TOPIC_GT_STATE, stream)
         self._pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                qos.DIAGNOSTICS_QOS)
         self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command,
-                                                 qos.COMMAND_QOS)
+                                                 qos.command_subscription(lossless))
         self._srv_reset = self.create_service(Trigger, '~/reset', self._on_reset)
         self._srv_pause = self.create_service(SetBool, '~/pause', self._on_pause)
 
@@ -405,8 +414,9 @@ class SimNode(Node):
         s = self.sim.sample()
         self._health.observe(s)
         self._last_msgs = self._messages(s)
+        publish = self._guard.publish
         for pub, msg in self._last_msgs:
-            pub.publish(msg)
+            publish(pub, msg)
         self._published_wall_ns = self._steady.now().nanoseconds
         self._republished = False
         self._maybe_publish_diagnostics()
@@ -420,14 +430,17 @@ class SimNode(Node):
         due = (self._diag_last_ns is None or self.sim.t_ns - self._diag_last_ns >= period_ns)
         worse = any(lv > old for lv, old in zip(levels, self._diag_levels))
         self._diag_levels = levels
-        if not (force or due or worse or self._health.fresh):
+        if not (force or due or worse or self._health.fresh or self._guard.fresh):
             return
         msg = DiagnosticArray()
         msg.header.stamp = self._stamp(self.sim.t_ns)
-        values = self._health.values(self)
+        values = self._health.values(self) + self._guard.values()
         msg.status = [_status('sim_node: plant', conditions[0], 'running', values),
-                      _status('sim_node: command', conditions[1], 'ok', values)]
-        self._pub_diag.publish(msg)
+                      _status('sim_node: command', conditions[1], 'ok', values),
+                      _status('sim_node: publish', self._guard.conditions(),
+                              'every publication accepted', values)]
+        self._guard.reported()
+        self._guard.publish(self._pub_diag, msg)
         if due:
             self._diag_last_ns = self.sim.t_ns
         self._health.published(periodic=due)
@@ -488,7 +501,7 @@ class SimNode(Node):
             self.get_logger().warning(f'lockstep: no command for t = {self.sim.t:.9f} s; '
                                       're-publishing the sample once')
             for pub, msg in self._last_msgs:
-                pub.publish(msg)
+                self._guard.publish(pub, msg)
             self._maybe_publish_diagnostics()
 
     # ------------------------------------------------------------------ callbacks

@@ -1,7 +1,10 @@
 # bag_recorder parameters (moto_sim_node/bag_recorder.py documents each one).
 # Use: bag_recorder --ros-args --params-file config/bag_recorder.yaml
 # Command-line flags (-o, --chunk-size, ...) override these values.
-bag_recorder:
+# Keyed '/**' so it applies whatever the node's namespace or name (a key with the bare node
+# name is ignored silently under -r __ns:=/bike1). Keep it for this node only: each node
+# refuses parameters it does not declare.
+/**:
   ros__parameters:
     use_sim_time: false        # true: stamp with /clock (held until the first /clock)
     output: ''                 # bag directory; '' -> rosbag2_<date>-<time> in the working dir

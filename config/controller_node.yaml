@@ -6,7 +6,10 @@
 #      (add -p use_sim_time:=true with sim_node, which publishes /clock)
 # How the gains were chosen: docs/controller_node.md, moto_control/eic.py (EICGains),
 # moto_control/velocity_field.py (VelocityFieldGains) and docs/errata.md ("Seed 002").
-controller_node:
+# Keyed '/**' so it applies whatever the node's namespace or name (a key with the bare node
+# name is ignored silently under -r __ns:=/bike1). Keep it for this node only: each node
+# refuses parameters it does not declare.
+/**:
   ros__parameters:
     mode: path_following          # path_following (velocity field, eqs. 65-67) | tracking (EIC, 43-61)
     # the reference in odom (ENU) numbers as they stand: a type name (eq68, eq69,

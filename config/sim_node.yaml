@@ -1,7 +1,10 @@
 # Parameters of sim_node (moto_sim_node/sim_node.py), with their defaults. SI units, angles in
 # rad. Floating-point values need a decimal point (ROS 2 parameters are statically typed).
 # Use: ros2 run moto_sim_node sim_node --ros-args --params-file config/sim_node.yaml
-sim_node:
+# Keyed '/**' so it applies whatever the node's namespace or name (a key with the bare node
+# name is ignored silently under -r __ns:=/bike1). Keep it for this node only: each node
+# refuses parameters it does not declare.
+/**:
   ros__parameters:
     model: lagrangian             # lagrangian | multibody (11 DoF, servo and wheel-speed loops)
     params_file: ''               # config/params/<name>.yaml or a path; '' = the model's default

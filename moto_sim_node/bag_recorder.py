@@ -11,7 +11,9 @@ Exit status: 0 closed; 1 a write error stopped the recording (what was complete 
 closed); 2 bad input (option, parameter, output directory), one line each.
 
 With no topics it records every topic that has a publisher; ``--ros-args -p name:=value``
-sets any parameter below (see ``config/bag_recorder.yaml``).
+sets any parameter below (see ``config/bag_recorder.yaml``). Relative topic names resolve in
+the recorder's namespace, like every node's: ``bag_recorder odom --ros-args -r __ns:=/bike1``
+records ``/bike1/odom``; ``/clock`` is absolute.
 
 How it records:
 
@@ -238,8 +240,12 @@ class BagRecorder(Node):
         exclude = declare_string_array(self, 'exclude_topics', 'topics never recorded')
         cfg = RecorderConfig(
             output=output or datetime.datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S'),
-            topics=tuple(bagio.normalise_topic(t) for t in topics if t.strip()),
-            exclude_topics=tuple(bagio.normalise_topic(t) for t in exclude if t.strip()),
+            # relative names resolve in the recorder's namespace (-r __ns:=/bike1: 'odom' is
+            # /bike1/odom), as every node's topics do
+            topics=tuple(bagio.normalise_topic(t, self.get_namespace(), self.get_name())
+                         for t in topics if t.strip()),
+            exclude_topics=tuple(bagio.normalise_topic(t, self.get_namespace(), self.get_name())
+                                 for t in exclude if t.strip()),
             include_hidden_topics=p('include_hidden_topics', False, _descriptor(
                 'also record hidden topics (a name segment starting with _)', boolean)).value,
             discovery_period=p('discovery_period', 0.2, _descriptor(

@@ -4,6 +4,7 @@ Turn a bag into PNG plots and ``summary.json``, and print the summary.
 Usage::
 
     bag_report BAG [--out DIR] [--report-dir DIR] [--summary FILE] [--wall-time S] [--no-plots]
+               [--namespace NS]
     python -m moto_sim_node.bag_report BAG ...   (same thing)
 
 Layout (../shared/INTERFACE.md): for a run directory ``DIR`` holding ``bag/``, the plots go to
@@ -34,6 +35,12 @@ topic                           type                            used for
                                                                 quantities as keys when the
                                                                 controller state is absent
 ==============================  ==============================  ==============================
+
+The names are those of a bike in the root namespace. A bike run under a namespace
+(``-r __ns:=/bike1``) has ``/bike1/odom`` and so on (``/clock`` stays global): ``--namespace
+/bike1`` reads those; without it the namespace is found from the bag (the root one if it has
+plant topics, else the one namespace that has them; a bag of several bikes needs
+``--namespace``).
 
 Time axes are ``header.stamp`` (sim time in a simulated run), relative to the first sample.
 
@@ -87,8 +94,8 @@ import numpy as np
 from . import bagio
 from .cli import ArgumentParser, EXIT_INTERRUPTED
 
-__all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'load_bag', 'main',
-           'make_report', 'polyline_errors', 'summarise']
+__all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'find_namespace',
+           'in_namespace', 'load_bag', 'main', 'make_report', 'polyline_errors', 'summarise']
 
 #: ``|roll|`` taken as a fall when no ground truth or diagnostic says so (70 deg) [rad].
 FALL_ROLL = math.radians(70.0)
@@ -171,6 +178,7 @@ class BagData:
     custom_data: dict = field(default_factory=dict)
     start_ns: int = 0                        #: bag start (log time) [ns]
     warnings: list = field(default_factory=list)
+    namespace: str = '/'                     #: the bike's namespace the topics were read in
 
     def has(self, key):
         """Return True if the series ``key`` has samples."""
@@ -267,28 +275,61 @@ def _add_diagnostics(data, msg, log):
         series.add(stamp, log, **values)
 
 
-def load_bag(path):
+def in_namespace(topic, namespace):
+    """Return the root-namespace ``topic`` of :data:`TOPICS` as a bike in ``namespace`` has it."""
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    return topic if topic == TOPICS['clock'][0] else ns + topic
+
+
+def find_namespace(topics):
+    """
+    Return the namespace of the bike whose plant topics are among ``topics``.
+
+    The root namespace if it has any of the plant topics (:data:`PLANT_KEYS`), else the one
+    namespace that has them.
+
+    :param topics: the bag's topic names
+    :raises bagio.BagError: several namespaces have plant topics (``--namespace`` chooses)
+    """
+    topics = set(topics)
+    plant = [TOPICS[k][0] for k in PLANT_KEYS]
+    if any(t in topics for t in plant):
+        return '/'
+    found = sorted({t[:-len(p)] for t in topics for p in plant
+                    if t.endswith(p) and len(t) > len(p)})
+    if len(found) > 1:
+        raise bagio.BagError(f'the bag holds the plant topics of several namespaces '
+                             f'({", ".join(found)}); choose one with --namespace')
+    return found[0] if found else '/'
+
+
+def load_bag(path, namespace=None):
     """
     Read the topics of :data:`TOPICS` (and a reference-point topic) from a bag.
 
     :param path: bag directory or storage file
+    :param namespace: the bike's namespace (``/bike1``); None: :func:`find_namespace`
     :raises bagio.BagError: the bag is missing, corrupt or truncated, a topic has an unknown or
         unexpected type, or nothing in it can be reported
     """
     reader = bagio.open_reader(path)
     try:
-        return _read(reader, str(path))
+        return _read(reader, str(path), namespace)
     finally:
         reader.close()
 
 
-def _read(reader, path):
+def _read(reader, path, namespace=None):
     data = BagData(path=path, start_ns=int(reader.start_time) if reader.message_count else 0)
+    if namespace is None:
+        namespace = find_namespace(c.topic for c in reader.connections)
+    data.namespace = '/' + namespace.strip('/')
+    topics = {k: (in_namespace(t, namespace), m) for k, (t, m) in TOPICS.items()}
     storage_meta = getattr(reader.storage, 'metadata', None)
     data.custom_data = dict(getattr(storage_meta, 'custom', None) or {})
     unknown = bagio.register_bag_types(reader.connections)
     wanted = {}
-    for key, (topic, expected) in TOPICS.items():
+    for key, (topic, expected) in topics.items():
         conns = [c for c in reader.connections if c.topic == topic]
         if not conns:
             continue
@@ -300,7 +341,8 @@ def _read(reader, path):
                                  f'bag_report reads it as {expected}')
         wanted[conn.id] = (key, conn.msgtype)
     for conn in reader.connections:
-        if (conn.topic.startswith('/moto/reference') and conn.topic != TOPICS['path'][0]
+        if (conn.topic.startswith(in_namespace('/moto/reference', namespace))
+                and conn.topic != topics['path'][0]
                 and conn.msgtype in REFERENCE_POINT_TYPES and data.reference_topic is None):
             wanted[conn.id] = ('reference', conn.msgtype)
             data.reference_topic = conn.topic
@@ -342,13 +384,13 @@ def _read(reader, path):
     if not any(data.has(k) for k in PLANT_KEYS):
         found = ', '.join(f'{t} ({n})' for t, n in sorted(data.message_counts.items()))
         raise bagio.BagError(f'{path}: no plant data: none of '
-                             + ', '.join(TOPICS[k][0] for k in PLANT_KEYS)
+                             + ', '.join(topics[k][0] for k in PLANT_KEYS)
                              + f' has a message (messages: {found or "none"})')
     if paths:
         data.reference_path = paths[-1]
         if len(paths) > 1 and any(len(p) != len(paths[-1]) or not np.array_equal(p, paths[-1])
                                   for p in paths[:-1]):
-            data.warnings.append(f'{TOPICS["path"][0]} changed during the run; the last one '
+            data.warnings.append(f'{topics["path"][0]} changed during the run; the last one '
                                  'is used')
     return data
 
@@ -708,7 +750,8 @@ def _plots(data, d, report_dir):
     return written
 
 
-def make_report(bag, report_dir=None, summary_path=None, *, wall_time=None, plots=True):
+def make_report(bag, report_dir=None, summary_path=None, *, wall_time=None, plots=True,
+                namespace=None):
     """
     Write the plots and ``summary.json`` of a bag; return the summary.
 
@@ -717,13 +760,14 @@ def make_report(bag, report_dir=None, summary_path=None, *, wall_time=None, plot
     :param summary_path: summary file; default ``<bag parent>/summary.json``
     :param wall_time: wall time the run took [s]; None to use the bag's custom data
     :param plots: write the PNGs
+    :param namespace: the bike's namespace in the bag; None: found (:func:`load_bag`)
     :raises bagio.BagError: bad input (see :func:`load_bag`)
     """
     bag = Path(bag)
     run_dir = bag.resolve().parent
     report_dir = Path(report_dir) if report_dir else run_dir / 'report'
     summary_path = Path(summary_path) if summary_path else run_dir / 'summary.json'
-    data = load_bag(bag)
+    data = load_bag(bag, namespace)
     d = _derive(data)
     summary = summarise(data, d, wall_time)
     summary['plots'] = _plots(data, d, report_dir) if plots else []
@@ -745,6 +789,8 @@ def _parse_cli(argv):
     parser.add_argument('--summary', metavar='FILE', help='summary file')
     parser.add_argument('--wall-time', type=float, metavar='S', help='wall time of the run [s]')
     parser.add_argument('--no-plots', action='store_true', help='write the summary only')
+    parser.add_argument('--namespace', metavar='NS',
+                        help="the bike's namespace in the bag, e.g. /bike1 (default: found)")
     return parser.parse_args(argv)
 
 
@@ -757,7 +803,7 @@ def main(args=None):
         summary = summary or str(Path(opts.out) / 'summary.json')
     try:
         result = make_report(opts.bag, report_dir, summary, wall_time=opts.wall_time,
-                             plots=not opts.no_plots)
+                             plots=not opts.no_plots, namespace=opts.namespace)
     except bagio.BagError as err:
         print(f'bag_report: error: {err}', file=sys.stderr)
         return 2

@@ -155,14 +155,26 @@ def register_bag_types(connections):
     return unknown
 
 
-def normalise_topic(name):
+def normalise_topic(name, namespace='/', node_name=''):
     """
-    Return ``name`` stripped and made absolute (a leading ``/``).
+    Return ``name`` stripped and made absolute, resolved in ``namespace`` as ROS resolves it.
+
+    A relative name (``odom``) is put in ``namespace`` (``/bike1/odom``), a private one
+    (``~/state``) under ``namespace/node_name``; an absolute one (``/clock``) is kept.
 
     :param name: topic name
+    :param namespace: the namespace relative names resolve in (a node's namespace)
+    :param node_name: the node's name, for private names
     """
     name = name.strip()
-    return name if name.startswith('/') else '/' + name
+    if name.startswith('/'):
+        return name
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    if name.startswith('~'):
+        if not node_name:
+            raise ValueError(f'{name}: a private name needs a node name')
+        return f'{ns}/{node_name}{name[1:]}'
+    return f'{ns}/{name}'
 
 
 def import_msg_class(msgtype):

@@ -695,7 +695,7 @@ def test_config_yaml_lists_every_parameter_with_its_default():
     from moto_sim_node.controller_node import _PARAMS
     from rclpy.parameter import parameter_dict_from_yaml_file
     path = REPO / 'config' / 'controller_node.yaml'
-    params = parameter_dict_from_yaml_file(str(path), target_nodes=['controller_node'])
+    params = parameter_dict_from_yaml_file(str(path), use_wildcard=True)
     values = {n: Parameter.from_parameter_msg(m).value for n, m in params.items()}
     table = {name: default for name, default, *_ in _PARAMS}
     assert set(values) == set(table)

@@ -5,7 +5,7 @@ QoS by role (issue 9 item 1, docs/qos.md): best-effort drivers heard, stalled re
   ``rclpy.qos.qos_profile_sensor_data`` (best effort, as most drivers) and commands.
 - A reliable KEEP_ALL reader that never takes (a subscription in a context that is never
   spun) on ``moto/command`` while a lockstep-like feeder drives ``controller_node sync:=exact``
-  through 12 000 commands (:data:`N_STALL_CTRL` says why not 20 000); and on every output
+  through 10 500 commands (:data:`N_STALL_CTRL` says why not 20 000); and on every output
   of ``sim_node mode:=lockstep`` while an answering node drives 20 000 samples. Fast DDS
   makes ``publish()`` fail after about 10 000 messages to such a reader; the node stays up,
   goes on delivering to the reader that keeps up (every message), and reports the topic in
@@ -45,11 +45,12 @@ NS = 1_000_000_000
 PERIOD_NS = 10_000_000
 #: samples driven past the stalled reader (Fast DDS fails at about 10 000 messages)
 N_STALL = 20_000
-#: commands driven past it: 12 000, not 20 000. controller_node answers about 220 sample sets
-#: per second on these two shared cores under load (about 4 ms a step with its three
-#: publications), so 20 000 would take 90 s; 12 000 passes the failure at about 10 000 and
-#: shows 2 000 more commands delivered, in about 55 s under load (25 s on an idle machine)
-N_STALL_CTRL = 12_000
+#: commands driven past it: 10 500, not 20 000. Fast DDS refuses the 10 001st message; the
+#: 500 after it show the node going on. controller_node answers only 150-220 sample sets per
+#: second on these two shared cores under load (measured: no faster with a trivial control
+#: step, so it is the message handling of both processes under the load), so 20 000 would
+#: take about 2 minutes; 10 500 take about 60 s under load, 25 s on an idle machine
+N_STALL_CTRL = 10_500
 SIM_OUTPUTS = ((Imu, 'imu/data'), (Odometry, 'odom'), (JointState, 'joint_states'),
                (Odometry, 'ground_truth/odom'), (JointState, 'ground_truth/state'),
                (Clock, '/clock'))
@@ -213,6 +214,7 @@ class _Feeder(Node):
         self.received = 0
         self.last_stamp = -1
         self.sent = 0
+        self.nan = None
         self.cv = threading.Condition()
         self.create_subscription(JointState, 'moto/command', self._on_cmd, qos.COMMAND_QOS)
 
@@ -228,7 +230,7 @@ class _Feeder(Node):
         while self.sent < n and time.monotonic() < end:
             with self.cv:
                 self.cv.wait_for(lambda: self.sent - self.received < self.WINDOW, 2.0)
-            for pub, msg in zip(self.pubs, sample_set(self.sent)):
+            for pub, msg in zip(self.pubs, sample_set(self.sent, nan=self.nan)):
                 pub.publish(msg)
             self.sent += 1
         with self.cv:
@@ -236,7 +238,7 @@ class _Feeder(Node):
 
 
 def test_controller_survives_a_stalled_keep_all_reader_of_its_commands(tmp_path):
-    """12 000 commands with a KEEP_ALL reader that never takes: all reach the live reader."""
+    """10 500 commands with a KEEP_ALL reader that never takes: all reach the live reader."""
     proc = _start('controller_node', {'sync': 'exact', 'stale_timeout': 60.0,
                                       'diagnostics_period': 0.5}, tmp_path / 'ctrl.log')
     try:

@@ -564,7 +564,7 @@ def test_config_yaml_lists_every_parameter_with_its_default():
     from moto_sim_node.sim_node import _parameter_table
     from rclpy.parameter import parameter_dict_from_yaml_file
     path = REPO / 'config' / 'sim_node.yaml'
-    params = parameter_dict_from_yaml_file(str(path), target_nodes=['sim_node'])
+    params = parameter_dict_from_yaml_file(str(path), use_wildcard=True)
     table = {name: default for name, default, *_ in _parameter_table()}
     values = {n: Parameter.from_parameter_msg(m).value for n, m in params.items()}
     assert set(values) == set(table)

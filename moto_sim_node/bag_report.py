@@ -295,8 +295,9 @@ def find_namespace(topics):
     plant = [TOPICS[k][0] for k in PLANT_KEYS]
     if any(t in topics for t in plant):
         return '/'
-    found = sorted({t[:-len(p)] for t in topics for p in plant
-                    if t.endswith(p) and len(t) > len(p)})
+    found = {t[:-len(p)] for t in topics for p in plant if t.endswith(p) and len(t) > len(p)}
+    # /bike1/ground_truth/odom also ends in /odom: drop what lies inside another candidate
+    found = sorted(f for f in found if not any(f.startswith(g + '/') for g in found))
     if len(found) > 1:
         raise bagio.BagError(f'the bag holds the plant topics of several namespaces '
                              f'({", ".join(found)}); choose one with --namespace')

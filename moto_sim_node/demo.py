@@ -38,10 +38,11 @@ from .cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED
 
 __all__ = ['main']
 
-_SIM_TOPICS = ('/clock', '/imu/data', '/odom', '/joint_states', '/ground_truth/odom',
-               '/ground_truth/state')
-_CONTROLLER_TOPICS = ('/moto/command', '/moto/reference', '/moto/controller_state',
-                      '/moto/reference_path')
+# relative names, as the nodes use them (resolved in the root namespace here); /clock is global
+_SIM_TOPICS = ('/clock', 'imu/data', 'odom', 'joint_states', 'ground_truth/odom',
+               'ground_truth/state')
+_CONTROLLER_TOPICS = ('moto/command', 'moto/reference', 'moto/controller_state',
+                      'moto/reference_path')
 
 
 def _ros_value(v) -> str:

@@ -29,8 +29,8 @@ class Monitor(Node):
         self.max_roll = 0.0
         self.speed = 0.0
         self.fallen = False
-        self.create_subscription(Odometry, '/ground_truth/odom', self._on_odom, GROUND_TRUTH_QOS)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, DIAGNOSTICS_QOS)
+        self.create_subscription(Odometry, 'ground_truth/odom', self._on_odom, GROUND_TRUTH_QOS)
+        self.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, DIAGNOSTICS_QOS)
 
     def _on_odom(self, msg: Odometry) -> None:
         self.n += 1
@@ -57,8 +57,8 @@ class Monitor(Node):
     def open_gate(self) -> None:
         """Subscribe to the sensor topics: the sim's last awaited subscriber (see main)."""
         self._gate = [self.create_subscription(t, n, lambda _m: None, SENSOR_QOS)
-                      for t, n in ((Imu, '/imu/data'), (Odometry, '/odom'),
-                                   (JointState, '/joint_states'))]
+                      for t, n in ((Imu, 'imu/data'), (Odometry, 'odom'),
+                                   (JointState, 'joint_states'))]
 
     def close_gate(self) -> None:
         """Drop the gate subscriptions once the run is going."""

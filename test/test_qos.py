@@ -98,12 +98,12 @@ def spinning(ctx, *nodes):
             n.destroy_node()
 
 
-def _start(module, params, log):
+def _start(module, params, log, ros_args=()):
     """Start ``python -m moto_sim_node.<module>`` in its own process group."""
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + [
         p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
-    args = [sys.executable, '-m', f'moto_sim_node.{module}', '--ros-args']
+    args = [sys.executable, '-m', f'moto_sim_node.{module}', '--ros-args', *ros_args]
     for k, v in params.items():
         args += ['-p', f'{k}:={v}']
     return subprocess.Popen(args, cwd=REPO, env=env, stdout=log.open('w'),

@@ -11,7 +11,9 @@
   <maintainer email="eng@moto.example">moto engineers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- Runtime dependencies: every one the Python code imports, by rosdep key. -->
+  <!-- Runtime dependencies: every one the Python code imports, by its rosdep key
+       (ros/rosdistro rosdep/python.yaml; the *-pip keys and mcap-ros2-support install from
+       PyPI through rosdep's pip installer). -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
@@ -27,23 +29,40 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- JIT of the plant; moto_dynamics falls back to plain Python (much slower) without it
+       or with MOTO_NO_JIT=1 -->
+  <exec_depend>python3-numba</exec_depend>
+  <!-- rosbag2 reader/writer with MCAP storage (bag_recorder, bag_player, bag_report) -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- metadata.yaml of the bags the recorder writes (moto_sim_node/bagio.py) -->
+  <exec_depend>python3-ruamel.yaml</exec_depend>
+  <!-- independent MCAP reader (bagio's chunk check, tests); pulls in the mcap package -->
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- parameter sweeps (moto_control.sweep): results table and progress bar -->
+  <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <!--
-    Also needed at run time, but with no rosdep key, so they come from pip
-    (requirements.txt; in a Jazzy workspace: pip install rosbags mcap mcap-ros2-support numba):
-      rosbags            (rosbag2 reader/writer with MCAP storage: bag_recorder, bag_player)
-      mcap, mcap-ros2-support  (independent MCAP reader: bag_report, tests)
-      numba              (JIT for the plant; moto_dynamics falls back to plain Python,
-                          much slower, when it is missing or MOTO_NO_JIT=1)
-    They are deliberately not declared as exec_depend: an unknown key breaks
-    `rosdep install`.
+    No rosdep key (checked against ros/rosdistro rosdep/python.yaml), so from pip; the
+    README's colcon section installs them:
+      dask[distributed], distributed  (the sweep cluster, moto_control.sweep; only the
+                                       sweep needs it)
+      mcap                            (comes with mcap-ros2-support)
   -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-sympy</test_depend>
-  <!-- Also used by the tests, from pip (no rosdep keys): pytest-timeout, colcon-core,
-       colcon-ros, flake8 plugins; see requirements.txt. -->
+  <test_depend>python3-flake8-builtins</test_depend>
+  <test_depend>python3-flake8-comprehensions</test_depend>
+  <test_depend>python3-flake8-docstrings</test_depend>
+  <test_depend>python3-flake8-import-order</test_depend>
+  <test_depend>python3-flake8-quotes</test_depend>
+  <test_depend>pydocstyle</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
+  <!-- Also used by the tests, from pip (no rosdep keys): colcon-core and colcon-ros at the
+       pinned versions of requirements.txt (the colcon layout test). -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -10,7 +10,12 @@ passive front wheel, ``front_passive`` (the pocket bike), only the actuated join
 in ``odom``: the reference point now), ``/moto/controller_state`` (sensor_msgs/JointState,
 self-describing like ``/ground_truth/state``: ``name[i]`` = ``"<quantity> [<unit>]"``,
 ``position[i]`` its value, REP 103 signs; see :data:`STATE_NAMES`) and ``/diagnostics``.
-docs/controller_node.md has the tables.
+docs/controller_node.md has the tables. Topic names are relative (``-r __ns:=/bike1`` moves
+the controller with its bike). QoS (docs/qos.md): ``sync: exact`` is lossless (reliable
+KEEP_ALL subscriptions and command); ``sync: latest``, the hardware mode, subscribes the
+sensors best effort (so best-effort and reliable drivers both match) and publishes KEEP_LAST.
+A publication that fails (a KEEP_ALL reader that stopped taking) is counted and reported as a
+WARN naming the topic (:class:`~moto_sim_node.publish_guard.PublishGuard`); the loop goes on.
 
 The control law is :mod:`moto_control` (no ROS): the sensor-only estimator, the velocity
 field (65)-(67) in ``path_following`` mode, and the EIC step (43)-(61), exactly as the

@@ -8,7 +8,16 @@ models and the command checks (all frame and sign conversions are in
 :mod:`moto_dynamics.frames`); this module declares the parameters, turns samples into
 messages and paces the simulation.
 
-Published (QoS from :mod:`moto_sim_node.qos`; all reliable, KEEP_ALL unless noted):
+Topic names are relative (shown here resolved in the root namespace), so ``-r __ns:=/bike1``
+moves the whole bike; ``/clock`` is global by ROS convention. QoS by role and mode
+(:mod:`moto_sim_node.qos`, docs/qos.md): lockstep is lossless (reliable KEEP_ALL); realtime
+publishes reliable KEEP_LAST (no reader can hold the sim up) and subscribes the command best
+effort with depth 1 (the newest command only). Every publication goes through
+:class:`~moto_sim_node.publish_guard.PublishGuard`: a reader that stops taking a KEEP_ALL
+stream is reported in a third diagnostic status, ``sim_node: publish`` (WARN naming the
+topic), and the stream goes on for the other readers.
+
+Published:
 
 - ``/clock`` (rosgraph_msgs/Clock): the sim is the time source. Sample ``k`` has the stamp
   ``t_k = start_time + k / rate_hz`` (integer nanoseconds); ``/clock`` carries ``t_k`` just
@@ -47,7 +56,7 @@ Published (QoS from :mod:`moto_sim_node.qos`; all reliable, KEEP_ALL unless note
   stalled). Published every ``diagnostics_period`` of sim
   time and at once when a status gets worse; stamped with the sample time.
 
-Subscribed: ``/moto/command`` (sensor_msgs/JointState, KEEP_ALL): names [``steering``,
+Subscribed: ``/moto/command`` (sensor_msgs/JointState): names [``steering``,
 ``front_wheel``, ``rear_wheel``] or only the actuated [``steering``, ``rear_wheel``] (a bike
 with a passive front wheel), in any order and matched by name, never by index; ``velocity``
 = the steer rate and wheel speeds of those names, rad/s, ROS signs; ``header.stamp`` = the

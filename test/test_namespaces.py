@@ -4,7 +4,9 @@ Namespaces (issue 9 item 3): every topic name is relative, so ``-r __ns:=/bikeN`
 - Two complete bikes, ``/bike1`` and ``/bike2`` (sim_node lockstep + controller_node each, as
   four processes) in one graph on one ROS domain: each controller answers only its own sim
   (one command per own sample, with the own stamps), each bike drives its own scenario from
-  its own start, and no topic of a bike is left in the root namespace.
+  its own start, and no topic of a bike is left in the root namespace. ``/clock`` is global
+  by convention; each bike's is remapped (``-r /clock:=/bikeN/clock``), as two simulated
+  bikes in one graph need.
 - A ``/**`` parameter file applies under a namespace.
 - bag_recorder resolves relative topic names in its namespace; bag_report finds a bike's
   namespace in a bag.
@@ -79,11 +81,14 @@ def test_two_bikes_in_one_graph_without_cross_talk(tmp_path):
     try:
         for ns, (sim, ctrl) in BIKES.items():
             name = ns.strip('/')
+            # /clock is global by convention: two sims in one graph each get their own, or
+            # each controller's clock would jump between the two sims' times (stale sensors)
+            ros_args = ('-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock')
             procs.append(_start('sim_node', dict(sim, mode='lockstep',
                                                  lockstep_min_subscribers=2),
-                                tmp_path / f'{name}_sim.log', ('-r', f'__ns:={ns}')))
+                                tmp_path / f'{name}_sim.log', ros_args))
             procs.append(_start('controller_node', dict(ctrl, use_sim_time='true'),
-                                tmp_path / f'{name}_ctrl.log', ('-r', f'__ns:={ns}')))
+                                tmp_path / f'{name}_ctrl.log', ros_args))
         with ros_context() as ctx:
             w = _Watcher(ctx)
             with spinning(ctx, w):
@@ -108,7 +113,7 @@ def test_two_bikes_in_one_graph_without_cross_talk(tmp_path):
     finally:
         for p in procs:
             _kill_group(p)
-    # nothing in the root namespace but the global /clock (and the graph's own topics)
+    # nothing of a bike in the root namespace (the graph's own topics aside)
     bike_topics = ('/imu/data', '/odom', '/joint_states', '/moto/command', '/ground_truth/odom',
                    '/moto/reference_path', '/diagnostics')
     assert not topics & set(bike_topics), sorted(topics)
@@ -120,6 +125,10 @@ def test_two_bikes_in_one_graph_without_cross_talk(tmp_path):
         assert stamps[-1] >= DURATION * NS, ns
         # lockstep: each own sample answered once with its own stamp, nothing else arrives
         assert cmd[ns] == stamps[:len(cmd[ns])] and len(cmd[ns]) >= len(stamps) - 1, ns
+    for log in tmp_path.glob('*_ctrl.log'):       # never a stale sensor, never a safe command
+        text = log.read_text()
+        assert 'restarted' not in text and 'stale' not in text, (log.name, text[-2000:])
+    assert {'/bike1/clock', '/bike2/clock'} <= topics and '/clock' not in topics
     # each bike drove its own scenario from its own start
     r = [math.hypot(x, y) for _, x, y in gt['/bike1']]
     assert gt['/bike1'][0][1:] == pytest.approx((40.0, 0.0), abs=1e-6)

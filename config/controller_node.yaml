@@ -26,18 +26,18 @@
     # (EICGains.from_poles(1.2, 8.0, 4.0)). Chosen by closed-loop sweeps on the eq. (68) start
     # from 0.1 m/s: faster external poles (1.6-3 rad/s) lose the bike in the 2-4 m/s
     # transition, where the steer-rate limit binds. Must be Hurwitz: b3 b2 > b1 (Routh).
-    b1: 1.728                     # position gain, p^3 [1/s^3]
-    b2: 4.32                      # velocity gain, 3 p^2 [1/s^2]
-    b3: 3.6                       # acceleration gain, 3 p [1/s]
+    b1: 0.0                       # position gain [1/s^3]; 0: from eic_preset (paper: 1.728)
+    b2: 0.0                       # velocity gain [1/s^2]; 0: from eic_preset (paper: 4.32)
+    b3: 0.0                       # acceleration gain [1/s]; 0: from eic_preset (paper: 3.6)
     # --- EIC internal (roll) loop (57b): s^2 + a2 s + a1, a double pole at -8 rad/s: 6.7x
     # faster than the external loop and above the 3.7 rad/s capsize rate of the Table 1 bike;
     # internal poles of 8-11 rad/s all work in the sweeps.
-    a1: 64.0                      # roll gain, p^2 [1/s^2]
-    a2: 16.0                      # roll-rate gain, 2 p [1/s]
+    a1: 0.0                       # roll gain [1/s^2]; 0: from eic_preset (paper: 64)
+    a2: 0.0                       # roll-rate gain [1/s]; 0: from eic_preset (paper: 16)
     # --- dynamic inverter (61) for the equilibrium roll phi_e of (55): beta g = 39 /s, stable
     # under explicit Euler at 100 Hz (beta dF/dphi dt < 2 with dF/dphi = g sec^2(phi_e) up to
     # the 45 deg clamp: beta < 10.2 at 100 Hz; the node refuses a larger one).
-    beta: 4.0                     # [rad s/m]
+    beta: 0.0                     # [rad s/m]; 0: from eic_preset (4.0)
 
     # --- velocity field (65)-(67), path_following only. beta1, beta2: the paper's eq. (68)
     # values. Larger beta2 slows the path parameter more for a given error (tau' =
@@ -57,13 +57,21 @@
     # acceleration turning with it (docs/errata.md, "Eq. (69)"); on eq. (68) the latter
     # turns velocity noise into jerk
     path_v_max: 0.0               # [m/s] cap of the path speed |P'| tau'; 0: off
-    jerk_feedforward: 0.0         # [1] gain in [0, 1]; 0: X_d''' = X_d'''' = 0 as printed
+    jerk_feedforward: 1.0         # [1] gain in [0, 1]; 0: X_d''' = X_d'''' = 0 as printed
 
-    # --- EIC option set (moto_control.eic.EIC_PRESETS): default, or agile for tight turns at
+    # --- EIC option set (moto_control.eic.EIC_PRESETS): bike (the default since the eic_preset
+    # change: gains and fades from params_file), paper, or agile for tight turns at
     # 3.5-5 m/s (eq. 69): the lateral bound follows the roll the steering lock can hold at
     # the speed (8 deg margin) instead of 0.35 of the lock (no tighter than 6.2 m), no lateral
     # jerk beyond it, and the speed command along the reference velocity, not the heading
-    eic_preset: default
+    eic_preset: bike              # bike (from params_file) | paper (eq. 68 tuning) | agile
+    # envelope knobs of the preset; 0 = the preset's value
+    lock_fraction: 0.0            # [1] lateral bound: share of the steering lock sigma_max v^2 / l
+    v_blend_width: 0.0            # [m/s] the EIC steering fades in over [v*, v* + width]
+    v_lat_lo: 0.0                 # [m/s] below: no lateral demand
+    v_lat_hi: 0.0                 # [m/s] above: full lateral demand
+    slip_margin: 0.0              # [1] share of the peak slip the allocation uses
+    envelope_check: true          # refuse a reference outside params_file's operating envelope
 
     # --- estimator design noise (1 sigma): the paper's Sec. 5.4 levels; match the sensors'
     noise_roll: 0.005235987755982988    # [rad] 0.3 deg, IMU roll

@@ -202,7 +202,7 @@ def _odom_point(odom: Odometry, k: int) -> tuple:
             math.sqrt(var) if math.isfinite(var) else 0.0)
 
 
-def _jump(prev: tuple, cur: tuple) -> str:
+def _jump(prev: tuple, cur: tuple, topic: str = '/' + TOPIC_ODOM) -> str:
     """Return why the step ``prev`` -> ``cur`` (see :func:`_odom_point`) is implausible, or ''."""
     dt = (cur[0] - prev[0]) * 1e-9
     if dt <= 0.0:
@@ -212,7 +212,7 @@ def _jump(prev: tuple, cur: tuple) -> str:
                + 6.0 * (prev[4] + cur[4]))
     if dist <= allowed:
         return ''
-    return (f'{TOPIC_ODOM} position jumped {dist:.4g} m in {dt:.4g} s; the measured speed '
+    return (f'{topic} position jumped {dist:.4g} m in {dt:.4g} s; the measured speed '
             f'allows {allowed:.3g} m')
 
 
@@ -227,18 +227,19 @@ class _JumpCheck:
     consecutive samples that are plausible with each other become the new track.
     """
 
-    def __init__(self):
+    def __init__(self, topic: str = '/' + TOPIC_ODOM):
+        self.topic = topic      # the resolved odometry topic (named in the messages)
         self.ref = None         # the last accepted sample (_odom_point)
         self.track = []         # consecutive rejected samples, plausible with each other
 
     def check(self, odom: Odometry, k: int) -> tuple:
         """Return ``(problem, rebased)``: why the sample is rejected ('' if accepted)."""
         cur = _odom_point(odom, k)
-        problem = _jump(self.ref, cur) if self.ref is not None else ''
+        problem = _jump(self.ref, cur, self.topic) if self.ref is not None else ''
         if not problem:
             self.ref, self.track = cur, []
             return '', False
-        if self.track and _jump(self.track[-1], cur):
+        if self.track and _jump(self.track[-1], cur, self.topic):
             self.track = []
         self.track.append(cur)
         if len(self.track) >= _JUMP_REBASE:
@@ -334,6 +335,8 @@ class ControllerNode(Node):
         # sensor subscriptions match reliable and best-effort drivers, and the command is
         # KEEP_LAST with a small depth, so no reader can hold the controller up
         lossless = self.cfg.sync == 'exact'
+        # diagnostics name topics fully resolved (/bike1/odom under -r __ns:=/bike1)
+        self._sensor_names = tuple(self.resolve_topic_name(t) for t in SENSOR_TOPICS)
         self._guard = PublishGuard(self)
         self._pub_cmd = self.create_publisher(JointState, TOPIC_COMMAND,
                                               command_publisher(lossless))
@@ -357,10 +360,10 @@ class ControllerNode(Node):
         self._t0_ns = None
         self._v_last = None          # last estimated forward speed [m/s]
         self._safe = None            # (start time [s], speed at start [m/s]) while safe
-        self._jumps = _JumpCheck()   # /odom position plausibility
+        self._jumps = _JumpCheck(self._sensor_names[_ODOM])   # /odom plausibility
         # diagnostics: the standing condition, latched events, per-period limit counts
         self._cond = (_WARN, 'waiting', 'waiting for the first sample of: '
-                      + ', '.join(SENSOR_TOPICS))
+                      + ', '.join(self._sensor_names))
         self._events = {}
         self._reported = set()
         self._pub_level = None
@@ -393,7 +396,7 @@ class ControllerNode(Node):
         self.create_timer(max(period, dt), self._on_timer)
         self.get_logger().info(
             f'{self.cfg.mode} on {self.traj.name} (sync {self.cfg.sync}, '
-            f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(SENSOR_TOPICS)}')
+            f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(self._sensor_names)}')
 
     @staticmethod
     def _gains(v: dict, preset: EICGains, model, dt: float) -> EICGains:
@@ -489,7 +492,7 @@ class ControllerNode(Node):
         s[i] = msg
         if s[0] is None or s[1] is None or s[2] is None:
             if self._answered is None:
-                missing = [SENSOR_TOPICS[j] for j in range(3) if self._latest[j] is None]
+                missing = [self._sensor_names[j] for j in range(3) if self._latest[j] is None]
                 self._condition(_WARN, 'waiting', (
                     'waiting for the first sample of: ' + ', '.join(missing)) if missing
                     else 'waiting for a complete sample set (the same stamp on every topic)')
@@ -501,8 +504,8 @@ class ControllerNode(Node):
 
     def _on_timer(self) -> None:
         now = self._clock.now().nanoseconds
-        missing = [SENSOR_TOPICS[j] for j in range(3) if self._rx_ns[j] is None]
-        stale = [SENSOR_TOPICS[j] for j in range(3) if self._rx_ns[j] is not None
+        missing = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is None]
+        stale = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is not None
                  and (now - self._rx_ns[j]) * 1e-9 > self.cfg.stale_timeout]
         if missing:
             self._condition(_WARN, 'waiting',

@@ -284,6 +284,8 @@ class SimNode(Node):
         stream = qos.stream_publisher(lossless)
         sensor = qos.sensor_publisher(lossless)
         self._guard = PublishGuard(self)
+        #: the command topic, fully resolved (named in the diagnostics)
+        self.command_topic = self.resolve_topic_name(TOPIC_COMMAND)
         self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, stream)
         self._pub_imu = self.create_publisher(Imu, TOPIC_IMU, sensor)
         self._pub_odom = self.create_publisher(Odometry, TOPIC_ODOM, sensor)
@@ -302,6 +304,7 @@ class SimNode(Node):
         self._paused = False
         self._last_msgs = []
         self._health = _Health()
+        self._health.command_topic = self.command_topic
         self._diag_levels = (_OK, _OK)
         self._diag_last_ns = None
         # lockstep state
@@ -495,16 +498,17 @@ class SimNode(Node):
             elif now - self._last_wait_log_ns > 5 * _NS:
                 self._last_wait_log_ns = now
                 self.get_logger().info(
-                    f'lockstep: waiting for a {TOPIC_COMMAND} publisher and '
+                    f'lockstep: waiting for a {self.command_topic} publisher and '
                     f'{self.config.lockstep_min_subscribers} subscriber(s) on each of '
-                    f'{", ".join(SENSOR_TOPICS)}')
+                    f'{", ".join(self.resolve_topic_name(t) for t in SENSOR_TOPICS)}')
             return
         if self._paused or self._republished:
             return
         if now - self._published_wall_ns > self.config.lockstep_wall_timeout * _NS:
             self._republished = True
             self._health.republished += 1
-            self._health.event(_WARN, f'no {TOPIC_COMMAND} stamped {self.sim.t:.9f} s within '
+            self._health.event(_WARN, f'no {self.command_topic} stamped {self.sim.t:.9f} s '
+                                      'within '
                                       f'{self.config.lockstep_wall_timeout:g} s wall; '
                                       'sample re-published once, waiting')
             self.get_logger().warning(f'lockstep: no command for t = {self.sim.t:.9f} s; '
@@ -604,6 +608,7 @@ class _Health:
         self.received = self.rejected = self.clamped = self.ignored = 0
         self.overruns = self.republished = 0
         self.front_ignored = 0     # commands whose front_wheel entry a passive front ignored
+        self.command_topic = '/' + TOPIC_COMMAND    # the node sets the resolved name
 
     def reset(self) -> None:
         """Forget the conditions of the current run (counters are kept)."""
@@ -646,7 +651,8 @@ class _Health:
         if result.accepted and result.ignored:
             self.front_ignored += 1
             if self.front_ignored == 1:         # said once per node
-                self.event(_WARN, f'{TOPIC_COMMAND}: {", ".join(result.ignored)} ignored: the '
+                self.event(_WARN, f'{self.command_topic}: {", ".join(result.ignored)} ignored: '
+                                  'the '
                                   "plant's front wheel is passive (front_passive); name only "
                                   'steering and rear_wheel')
 
@@ -691,7 +697,7 @@ class _Health:
                                'too slow for the rate factor)'))
         command = list(self.events)
         if s is not None and s.failsafe:
-            command.append((_WARN, f'command timeout: no good {TOPIC_COMMAND} for more than '
+            command.append((_WARN, f'command timeout: no good {node.command_topic} for more than '
                                    f'{cfg.failsafe.timeout:g} s; failsafe active (steering '
                                    f'held, braking at {cfg.failsafe.brake_decel:g} m/s^2)'))
         return plant, command

@@ -25,7 +25,8 @@ from nav_msgs.msg import Odometry
 import pytest
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
-from test_qos import _kill_group, _start, ros_context, spinning, wait_until
+from test_controller_node import wait_until
+from test_qos import _kill_group, _start, ros_context, spinning
 
 NS = 1_000_000_000
 BIKES = {

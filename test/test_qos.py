@@ -38,7 +38,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from test_controller_node import sample_set
+from test_controller_node import sample_set, wait_until
 
 REPO = Path(__file__).resolve().parent.parent
 NS = 1_000_000_000
@@ -58,16 +58,6 @@ SIM_OUTPUTS = ((Imu, 'imu/data'), (Odometry, 'odom'), (JointState, 'joint_states
 
 def _stamp_ns(stamp) -> int:
     return stamp.sec * NS + stamp.nanosec
-
-
-def wait_until(pred, timeout, what):
-    """Poll ``pred`` until true; fail after ``timeout`` seconds."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.005)
-    raise AssertionError(f'timed out waiting for {what}')
 
 
 @contextmanager

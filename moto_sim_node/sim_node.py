@@ -45,7 +45,7 @@ Published:
   slips, cambers, normal loads, wheel lift, tyre forces and moments, saturation flags and the
   inner loops' torques. Both end with ``fallen [1]``, ``plant_status [1]`` (0 ok, 1 fallen,
   2 non-finite), the applied command and ``failsafe [1]``. Read it by name, never by index.
-- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray; KEEP_LAST 100): two statuses,
+- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray; KEEP_LAST 100): three statuses,
   ``sim_node: plant`` (ERROR fallen / non-finite; WARN tyre saturation or, multibody, wheel
   lift; OK running or paused; the multibody plant adds the values suspension travel, normal
   load and wheel lift of each wheel)
@@ -53,7 +53,8 @@ Published:
   repeated names, ``steering`` or ``rear_wheel`` missing; WARN command clamped to the
   actuator limits; WARN, once per node, a ``front_wheel`` entry ignored because the plant's
   front wheel is passive; WARN command timeout with the failsafe active; WARN lockstep
-  stalled). Published every ``diagnostics_period`` of sim
+  stalled), and ``sim_node: publish`` (WARN naming each topic a reader stopped taking, see
+  above). Published every ``diagnostics_period`` of sim
   time and at once when a status gets worse; stamped with the sample time.
 
 Subscribed: ``/moto/command`` (sensor_msgs/JointState): names [``steering``,

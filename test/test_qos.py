@@ -6,7 +6,7 @@ QoS by role (issue 9 item 1, docs/qos.md): best-effort drivers heard, stalled re
 - A reliable KEEP_ALL reader that never takes (a subscription in a context that is never
   spun) on ``moto/command`` while a lockstep-like feeder drives ``controller_node sync:=exact``
   through 10 500 commands (:data:`N_STALL_CTRL` says why not 20 000); and on every output
-  of ``sim_node mode:=lockstep`` while an answering node drives 20 000 samples. Fast DDS
+  of ``sim_node mode:=lockstep`` while an answering node drives 10 500 samples. Fast DDS
   makes ``publish()`` fail after about 10 000 messages to such a reader; the node stays up,
   goes on delivering to the reader that keeps up (every message), and reports the topic in
   ``/diagnostics``.
@@ -43,14 +43,15 @@ from test_controller_node import sample_set, wait_until
 REPO = Path(__file__).resolve().parent.parent
 NS = 1_000_000_000
 PERIOD_NS = 10_000_000
-#: samples driven past the stalled reader (Fast DDS fails at about 10 000 messages)
-N_STALL = 20_000
-#: commands driven past it: 10 500, not 20 000. Fast DDS refuses the 10 001st message; the
-#: 500 after it show the node going on. controller_node answers only 150-220 sample sets per
-#: second on these two shared cores under load (measured: no faster with a trivial control
-#: step, so it is the message handling of both processes under the load), so 20 000 would
-#: take about 2 minutes; 10 500 take about 60 s under load, 25 s on an idle machine
-N_STALL_CTRL = 10_500
+#: messages driven past the stalled reader: 10 500 commands, 10 500 samples, not 20 000. Fast
+#: DDS refuses the 10 001st message to a KEEP_ALL reader that does not take; the 500 after it
+#: show the node going on. On these two shared cores under the load of other jobs (load
+#: average 7-11) controller_node answers only 150-220 sample sets per second (no faster with a
+#: trivial control step: it is the message handling of both processes) and the lockstep sim
+#: 130-1000 samples per second, so 20 000 would take 1.5 to 2.5 minutes each; 10 500 take
+#: 60-90 s under load, 15-25 s on an idle machine (20 000 samples passed in one run here)
+N_STALL = 10_500
+N_STALL_CTRL = N_STALL
 SIM_OUTPUTS = ((Imu, 'imu/data'), (Odometry, 'odom'), (JointState, 'joint_states'),
                (Odometry, 'ground_truth/odom'), (JointState, 'ground_truth/state'),
                (Clock, '/clock'))
@@ -282,7 +283,7 @@ class _Answerer(Node):
 
 
 def test_sim_node_survives_a_stalled_keep_all_reader_of_its_outputs(tmp_path):
-    """Lockstep sim, 20 000 samples, a KEEP_ALL reader of every output that never takes."""
+    """Lockstep sim, 10 500 samples, a KEEP_ALL reader of every output that never takes."""
     proc = _start('sim_node', {'mode': 'lockstep', 'lockstep_min_subscribers': 2,
                                'v0': 6.0, 'diagnostics_period': 1.0}, tmp_path / 'sim.log')
     try:
@@ -292,7 +293,7 @@ def test_sim_node_survives_a_stalled_keep_all_reader_of_its_outputs(tmp_path):
             diag = _Diagnostics(ans, 'sim_node: publish')
             t0 = time.monotonic()
             with spinning(ctx, ans):
-                end = time.monotonic() + 90.0
+                end = time.monotonic() + 150.0
                 while ans.samples < N_STALL and time.monotonic() < end and proc.poll() is None:
                     time.sleep(0.05)
                 wall = time.monotonic() - t0

@@ -10,7 +10,12 @@ passive front wheel, ``front_passive`` (the pocket bike), only the actuated join
 in ``odom``: the reference point now), ``/moto/controller_state`` (sensor_msgs/JointState,
 self-describing like ``/ground_truth/state``: ``name[i]`` = ``"<quantity> [<unit>]"``,
 ``position[i]`` its value, REP 103 signs; see :data:`STATE_NAMES`) and ``/diagnostics``.
-docs/controller_node.md has the tables.
+docs/controller_node.md has the tables. Topic names are relative (``-r __ns:=/bike1`` moves
+the controller with its bike). QoS (docs/qos.md): ``sync: exact`` is lossless (reliable
+KEEP_ALL subscriptions and command); ``sync: latest``, the hardware mode, subscribes the
+sensors best effort (so best-effort and reliable drivers both match) and publishes KEEP_LAST.
+A publication that fails (a KEEP_ALL reader that stopped taking) is counted and reported as a
+WARN naming the topic (:class:`~moto_sim_node.publish_guard.PublishGuard`); the loop goes on.
 
 The control law is :mod:`moto_control` (no ROS): the sensor-only estimator, the velocity
 field (65)-(67) in ``path_following`` mode, and the EIC step (43)-(61), exactly as the
@@ -71,7 +76,9 @@ from sensor_msgs.msg import Imu, JointState
 from .errors import EnvelopeRefusal, StartupError
 from .node_main import refuse_undeclared, run_node
 from .parameters import CONTROLLER_PARAMETERS
-from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, LATCHED_QOS, SENSOR_QOS
+from .publish_guard import PublishGuard
+from .qos import (command_publisher, DIAGNOSTICS_QOS, LATCHED_QOS, sensor_subscription,
+                  stream_publisher)
 
 __all__ = ['ControllerNode', 'ControllerNodeConfig', 'main', 'NODE_NAME', 'STATE_NAMES',
            'LIMIT_FLAGS']
@@ -82,9 +89,15 @@ SYNCS = ('exact', 'latest')
 COMMAND_NAMES = ['steering', 'front_wheel', 'rear_wheel']
 #: ``/moto/command`` names of a bike with a passive front wheel (no front actuator).
 ACTUATED_NAMES = ['steering', 'rear_wheel']
-TOPIC_IMU = '/imu/data'
-TOPIC_ODOM = '/odom'
-TOPIC_JOINT_STATES = '/joint_states'
+# relative names, resolved in the node's namespace (-r __ns:=/bike1 moves the whole bike)
+TOPIC_IMU = 'imu/data'
+TOPIC_ODOM = 'odom'
+TOPIC_JOINT_STATES = 'joint_states'
+TOPIC_COMMAND = 'moto/command'
+TOPIC_REFERENCE_PATH = 'moto/reference_path'
+TOPIC_REFERENCE = 'moto/reference'
+TOPIC_CONTROLLER_STATE = 'moto/controller_state'
+TOPIC_DIAGNOSTICS = 'diagnostics'
 SENSOR_TOPICS = (TOPIC_IMU, TOPIC_ODOM, TOPIC_JOINT_STATES)
 #: ``/moto/controller_state`` entries, REP 103 signs (roll positive right side down, lateral
 #: and steer-like quantities positive left), reference point in ``odom``
@@ -189,7 +202,7 @@ def _odom_point(odom: Odometry, k: int) -> tuple:
             math.sqrt(var) if math.isfinite(var) else 0.0)
 
 
-def _jump(prev: tuple, cur: tuple) -> str:
+def _jump(prev: tuple, cur: tuple, topic: str = '/' + TOPIC_ODOM) -> str:
     """Return why the step ``prev`` -> ``cur`` (see :func:`_odom_point`) is implausible, or ''."""
     dt = (cur[0] - prev[0]) * 1e-9
     if dt <= 0.0:
@@ -199,7 +212,7 @@ def _jump(prev: tuple, cur: tuple) -> str:
                + 6.0 * (prev[4] + cur[4]))
     if dist <= allowed:
         return ''
-    return (f'{TOPIC_ODOM} position jumped {dist:.4g} m in {dt:.4g} s; the measured speed '
+    return (f'{topic} position jumped {dist:.4g} m in {dt:.4g} s; the measured speed '
             f'allows {allowed:.3g} m')
 
 
@@ -214,18 +227,19 @@ class _JumpCheck:
     consecutive samples that are plausible with each other become the new track.
     """
 
-    def __init__(self):
+    def __init__(self, topic: str = '/' + TOPIC_ODOM):
+        self.topic = topic      # the resolved odometry topic (named in the messages)
         self.ref = None         # the last accepted sample (_odom_point)
         self.track = []         # consecutive rejected samples, plausible with each other
 
     def check(self, odom: Odometry, k: int) -> tuple:
         """Return ``(problem, rebased)``: why the sample is rejected ('' if accepted)."""
         cur = _odom_point(odom, k)
-        problem = _jump(self.ref, cur) if self.ref is not None else ''
+        problem = _jump(self.ref, cur, self.topic) if self.ref is not None else ''
         if not problem:
             self.ref, self.track = cur, []
             return '', False
-        if self.track and _jump(self.track[-1], cur):
+        if self.track and _jump(self.track[-1], cur, self.topic):
             self.track = []
         self.track.append(cur)
         if len(self.track) >= _JUMP_REBASE:
@@ -316,12 +330,22 @@ class ControllerNode(Node):
         self.traj = self._build_reference(v['reference'], v['reference_file'], model)
         self.ref_sae = _SaeView(self.traj)
 
-        self._pub_cmd = self.create_publisher(JointState, '/moto/command', COMMAND_QOS)
-        self._pub_path = self.create_publisher(Path, '/moto/reference_path', LATCHED_QOS)
-        self._pub_ref = self.create_publisher(PointStamped, '/moto/reference', GROUND_TRUTH_QOS)
-        self._pub_state = self.create_publisher(JointState, '/moto/controller_state',
-                                                GROUND_TRUTH_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics',
+        # QoS by role (moto_sim_node.qos, docs/qos.md): sync exact answers a lockstep sim and
+        # must lose nothing (reliable KEEP_ALL); sync latest is the hardware mode: best-effort
+        # sensor subscriptions match reliable and best-effort drivers, and the command is
+        # KEEP_LAST with a small depth, so no reader can hold the controller up
+        lossless = self.cfg.sync == 'exact'
+        # diagnostics name topics fully resolved (/bike1/odom under -r __ns:=/bike1)
+        self._sensor_names = tuple(self.resolve_topic_name(t) for t in SENSOR_TOPICS)
+        self._guard = PublishGuard(self)
+        self._pub_cmd = self.create_publisher(JointState, TOPIC_COMMAND,
+                                              command_publisher(lossless))
+        self._pub_path = self.create_publisher(Path, TOPIC_REFERENCE_PATH, LATCHED_QOS)
+        self._pub_ref = self.create_publisher(PointStamped, TOPIC_REFERENCE,
+                                              stream_publisher(lossless))
+        self._pub_state = self.create_publisher(JointState, TOPIC_CONTROLLER_STATE,
+                                                stream_publisher(lossless))
+        self._pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                DIAGNOSTICS_QOS)
         self._clock = self.get_clock()
         self._latest = [None, None, None]        # last message of each sensor topic
@@ -336,10 +360,10 @@ class ControllerNode(Node):
         self._t0_ns = None
         self._v_last = None          # last estimated forward speed [m/s]
         self._safe = None            # (start time [s], speed at start [m/s]) while safe
-        self._jumps = _JumpCheck()   # /odom position plausibility
+        self._jumps = _JumpCheck(self._sensor_names[_ODOM])   # /odom plausibility
         # diagnostics: the standing condition, latched events, per-period limit counts
         self._cond = (_WARN, 'waiting', 'waiting for the first sample of: '
-                      + ', '.join(SENSOR_TOPICS))
+                      + ', '.join(self._sensor_names))
         self._events = {}
         self._reported = set()
         self._pub_level = None
@@ -350,7 +374,7 @@ class ControllerNode(Node):
         self._period_flags = [0] * len(LIMIT_FLAGS)
         self._counts = {'steps': 0, 'safe_commands': 0, 'bad_samples': 0,
                         'implausible_samples': 0, 'controller_errors': 0, 'limited_steps': 0,
-                        'ignored_stamps': 0}
+                        'ignored_stamps': 0, 'commands_not_published': 0}
         self._cmd_msg = JointState()
         self._front_passive = bool(self.cfg.eic.params.front_passive)
         self._cmd_msg.name = list(ACTUATED_NAMES if self._front_passive else COMMAND_NAMES)
@@ -359,11 +383,12 @@ class ControllerNode(Node):
         self._ref_msg = PointStamped()
         self._ref_msg.header.frame_id = 'odom'
 
-        self.create_subscription(Imu, TOPIC_IMU, lambda m: self._on(_IMU, m), SENSOR_QOS)
+        sensor_qos = sensor_subscription(lossless)
+        self.create_subscription(Imu, TOPIC_IMU, lambda m: self._on(_IMU, m), sensor_qos)
         self.create_subscription(Odometry, TOPIC_ODOM, lambda m: self._on(_ODOM, m),
-                                 SENSOR_QOS)
+                                 sensor_qos)
         self.create_subscription(JointState, TOPIC_JOINT_STATES,
-                                 lambda m: self._on(_JOINTS, m), SENSOR_QOS)
+                                 lambda m: self._on(_JOINTS, m), sensor_qos)
         self._publish_path()
         # sync latest steps on this timer; sync exact steps on the samples and the timer only
         # watches for stale sensors (a quarter of the rate is plenty, and cheaper in lockstep)
@@ -371,7 +396,7 @@ class ControllerNode(Node):
         self.create_timer(max(period, dt), self._on_timer)
         self.get_logger().info(
             f'{self.cfg.mode} on {self.traj.name} (sync {self.cfg.sync}, '
-            f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(SENSOR_TOPICS)}')
+            f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(self._sensor_names)}')
 
     @staticmethod
     def _gains(v: dict, preset: EICGains, model, dt: float) -> EICGains:
@@ -446,7 +471,7 @@ class ControllerNode(Node):
             ps.pose.position.y = y
             ps.pose.orientation.w = 1.0
             msg.poses.append(ps)
-        self._pub_path.publish(msg)
+        self._guard.publish(self._pub_path, msg)
 
     # ------------------------------------------------------------------ samples
     def _on(self, i: int, msg) -> None:
@@ -467,7 +492,7 @@ class ControllerNode(Node):
         s[i] = msg
         if s[0] is None or s[1] is None or s[2] is None:
             if self._answered is None:
-                missing = [SENSOR_TOPICS[j] for j in range(3) if self._latest[j] is None]
+                missing = [self._sensor_names[j] for j in range(3) if self._latest[j] is None]
                 self._condition(_WARN, 'waiting', (
                     'waiting for the first sample of: ' + ', '.join(missing)) if missing
                     else 'waiting for a complete sample set (the same stamp on every topic)')
@@ -479,8 +504,8 @@ class ControllerNode(Node):
 
     def _on_timer(self) -> None:
         now = self._clock.now().nanoseconds
-        missing = [SENSOR_TOPICS[j] for j in range(3) if self._rx_ns[j] is None]
-        stale = [SENSOR_TOPICS[j] for j in range(3) if self._rx_ns[j] is not None
+        missing = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is None]
+        stale = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is not None
                  and (now - self._rx_ns[j]) * 1e-9 > self.cfg.stale_timeout]
         if missing:
             self._condition(_WARN, 'waiting',
@@ -572,7 +597,7 @@ class ControllerNode(Node):
         self._condition(_OK, 'running', f'{self.cfg.mode} running')
         self._ref_msg.header.stamp = stamp
         self._ref_msg.point.x, self._ref_msg.point.y = float(ref_pt[0]), float(ref_pt[1])
-        self._pub_ref.publish(self._ref_msg)
+        self._guard.publish(self._pub_ref, self._ref_msg)
         self._state_msg.header.stamp = stamp
         self._state_msg.position = [
             frames.roll_to_ros(out.phi_e), frames.roll_to_ros(out.L_phi_e), float(tau_now),
@@ -580,7 +605,7 @@ class ControllerNode(Node):
             frames.lateral_to_ros(out.a_ry), frames.steer_to_ros(out.omega_sigma),
             float(out.lam_fs), float(out.lam_rs), frames.roll_to_ros(xb.phi), float(xb.v_rx),
             float(mask), step_us]
-        self._pub_state.publish(self._state_msg)
+        self._guard.publish(self._pub_state, self._state_msg)
         if mask and (self._pub_level is None or self._pub_level < _WARN):
             self._publish_diag(periodic=False)      # a limit started binding: say so now
         else:
@@ -618,7 +643,10 @@ class ControllerNode(Node):
         if self._front_passive:
             cmd = (cmd[0], cmd[2])
         self._cmd_msg.velocity = [float(c) for c in cmd]
-        self._pub_cmd.publish(self._cmd_msg)
+        if not self._guard.publish(self._pub_cmd, self._cmd_msg):
+            self._counts['commands_not_published'] += 1
+        if self._guard.fresh:
+            self._publish_diag(periodic=False)      # a reader stalled: say so now
 
     def _publish_safe(self, stamp) -> None:
         """Hold the steering (zero rate), ramp both wheel speeds down (gentle brake)."""
@@ -667,12 +695,16 @@ class ControllerNode(Node):
         for m, lv in self._events.items():
             level = max(level, lv)
             parts.append(m)
+        for lv, m in self._guard.conditions():
+            level = max(level, lv)
+            parts.append(m)
         st = DiagnosticStatus()
         st.name = f'{NODE_NAME}: control'
         st.hardware_id = 'moto'
         st.level = level
         st.message = '; '.join(parts)
         st.values = [KeyValue(key=k, value=str(n)) for k, n in self._counts.items()]
+        st.values += [KeyValue(key=k, value=v) for k, v in self._guard.values()]
         st.values += [KeyValue(key='mode', value=self.cfg.mode),
                       KeyValue(key='sync', value=self.cfg.sync),
                       KeyValue(key='reference', value=self.traj.name),
@@ -682,7 +714,8 @@ class ControllerNode(Node):
         now = self._clock.now()
         msg.header.stamp = now.to_msg()
         msg.status = [st]
-        self._pub_diag.publish(msg)
+        self._guard.reported()
+        self._guard.publish(self._pub_diag, msg)
         self._pub_level, self._pub_kind = level, kind
         self._reported.update(self._events)
         self._events = {}

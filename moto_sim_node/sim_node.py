@@ -8,7 +8,16 @@ models and the command checks (all frame and sign conversions are in
 :mod:`moto_dynamics.frames`); this module declares the parameters, turns samples into
 messages and paces the simulation.
 
-Published (QoS from :mod:`moto_sim_node.qos`; all reliable, KEEP_ALL unless noted):
+Topic names are relative (shown here resolved in the root namespace), so ``-r __ns:=/bike1``
+moves the whole bike; ``/clock`` is global by ROS convention. QoS by role and mode
+(:mod:`moto_sim_node.qos`, docs/qos.md): lockstep is lossless (reliable KEEP_ALL); realtime
+publishes reliable KEEP_LAST (no reader can hold the sim up) and subscribes the command best
+effort with depth 1 (the newest command only). Every publication goes through
+:class:`~moto_sim_node.publish_guard.PublishGuard`: a reader that stops taking a KEEP_ALL
+stream is reported in a third diagnostic status, ``sim_node: publish`` (WARN naming the
+topic), and the stream goes on for the other readers.
+
+Published:
 
 - ``/clock`` (rosgraph_msgs/Clock): the sim is the time source. Sample ``k`` has the stamp
   ``t_k = start_time + k / rate_hz`` (integer nanoseconds); ``/clock`` carries ``t_k`` just
@@ -36,7 +45,7 @@ Published (QoS from :mod:`moto_sim_node.qos`; all reliable, KEEP_ALL unless note
   slips, cambers, normal loads, wheel lift, tyre forces and moments, saturation flags and the
   inner loops' torques. Both end with ``fallen [1]``, ``plant_status [1]`` (0 ok, 1 fallen,
   2 non-finite), the applied command and ``failsafe [1]``. Read it by name, never by index.
-- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray; KEEP_LAST 100): two statuses,
+- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray; KEEP_LAST 100): three statuses,
   ``sim_node: plant`` (ERROR fallen / non-finite; WARN tyre saturation or, multibody, wheel
   lift; OK running or paused; the multibody plant adds the values suspension travel, normal
   load and wheel lift of each wheel)
@@ -44,10 +53,11 @@ Published (QoS from :mod:`moto_sim_node.qos`; all reliable, KEEP_ALL unless note
   repeated names, ``steering`` or ``rear_wheel`` missing; WARN command clamped to the
   actuator limits; WARN, once per node, a ``front_wheel`` entry ignored because the plant's
   front wheel is passive; WARN command timeout with the failsafe active; WARN lockstep
-  stalled). Published every ``diagnostics_period`` of sim
+  stalled), and ``sim_node: publish`` (WARN naming each topic a reader stopped taking, see
+  above). Published every ``diagnostics_period`` of sim
   time and at once when a status gets worse; stamped with the sample time.
 
-Subscribed: ``/moto/command`` (sensor_msgs/JointState, KEEP_ALL): names [``steering``,
+Subscribed: ``/moto/command`` (sensor_msgs/JointState): names [``steering``,
 ``front_wheel``, ``rear_wheel``] or only the actuated [``steering``, ``rear_wheel``] (a bike
 with a passive front wheel), in any order and matched by name, never by index; ``velocity``
 = the steer rate and wheel speeds of those names, rad/s, ROS signs; ``header.stamp`` = the
@@ -103,6 +113,7 @@ from moto_sim_node import qos
 from moto_sim_node.errors import StartupError
 from moto_sim_node.node_main import refuse_undeclared, run_node
 from moto_sim_node.parameters import SIM_PARAMETERS
+from moto_sim_node.publish_guard import PublishGuard
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -119,14 +130,16 @@ __all__ = ['SimNode', 'SimNodeConfig', 'main', 'NODE_NAME', 'TOPIC_IMU', 'TOPIC_
            'FRAME_BASE_LINK', 'FRAME_IMU']
 
 NODE_NAME = 'sim_node'
-TOPIC_IMU = '/imu/data'
-TOPIC_ODOM = '/odom'
-TOPIC_JOINT_STATES = '/joint_states'
-TOPIC_COMMAND = '/moto/command'
+# relative names (resolved in the node's namespace: -r __ns:=/bike1 moves the whole bike);
+# /clock is global by ROS convention
+TOPIC_IMU = 'imu/data'
+TOPIC_ODOM = 'odom'
+TOPIC_JOINT_STATES = 'joint_states'
+TOPIC_COMMAND = 'moto/command'
 TOPIC_CLOCK = '/clock'
-TOPIC_GT_ODOM = '/ground_truth/odom'
-TOPIC_GT_STATE = '/ground_truth/state'
-TOPIC_DIAGNOSTICS = '/diagnostics'
+TOPIC_GT_ODOM = 'ground_truth/odom'
+TOPIC_GT_STATE = 'ground_truth/state'
+TOPIC_DIAGNOSTICS = 'diagnostics'
 SENSOR_TOPICS = (TOPIC_IMU, TOPIC_ODOM, TOPIC_JOINT_STATES)
 FRAME_ODOM = 'odom'
 FRAME_BASE_FOOTPRINT = 'base_footprint'
@@ -265,17 +278,25 @@ class SimNode(Node):
                 raise
             raise StartupError('curvature0', str(exc)) from None
 
-        self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, qos.CLOCK_QOS)
-        self._pub_imu = self.create_publisher(Imu, TOPIC_IMU, qos.SENSOR_QOS)
-        self._pub_odom = self.create_publisher(Odometry, TOPIC_ODOM, qos.SENSOR_QOS)
-        self._pub_joints = self.create_publisher(JointState, TOPIC_JOINT_STATES, qos.SENSOR_QOS)
-        self._pub_gt_odom = self.create_publisher(Odometry, TOPIC_GT_ODOM, qos.GROUND_TRUTH_QOS)
-        self._pub_gt_state = self.create_publisher(JointState, TOPIC_GT_STATE,
-                                                   qos.GROUND_TRUTH_QOS)
+        # QoS by role (moto_sim_node.qos, docs/qos.md): lockstep is lossless (reliable
+        # KEEP_ALL); realtime publishes KEEP_LAST, so no reader can hold the sim up, and
+        # applies the newest command only
+        lossless = cfg.mode == 'lockstep'
+        stream = qos.stream_publisher(lossless)
+        sensor = qos.sensor_publisher(lossless)
+        self._guard = PublishGuard(self)
+        #: the command topic, fully resolved (named in the diagnostics)
+        self.command_topic = self.resolve_topic_name(TOPIC_COMMAND)
+        self._pub_clock = self.create_publisher(ClockMsg, TOPIC_CLOCK, stream)
+        self._pub_imu = self.create_publisher(Imu, TOPIC_IMU, sensor)
+        self._pub_odom = self.create_publisher(Odometry, TOPIC_ODOM, sensor)
+        self._pub_joints = self.create_publisher(JointState, TOPIC_JOINT_STATES, sensor)
+        self._pub_gt_odom = self.create_publisher(Odometry, TOPIC_GT_ODOM, stream)
+        self._pub_gt_state = self.create_publisher(JointState, TOPIC_GT_STATE, stream)
         self._pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                qos.DIAGNOSTICS_QOS)
         self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command,
-                                                 qos.COMMAND_QOS)
+                                                 qos.command_subscription(lossless))
         self._srv_reset = self.create_service(Trigger, '~/reset', self._on_reset)
         self._srv_pause = self.create_service(SetBool, '~/pause', self._on_pause)
 
@@ -284,6 +305,7 @@ class SimNode(Node):
         self._paused = False
         self._last_msgs = []
         self._health = _Health()
+        self._health.command_topic = self.command_topic
         self._diag_levels = (_OK, _OK)
         self._diag_last_ns = None
         # lockstep state
@@ -405,8 +427,9 @@ class SimNode(Node):
         s = self.sim.sample()
         self._health.observe(s)
         self._last_msgs = self._messages(s)
+        publish = self._guard.publish
         for pub, msg in self._last_msgs:
-            pub.publish(msg)
+            publish(pub, msg)
         self._published_wall_ns = self._steady.now().nanoseconds
         self._republished = False
         self._maybe_publish_diagnostics()
@@ -420,14 +443,17 @@ class SimNode(Node):
         due = (self._diag_last_ns is None or self.sim.t_ns - self._diag_last_ns >= period_ns)
         worse = any(lv > old for lv, old in zip(levels, self._diag_levels))
         self._diag_levels = levels
-        if not (force or due or worse or self._health.fresh):
+        if not (force or due or worse or self._health.fresh or self._guard.fresh):
             return
         msg = DiagnosticArray()
         msg.header.stamp = self._stamp(self.sim.t_ns)
-        values = self._health.values(self)
+        values = self._health.values(self) + self._guard.values()
         msg.status = [_status('sim_node: plant', conditions[0], 'running', values),
-                      _status('sim_node: command', conditions[1], 'ok', values)]
-        self._pub_diag.publish(msg)
+                      _status('sim_node: command', conditions[1], 'ok', values),
+                      _status('sim_node: publish', self._guard.conditions(),
+                              'every publication accepted', values)]
+        self._guard.reported()
+        self._guard.publish(self._pub_diag, msg)
         if due:
             self._diag_last_ns = self.sim.t_ns
         self._health.published(periodic=due)
@@ -473,22 +499,23 @@ class SimNode(Node):
             elif now - self._last_wait_log_ns > 5 * _NS:
                 self._last_wait_log_ns = now
                 self.get_logger().info(
-                    f'lockstep: waiting for a {TOPIC_COMMAND} publisher and '
+                    f'lockstep: waiting for a {self.command_topic} publisher and '
                     f'{self.config.lockstep_min_subscribers} subscriber(s) on each of '
-                    f'{", ".join(SENSOR_TOPICS)}')
+                    f'{", ".join(self.resolve_topic_name(t) for t in SENSOR_TOPICS)}')
             return
         if self._paused or self._republished:
             return
         if now - self._published_wall_ns > self.config.lockstep_wall_timeout * _NS:
             self._republished = True
             self._health.republished += 1
-            self._health.event(_WARN, f'no {TOPIC_COMMAND} stamped {self.sim.t:.9f} s within '
+            self._health.event(_WARN, f'no {self.command_topic} stamped {self.sim.t:.9f} s '
+                                      'within '
                                       f'{self.config.lockstep_wall_timeout:g} s wall; '
                                       'sample re-published once, waiting')
             self.get_logger().warning(f'lockstep: no command for t = {self.sim.t:.9f} s; '
                                       're-publishing the sample once')
             for pub, msg in self._last_msgs:
-                pub.publish(msg)
+                self._guard.publish(pub, msg)
             self._maybe_publish_diagnostics()
 
     # ------------------------------------------------------------------ callbacks
@@ -582,6 +609,7 @@ class _Health:
         self.received = self.rejected = self.clamped = self.ignored = 0
         self.overruns = self.republished = 0
         self.front_ignored = 0     # commands whose front_wheel entry a passive front ignored
+        self.command_topic = '/' + TOPIC_COMMAND    # the node sets the resolved name
 
     def reset(self) -> None:
         """Forget the conditions of the current run (counters are kept)."""
@@ -624,7 +652,8 @@ class _Health:
         if result.accepted and result.ignored:
             self.front_ignored += 1
             if self.front_ignored == 1:         # said once per node
-                self.event(_WARN, f'{TOPIC_COMMAND}: {", ".join(result.ignored)} ignored: the '
+                self.event(_WARN, f'{self.command_topic}: {", ".join(result.ignored)} ignored: '
+                                  'the '
                                   "plant's front wheel is passive (front_passive); name only "
                                   'steering and rear_wheel')
 
@@ -669,7 +698,7 @@ class _Health:
                                'too slow for the rate factor)'))
         command = list(self.events)
         if s is not None and s.failsafe:
-            command.append((_WARN, f'command timeout: no good {TOPIC_COMMAND} for more than '
+            command.append((_WARN, f'command timeout: no good {node.command_topic} for more than '
                                    f'{cfg.failsafe.timeout:g} s; failsafe active (steering '
                                    f'held, braking at {cfg.failsafe.brake_decel:g} m/s^2)'))
         return plant, command

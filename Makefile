@@ -6,8 +6,11 @@
 #   make lint    flake8 + pydocstyle with ament's rules (config in setup.cfg)
 #   make clean   remove .venv and build outputs
 #
-# .venv holds pinned PyPI packages only (requirements.txt + constraints.txt), ROS 2 Jazzy's
-# rclpy included. The repo itself is put on the venv's path by a .pth file, not pip-installed:
+# .venv holds pinned PyPI packages (requirements.txt + constraints.txt), ROS 2 Jazzy's rclpy
+# included, plus tf2_msgs, which has no PyPI wheel: tools/build_tf2_msgs.py builds it once from
+# vendor/tf2_msgs with the pinned rosidl wheels and the machine's cmake and C/C++ compiler
+# (about 20 s; skipped when tf2_msgs already imports, e.g. from a sourced ROS install). The
+# repo itself is put on the venv's path by a .pth file, not pip-installed:
 # `python -m moto_sim_node.<module>` then always runs the working tree, and colcon (which
 # installs through setup.py into its own install/ space) is unaffected.
 
@@ -29,7 +32,10 @@ venv: $(STAMP)
 
 # Reinstalls only when the pins change. Installing on top of an existing venv keeps others'
 # running processes alive; `make clean venv` gives a from-scratch one.
-$(STAMP): requirements.txt constraints.txt
+TF2_MSGS_SOURCES := $(wildcard vendor/tf2_msgs/CMakeLists.txt vendor/tf2_msgs/package.xml \
+    vendor/tf2_msgs/msg/*.msg) tools/build_tf2_msgs.py
+
+$(STAMP): requirements.txt constraints.txt $(TF2_MSGS_SOURCES)
 	@test -x $(VENV)/bin/pip || $(PYTHON) -m venv --clear $(VENV) || { \
 	    echo "make: '$(PYTHON) -m venv' failed; on Debian: apt-get install python3-venv" >&2; \
 	    exit 1; }
@@ -37,6 +43,7 @@ $(STAMP): requirements.txt constraints.txt
 	    -c constraints.txt pip setuptools
 	$(VENV_PY) -m pip install --quiet --disable-pip-version-check \
 	    -r requirements.txt -c constraints.txt
+	$(VENV_PY) tools/build_tf2_msgs.py
 	@touch $@
 
 test: venv

@@ -51,6 +51,10 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         *_config_data_files(),
+        # robot models of the shipped Lagrangian parameter sets (tools/make_urdf.py)
+        ('share/' + package_name + '/urdf',
+         sorted(os.path.join('urdf', f) for f in os.listdir(os.path.join(here, 'urdf'))
+                if f.endswith('.urdf'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

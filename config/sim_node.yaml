@@ -35,3 +35,4 @@ sim_node:
     lockstep_wall_timeout: 2.0    # [s] wall; then the pending sample is re-published once
     lockstep_min_subscribers: 1   # subscribers per sensor topic before sample 0 (lockstep)
     diagnostics_period: 1.0       # [s] sim time between periodic /diagnostics
+    publish_joint_tf: true        # tf of the joint links (false: a robot_state_publisher does it)

@@ -60,6 +60,10 @@ _sim += [
      (0.001, 3600.0), True),
 ]
 #: sim_node: ``(name, default, description, (lo, hi) or None, read_only)``
+_sim.append(
+    ('publish_joint_tf', True, 'also broadcast the links of the joints steering, front_wheel '
+     'and rear_wheel on tf from /joint_states (false when a robot_state_publisher does it)',
+     None, True))
 SIM_PARAMETERS = tuple(_sim)
 del _sim
 

@@ -91,6 +91,7 @@ A bad parameter stops the node at start-up with a message naming it (exit code 1
 from dataclasses import dataclass, fields
 import gc
 import math
+from pathlib import Path
 import sys
 
 from builtin_interfaces.msg import Time
@@ -103,6 +104,7 @@ from moto_sim_node import qos
 from moto_sim_node.errors import StartupError
 from moto_sim_node.node_main import refuse_undeclared, run_node
 from moto_sim_node.parameters import SIM_PARAMETERS
+from moto_sim_node.tf_publisher import TfPublisher
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -276,6 +278,10 @@ class SimNode(Node):
                                                qos.DIAGNOSTICS_QOS)
         self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command,
                                                  qos.COMMAND_QOS)
+        # tf, tf_static, robot_description (moto_sim_node.tf_publisher)
+        self._tf = TfPublisher(self, self._plant_params, Path(params_file).stem,
+                               self.get_parameter('publish_joint_tf').value)
+        self._tf.publish_static(self._stamp(int(round(cfg.start_time * _NS))))
         self._srv_reset = self.create_service(Trigger, '~/reset', self._on_reset)
         self._srv_pause = self.create_service(SetBool, '~/pause', self._on_pause)
 
@@ -405,6 +411,7 @@ class SimNode(Node):
         s = self.sim.sample()
         self._health.observe(s)
         self._last_msgs = self._messages(s)
+        self._last_msgs.append((self._tf.pub_tf, self._tf.message(s, self._m_clock.clock)))
         for pub, msg in self._last_msgs:
             pub.publish(msg)
         self._published_wall_ns = self._steady.now().nanoseconds

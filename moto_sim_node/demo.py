@@ -39,7 +39,7 @@ from .cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED
 __all__ = ['main']
 
 _SIM_TOPICS = ('/clock', '/imu/data', '/odom', '/joint_states', '/ground_truth/odom',
-               '/ground_truth/state')
+               '/ground_truth/state', '/tf', '/tf_static', '/robot_description')
 _CONTROLLER_TOPICS = ('/moto/command', '/moto/reference', '/moto/controller_state',
                       '/moto/reference_path')
 

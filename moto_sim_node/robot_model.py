@@ -126,20 +126,19 @@ def quat_multiply(q1, q2) -> np.ndarray:
 
 def _joint_table(g: RobotGeometry) -> List[Dict]:
     """Return the URDF joints: name, type, parent, child, xyz, rpy, axis, limits."""
-    return [
-        dict(name='steering', type='revolute', parent=FRAME_BASE_LINK,
-             child=LINKS['steering'], xyz=g.steering_origin, rpy=(0.0, -g.xi, 0.0),
-             axis=(0.0, 0.0, 1.0), limit=(-g.steer_max, g.steer_max, g.tau_s_max,
-                                          g.steer_rate_max)),
-        dict(name='front_wheel', type='continuous', parent=LINKS['steering'],
-             child=LINKS['front_wheel'], xyz=g.front_wheel_origin(), rpy=(0.0, g.xi, 0.0),
-             axis=(0.0, 1.0, 0.0), limit=None),
-        dict(name='rear_wheel', type='continuous', parent=FRAME_BASE_LINK,
-             child=LINKS['rear_wheel'], xyz=(0.0, 0.0, g.r), rpy=(0.0, 0.0, 0.0),
-             axis=(0.0, 1.0, 0.0), limit=None),
-        dict(name='imu_joint', type='fixed', parent=FRAME_BASE_LINK, child=FRAME_IMU,
-             xyz=(g.imu_x, 0.0, g.imu_z), rpy=(0.0, 0.0, 0.0), axis=None, limit=None),
+    keys = ('name', 'type', 'parent', 'child', 'xyz', 'rpy', 'axis', 'limit')
+    rows = [
+        ('steering', 'revolute', FRAME_BASE_LINK, LINKS['steering'], g.steering_origin,
+         (0.0, -g.xi, 0.0), (0.0, 0.0, 1.0),
+         (-g.steer_max, g.steer_max, g.tau_s_max, g.steer_rate_max)),
+        ('front_wheel', 'continuous', LINKS['steering'], LINKS['front_wheel'],
+         g.front_wheel_origin(), (0.0, g.xi, 0.0), (0.0, 1.0, 0.0), None),
+        ('rear_wheel', 'continuous', FRAME_BASE_LINK, LINKS['rear_wheel'], (0.0, 0.0, g.r),
+         (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), None),
+        ('imu_joint', 'fixed', FRAME_BASE_LINK, FRAME_IMU, (g.imu_x, 0.0, g.imu_z),
+         (0.0, 0.0, 0.0), None, None),
     ]
+    return [dict(zip(keys, row)) for row in rows]
 
 
 def joint_transforms(g: RobotGeometry, positions: Dict[str, float]) -> List[Tuple]:

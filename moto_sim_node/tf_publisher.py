@@ -104,7 +104,7 @@ class TfPublisher:
         self._joints = []
         if self.joint_tf:
             self._joints = [_transform(p, c, xyz, q) for p, c, xyz, q in
-                            joint_transforms(self.geometry, {j: 0.0 for j in JOINTS})]
+                            joint_transforms(self.geometry, dict.fromkeys(JOINTS, 0.0))]
         self._msg = TFMessage(transforms=[self._odom, self._base] + self._joints)
         self.static_msg = TFMessage()
         self.description = String()

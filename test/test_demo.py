@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 import pytest
 
 pytestmark = pytest.mark.timeout(240)
@@ -38,8 +39,20 @@ def test_short_default_run_writes_bag_report_and_summary(tmp_path):
     assert len(list((out / 'report').glob('*.png'))) >= 6
     mcaps = list((out / 'bag').glob('*.mcap'))
     with open(mcaps[0], 'rb') as f:      # an independent reader sees every channel
-        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
-    assert {'/imu/data', '/moto/command', '/ground_truth/state', '/clock'} <= topics
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        topics = {c.topic for c in summary.channels.values()}
+        per_topic = {summary.channels[i].topic: k
+                     for i, k in summary.statistics.channel_message_counts.items()}
+        # the TF tree and the robot model, for Foxglove's 3D panel
+        frames = next(m.transforms for _, _, _, m in reader.iter_decoded_messages(
+            topics=['/tf']))
+    assert {'/imu/data', '/moto/command', '/ground_truth/state', '/clock', '/tf',
+            '/tf_static', '/robot_description'} <= topics
+    assert abs(per_topic['/tf'] - n) <= 1, per_topic
+    assert per_topic['/tf_static'] == per_topic['/robot_description'] == 1
+    assert [(t.header.frame_id, t.child_frame_id) for t in frames][:2] == [
+        ('odom', 'base_footprint'), ('base_footprint', 'base_link')]
 
 
 def test_a_fall_still_writes_the_bag_and_report_and_exits_1(tmp_path):

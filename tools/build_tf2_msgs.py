@@ -11,8 +11,8 @@ RIHS01 type hash equals Jazzy's (checked after the install, against rosbags' Jaz
 
 Nothing is done when ``tf2_msgs`` already imports with a type support from outside the prefix
 (a full ROS install sourced) or was built into it from the same sources (a digest is kept in
-``share/tf2_msgs/.moto-source-sha256``); ``--force`` rebuilds. Exit 0 done or not needed, 1 failed (one
-line naming the step; the full cmake log is kept in the build directory).
+``share/tf2_msgs/.moto-source-sha256``); ``--force`` rebuilds. Exit 0 done or not needed, 1
+failed (one line naming the step; the full cmake log is kept in the build directory).
 
 Usage: ``python tools/build_tf2_msgs.py [--prefix PREFIX] [--force] [--keep-build]``
 """
@@ -128,8 +128,8 @@ def main(argv=None) -> int:
     """Build tf2_msgs into the venv unless it is already there."""
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--prefix', type=Path, default=Path(sys.prefix),
-                    help='install prefix (default: this interpreter\'s venv)')
-    ap.add_argument('--python', default=sys.executable, help='the venv\'s interpreter')
+                    help="install prefix (default: this interpreter's venv)")
+    ap.add_argument('--python', default=sys.executable, help="the venv's interpreter")
     ap.add_argument('--force', action='store_true', help='rebuild even if tf2_msgs imports')
     ap.add_argument('--keep-build', action='store_true', help='keep the build directory')
     a = ap.parse_args(argv)
@@ -144,7 +144,7 @@ def main(argv=None) -> int:
         build(prefix, a.python, build_dir)
         got = installed_hash(prefix)
         if got != JAZZY_TFMESSAGE_RIHS01:
-            raise RuntimeError(f'TFMessage type hash {got} is not Jazzy\'s '
+            raise RuntimeError(f"TFMessage type hash {got} is not Jazzy's "
                                f'{JAZZY_TFMESSAGE_RIHS01}')
         if available(a.python) is None:
             raise RuntimeError('installed, but tf2_msgs does not import with a type support')

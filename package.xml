@@ -22,6 +22,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -43,7 +44,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-sympy</test_depend>
   <!-- Also used by the tests, from pip (no rosdep keys): pytest-timeout, colcon-core,
-       colcon-ros, flake8 plugins; see requirements.txt. -->
+       colcon-ros, flake8 plugins, yourdfpy (URDF parser); see requirements.txt. -->
 
   <export>
     <build_type>ament_python</build_type>

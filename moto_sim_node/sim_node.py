@@ -47,6 +47,10 @@ Published (QoS from :mod:`moto_sim_node.qos`; all reliable, KEEP_ALL unless note
   stalled). Published every ``diagnostics_period`` of sim
   time and at once when a status gets worse; stamped with the sample time.
 
+- ``tf`` (every sample: ``odom`` -> ``base_footprint`` -> ``base_link`` and the joint links),
+  ``tf_static`` (``base_link`` -> ``imu_link``) and ``robot_description`` (the parameter set's
+  URDF): :mod:`moto_sim_node.tf_publisher`, with tf2_ros's QoS.
+
 Subscribed: ``/moto/command`` (sensor_msgs/JointState, KEEP_ALL): names [``steering``,
 ``front_wheel``, ``rear_wheel``] or only the actuated [``steering``, ``rear_wheel``] (a bike
 with a passive front wheel), in any order and matched by name, never by index; ``velocity``

@@ -183,6 +183,15 @@ def test_config_is_installed(workspace):
     assert installed == source
 
 
+def test_urdf_is_installed_and_vendor_is_not_a_package(workspace):
+    """urdf/*.urdf lands in share/<pkg>/urdf; vendor/tf2_msgs (COLCON_IGNORE) is not built."""
+    ws, _env = workspace
+    share_urdf = ws / 'install' / PKG / 'share' / PKG / 'urdf'
+    source = sorted(p.name for p in (REPO / 'urdf').glob('*.urdf'))
+    assert source and sorted(p.name for p in share_urdf.glob('*.urdf')) == source
+    assert not (ws / 'install' / 'tf2_msgs').exists()
+
+
 _LISTEN = textwrap.dedent("""
     import sys
     import time

@@ -39,9 +39,20 @@ from .cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED
 __all__ = ['main']
 
 _SIM_TOPICS = ('/clock', '/imu/data', '/odom', '/joint_states', '/ground_truth/odom',
-               '/ground_truth/state', '/tf', '/tf_static', '/robot_description')
+               '/ground_truth/state', '/robot_description')
+#: the sim's tf topics, awaited when tf2_msgs imports (the bag then shows the bike moving in
+#: Foxglove's 3D panel); without it the sim warns and publishes neither
+_TF_TOPICS = ('/tf', '/tf_static')
 _CONTROLLER_TOPICS = ('/moto/command', '/moto/reference', '/moto/controller_state',
                       '/moto/reference_path')
+
+
+def _have_tf2_msgs() -> bool:
+    try:
+        import tf2_msgs.msg  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def _ros_value(v) -> str:
@@ -175,7 +186,8 @@ def _run(argv) -> int:
             raise RuntimeError('bag_recorder did not subscribe to the controller topics; see '
                                'the logs')
         procs['sim'] = _spawn(_node_args('sim_node', sim_params), out / 'sim_node.log')
-        if not spin_until(mon, lambda: mon.recorder_has(_SIM_TOPICS), a.start_timeout,
+        sim_topics = _SIM_TOPICS + (_TF_TOPICS if _have_tf2_msgs() else ())
+        if not spin_until(mon, lambda: mon.recorder_has(sim_topics), a.start_timeout,
                           procs.values()):
             raise RuntimeError('bag_recorder did not subscribe to the sim topics; see the logs')
         mon.open_gate()

@@ -37,8 +37,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-__all__ = ['RobotGeometry', 'urdf', 'joint_transforms', 'JOINTS', 'LINKS', 'FRAME_BASE_LINK',
-           'FRAME_IMU', 'quat_from_rpy', 'quat_multiply', 'axis_angle_quat']
+__all__ = ['RobotGeometry', 'urdf', 'joint_transforms', 'moving_joints', 'JOINTS', 'LINKS',
+           'FRAME_BASE_LINK', 'FRAME_IMU', 'quat_from_rpy', 'quat_multiply', 'axis_angle_quat']
 
 FRAME_BASE_LINK = 'base_link'
 FRAME_IMU = 'imu_link'
@@ -141,6 +141,11 @@ def _joint_table(g: RobotGeometry) -> List[Dict]:
     return [dict(zip(keys, row)) for row in rows]
 
 
+def moving_joints(g: RobotGeometry) -> List[Dict]:
+    """Return the URDF's moving joints (name, type, parent, child, xyz, rpy, axis, limit)."""
+    return [j for j in _joint_table(g) if j['type'] != 'fixed']
+
+
 def joint_transforms(g: RobotGeometry, positions: Dict[str, float]) -> List[Tuple]:
     """
     Return the transforms of the moving joints, as robot_state_publisher computes them.
@@ -151,9 +156,7 @@ def joint_transforms(g: RobotGeometry, positions: Dict[str, float]) -> List[Tupl
     :returns: ``[(parent, child, xyz, quaternion (x, y, z, w)), ...]``
     """
     out = []
-    for j in _joint_table(g):
-        if j['type'] == 'fixed':
-            continue
+    for j in moving_joints(g):
         q = quat_multiply(quat_from_rpy(*j['rpy']),
                           axis_angle_quat(j['axis'], float(positions[j['name']])))
         out.append((j['parent'], j['child'], tuple(float(c) for c in j['xyz']), q))

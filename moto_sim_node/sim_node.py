@@ -415,7 +415,7 @@ class SimNode(Node):
         s = self.sim.sample()
         self._health.observe(s)
         self._last_msgs = self._messages(s)
-        self._last_msgs.append((self._tf.pub_tf, self._tf.message(s, self._m_clock.clock)))
+        self._last_msgs += self._tf.messages(s, self._m_clock.clock)
         for pub, msg in self._last_msgs:
             pub.publish(msg)
         self._published_wall_ns = self._steady.now().nanoseconds

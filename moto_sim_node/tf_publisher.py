@@ -23,6 +23,9 @@ QoS as tf2_ros and robot_state_publisher use: ``tf`` reliable, volatile, KEEP_LA
 (``DynamicBroadcasterQoS``); ``tf_static`` and ``robot_description`` reliable, transient
 local, KEEP_LAST 1 (``StaticBroadcasterQoS``; robot_state_publisher's description publisher).
 
+Without tf2_msgs (a pip venv made before ``make venv`` built it) the node warns once and
+publishes ``robot_description`` only.
+
 The multibody plant has no Lagrangian geometry: it gets the ``tf`` tree ``odom ->
 base_footprint -> base_link`` (its full attitude, pitch included) but no robot model, joint
 links or IMU mount (its IMU point moves with the suspension relative to C2).
@@ -32,10 +35,14 @@ import math
 
 from geometry_msgs.msg import TransformStamped
 from moto_sim_node.robot_model import (FRAME_BASE_LINK, FRAME_IMU, joint_transforms, JOINTS,
-                                       quat_multiply, RobotGeometry, urdf)
+                                       moving_joints, quat_from_rpy, RobotGeometry, urdf)
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
-from tf2_msgs.msg import TFMessage
+
+try:
+    from tf2_msgs.msg import TFMessage
+except ImportError:     # a venv made before tf2_msgs was part of the bootstrap
+    TFMessage = None
 
 __all__ = ['TfPublisher', 'TF_QOS', 'TF_STATIC_QOS', 'ROBOT_DESCRIPTION_QOS', 'TOPIC_TF',
            'TOPIC_TF_STATIC', 'TOPIC_ROBOT_DESCRIPTION', 'FRAME_ODOM', 'FRAME_BASE_FOOTPRINT']
@@ -63,6 +70,14 @@ def _yaw_only(q) -> tuple:
     x, y, z, w = q
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+def _qmul(q1, q2) -> tuple:
+    """Return the Hamilton product of quaternions (x, y, z, w), as floats."""
+    x1, y1, z1, w1 = q1
+    x2, y2, z2, w2 = q2
+    return (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
 
 
 def _transform(parent: str, child: str, xyz, q) -> TransformStamped:
@@ -94,37 +109,57 @@ class TfPublisher:
         self.geometry = None
         if all(hasattr(plant_params, f) for f in ('l', 'r', 'xi', 'l_t', 'imu_x', 'imu_z')):
             self.geometry = RobotGeometry.from_params(plant_params, params_name)
-        self.pub_tf = node.create_publisher(TFMessage, TOPIC_TF, TF_QOS)
-        self.pub_tf_static = node.create_publisher(TFMessage, TOPIC_TF_STATIC, TF_STATIC_QOS)
         self.pub_description = node.create_publisher(String, TOPIC_ROBOT_DESCRIPTION,
                                                      ROBOT_DESCRIPTION_QOS)
+        self.description = String()
+        if self.geometry is not None:
+            self.description.data = urdf(self.geometry)
+            self.pub_description.publish(self.description)
+        self.enabled = TFMessage is not None
+        if not self.enabled:
+            node.get_logger().warning('tf2_msgs cannot be imported: no tf or tf_static (in the '
+                                      'pip venv, make venv builds it: tools/build_tf2_msgs.py)')
+            return
+        self.pub_tf = node.create_publisher(TFMessage, TOPIC_TF, TF_QOS)
+        self.pub_tf_static = node.create_publisher(TFMessage, TOPIC_TF_STATIC, TF_STATIC_QOS)
         self.joint_tf = bool(publish_joint_tf) and self.geometry is not None
         self._odom = _transform(FRAME_ODOM, FRAME_BASE_FOOTPRINT, (0, 0, 0), (0, 0, 0, 1))
         self._base = _transform(FRAME_BASE_FOOTPRINT, FRAME_BASE_LINK, (0, 0, 0), (0, 0, 0, 1))
-        self._joints = []
+        self._joints = []       # (transform, joint name, fixed rotation, axis)
         if self.joint_tf:
-            self._joints = [_transform(p, c, xyz, q) for p, c, xyz, q in
-                            joint_transforms(self.geometry, dict.fromkeys(JOINTS, 0.0))]
-        self._msg = TFMessage(transforms=[self._odom, self._base] + self._joints)
+            for (p, c, xyz, q0), j in zip(
+                    joint_transforms(self.geometry, dict.fromkeys(JOINTS, 0.0)),
+                    moving_joints(self.geometry)):
+                self._joints.append((_transform(p, c, xyz, q0), j['name'],
+                                     tuple(float(v) for v in quat_from_rpy(*j['rpy'])),
+                                     tuple(float(v) for v in j['axis'])))
+        self._msg = TFMessage(transforms=[self._odom, self._base]
+                              + [t for t, *_ in self._joints])
         self.static_msg = TFMessage()
-        self.description = String()
         if self.geometry is not None:
             g = self.geometry
             self.static_msg.transforms = [
                 _transform(FRAME_BASE_LINK, FRAME_IMU, (g.imu_x, 0.0, g.imu_z), (0, 0, 0, 1))]
-            self.description.data = urdf(g)
-            self.pub_description.publish(self.description)
 
     def publish_static(self, stamp) -> None:
         """Publish ``tf_static`` once, stamped ``stamp`` (latched for late joiners)."""
-        if self.static_msg.transforms:
+        if self.enabled and self.static_msg.transforms:
             for t in self.static_msg.transforms:
                 t.header.stamp = stamp
             self.pub_tf_static.publish(self.static_msg)
 
-    def message(self, s, stamp) -> TFMessage:
+    def messages(self, s, stamp) -> list:
         """
-        Fill and return the ``tf`` message of one sample.
+        Return ``[(publisher, message)]`` of one sample's ``tf`` (empty without tf2_msgs).
+
+        :param s: the :class:`moto_dynamics.simulator.SimSample`
+        :param stamp: its builtin_interfaces/Time
+        """
+        return [(self.pub_tf, self.message(s, stamp))] if self.enabled else []
+
+    def message(self, s, stamp):
+        """
+        Fill and return the tf2_msgs/TFMessage of one sample.
 
         :param s: the :class:`moto_dynamics.simulator.SimSample`
         :param stamp: its builtin_interfaces/Time
@@ -134,14 +169,20 @@ class TfPublisher:
         q_yaw = _yaw_only(q_full)
         _fill(self._odom, (o.x, o.y, 0.0), q_yaw)
         q_inv = (-q_yaw[0], -q_yaw[1], -q_yaw[2], q_yaw[3])
-        _fill(self._base, (0.0, 0.0, 0.0), quat_multiply(q_inv, q_full))
-        if self.joint_tf:
+        rot = self._base.transform.rotation
+        rot.x, rot.y, rot.z, rot.w = _qmul(q_inv, q_full)
+        if self._joints:
+            # as joint_transforms (the URDF's origin rotation, then the joint's rotation about
+            # its axis), in plain floats: this runs once per sample
             e = s.encoders
             positions = {'steering': e.steer, 'front_wheel': e.front_angle,
                          'rear_wheel': e.rear_angle}
-            for t, (_, _, xyz, q) in zip(self._joints,
-                                         joint_transforms(self.geometry, positions)):
-                _fill(t, xyz, q)
+            for t, name, q0, axis in self._joints:
+                half = 0.5 * float(positions[name])
+                sh = math.sin(half)
+                rot = t.transform.rotation
+                rot.x, rot.y, rot.z, rot.w = _qmul(q0, (axis[0] * sh, axis[1] * sh,
+                                                        axis[2] * sh, math.cos(half)))
         for t in self._msg.transforms:
             t.header.stamp = stamp
         return self._msg

@@ -177,3 +177,23 @@ def test_tf_tf_static_and_robot_description_from_sim_node():
     assert checked >= 20
     assert rolls[0] == pytest.approx(roll0, abs=0.05)     # leaning right: roll > 0
     assert all(r > 0.0 for r in rolls[:10])
+
+
+def test_without_tf2_msgs_the_sim_warns_and_keeps_running(monkeypatch):
+    """A venv without tf2_msgs: no tf publishers, the description and the samples still go."""
+    from moto_sim_node import tf_publisher
+    monkeypatch.setattr(tf_publisher, 'TFMessage', None)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = None
+    try:
+        node = SimNode(context=ctx)
+        node._publish_sample()
+        topics = {name for name, _ in node.get_topic_names_and_types()}
+        assert '/robot_description' in topics and '/odom' in topics
+        assert '/tf' not in topics and '/tf_static' not in topics
+        assert node._tf.description.data == (REPO / 'urdf' / 'table1_racing.urdf').read_text()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -24,6 +24,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -62,7 +63,8 @@
   <test_depend>pydocstyle</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
   <!-- Also used by the tests, from pip (no rosdep keys): colcon-core and colcon-ros at the
-       pinned versions of requirements.txt (the colcon layout test). -->
+       pinned versions of requirements.txt (the colcon layout test), and yourdfpy (URDF
+       parser). -->
 
   <export>
     <build_type>ament_python</build_type>

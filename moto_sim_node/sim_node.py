@@ -57,6 +57,10 @@ Published:
   above). Published every ``diagnostics_period`` of sim
   time and at once when a status gets worse; stamped with the sample time.
 
+- ``tf`` (every sample: ``odom`` -> ``base_footprint`` -> ``base_link`` and the joint links),
+  ``tf_static`` (``base_link`` -> ``imu_link``) and ``robot_description`` (the parameter set's
+  URDF): :mod:`moto_sim_node.tf_publisher`, with tf2_ros's QoS.
+
 Subscribed: ``/moto/command`` (sensor_msgs/JointState): names [``steering``,
 ``front_wheel``, ``rear_wheel``] or only the actuated [``steering``, ``rear_wheel``] (a bike
 with a passive front wheel), in any order and matched by name, never by index; ``velocity``
@@ -101,6 +105,7 @@ A bad parameter stops the node at start-up with a message naming it (exit code 1
 from dataclasses import dataclass, fields
 import gc
 import math
+from pathlib import Path
 import sys
 
 from builtin_interfaces.msg import Time
@@ -114,6 +119,7 @@ from moto_sim_node.errors import StartupError
 from moto_sim_node.node_main import refuse_undeclared, run_node
 from moto_sim_node.parameters import SIM_PARAMETERS
 from moto_sim_node.publish_guard import PublishGuard
+from moto_sim_node.tf_publisher import TfPublisher
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -297,6 +303,10 @@ class SimNode(Node):
                                                qos.DIAGNOSTICS_QOS)
         self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command,
                                                  qos.command_subscription(lossless))
+        # tf, tf_static, robot_description (moto_sim_node.tf_publisher)
+        self._tf = TfPublisher(self, self._plant_params, Path(params_file).stem,
+                               self.get_parameter('publish_joint_tf').value)
+        self._tf.publish_static(self._stamp(int(round(cfg.start_time * _NS))))
         self._srv_reset = self.create_service(Trigger, '~/reset', self._on_reset)
         self._srv_pause = self.create_service(SetBool, '~/pause', self._on_pause)
 
@@ -427,6 +437,7 @@ class SimNode(Node):
         s = self.sim.sample()
         self._health.observe(s)
         self._last_msgs = self._messages(s)
+        self._last_msgs += self._tf.messages(s, self._m_clock.clock)
         publish = self._guard.publish
         for pub, msg in self._last_msgs:
             publish(pub, msg)

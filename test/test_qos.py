@@ -3,16 +3,22 @@ QoS by role (issue 9 item 1, docs/qos.md): best-effort drivers heard, stalled re
 
 - ``controller_node sync:=latest`` (the hardware mode) gets its sensors from publishers with
   ``rclpy.qos.qos_profile_sensor_data`` (best effort, as most drivers) and commands.
-- A reliable KEEP_ALL reader that never takes (a subscription in a context that is never
-  spun) on ``moto/command`` while a lockstep-like feeder drives ``controller_node sync:=exact``
-  through 10 500 commands (:data:`N_STALL_CTRL` says why not 20 000); and on every output
-  of ``sim_node mode:=lockstep`` while an answering node drives 10 500 samples. Fast DDS
-  makes ``publish()`` fail after about 10 000 messages to such a reader; the node stays up,
-  goes on delivering to the reader that keeps up (every message), and reports the topic in
-  ``/diagnostics``.
+- A reliable KEEP_ALL reader that never takes (a subscription in a node that is never
+  spun, in a process of its own) on ``moto/command`` while a lockstep-like feeder drives
+  ``controller_node sync:=exact`` through :data:`N_STALL` commands; and on every output of
+  ``sim_node mode:=lockstep`` while an answering node drives :data:`N_STALL` samples. Fast
+  DDS makes ``publish()`` raise ``RCLError: cannot publish data`` once the writer's history
+  and the stalled reader's are both full; the node stays up, goes on delivering to the reader
+  that keeps up (every message), and reports the topic in ``/diagnostics``.
 
-The node under test is a subprocess in its own process group (killed as a group at the end);
-test/conftest.py puts the module on its own ROS domain.
+The failure is the real one, over real DDS, only sooner: the node under test and the stalled
+reader run with a Fast DDS XML profile (:func:`stall_profile_env`) that caps the default data
+writer's and data reader's resource limits at :data:`STALL_HISTORY` samples, so ``publish()``
+fails at about ``2 * STALL_HISTORY + 1`` messages instead of 10 001 (Fast DDS's defaults:
+5000 in the writer's history plus 5000 in the reader's).
+
+The node under test and the stalled reader are subprocesses in their own process groups
+(killed as groups at the end); test/conftest.py puts the module on its own ROS domain.
 """
 
 from contextlib import contextmanager
@@ -43,15 +49,22 @@ from test_controller_node import sample_set, wait_until
 REPO = Path(__file__).resolve().parent.parent
 NS = 1_000_000_000
 PERIOD_NS = 10_000_000
-#: messages driven past the stalled reader: 10 500 commands, 10 500 samples, not 20 000. Fast
-#: DDS refuses the 10 001st message to a KEEP_ALL reader that does not take; the 500 after it
-#: show the node going on. On these two shared cores under the load of other jobs (load
-#: average 7-11) controller_node answers only 150-220 sample sets per second (no faster with a
-#: trivial control step: it is the message handling of both processes) and the lockstep sim
-#: 130-1000 samples per second, so 20 000 would take 1.5 to 2.5 minutes each; 10 500 take
-#: 60-90 s under load, 15-25 s on an idle machine (20 000 samples passed in one run here)
-N_STALL = 10_500
-N_STALL_CTRL = N_STALL
+#: resource limits (max_samples, max_samples_per_instance, allocated_samples) of the default
+#: Fast DDS data writer and data reader in the processes of the stalled-reader tests. A
+#: reliable KEEP_ALL writer keeps what its reliable KEEP_ALL reader has not acknowledged, and a
+#: reader that never takes acknowledges until its own history is full: ``publish()`` fails
+#: at the ``2 * STALL_HISTORY + 1``-th message (measured: 401 with 200; 10 001 with Fast DDS's
+#: defaults of 5000 each, which took these tests 1-2.5 minutes on this loaded machine)
+STALL_HISTORY = 200
+#: messages driven past the stalled reader: the failure at about 401, then 299 more to show
+#: the node going on (and the guard's KEEP_LAST replacement carrying every message to the
+#: reader that keeps up). 1000 took 6-8 s (controller) and 15-22 s (lockstep sim, up to 28 s
+#: with start-up) on this loaded machine; the margin covers a stalled reader that matches a
+#: few messages late
+N_STALL = 700
+#: longest wall time a stalled-reader test may take to drive :data:`N_STALL` messages [s]; the
+#: slowest runs need about a tenth of it
+STALL_DEADLINE = 90.0
 SIM_OUTPUTS = ((Imu, 'imu/data'), (Odometry, 'odom'), (JointState, 'joint_states'),
                (Odometry, 'ground_truth/odom'), (JointState, 'ground_truth/state'),
                (Clock, '/clock'))
@@ -89,15 +102,19 @@ def spinning(ctx, *nodes):
             n.destroy_node()
 
 
-def _start(module, params, log, ros_args=()):
-    """Start ``python -m moto_sim_node.<module>`` in its own process group."""
-    env = dict(os.environ, PYTHONUNBUFFERED='1')
+def _env(extra=None):
+    env = dict(os.environ, PYTHONUNBUFFERED='1', **(extra or {}))
     env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + [
         p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
+    return env
+
+
+def _start(module, params, log, ros_args=(), env=None):
+    """Start ``python -m moto_sim_node.<module>`` in its own process group."""
     args = [sys.executable, '-m', f'moto_sim_node.{module}', '--ros-args', *ros_args]
     for k, v in params.items():
         args += ['-p', f'{k}:={v}']
-    return subprocess.Popen(args, cwd=REPO, env=env, stdout=log.open('w'),
+    return subprocess.Popen(args, cwd=REPO, env=_env(env), stdout=log.open('w'),
                             stderr=subprocess.STDOUT, start_new_session=True)
 
 
@@ -114,12 +131,101 @@ def _kill_group(proc):
     proc.wait(timeout=10)
 
 
-def _stalled_reader(ctx, topics):
-    """Return a node (never spun) with a reliable KEEP_ALL subscription on each topic."""
-    node = Node('stalled_reader', context=ctx)
-    for typ, topic in topics:
-        node.create_subscription(typ, topic, lambda _m: None, qos.SENSOR_QOS)
-    return node
+_STALL_PROFILE = f"""<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <data_writer profile_name="stall_test_writer" is_default_profile="true">
+      <topic>
+        <resourceLimitsQos>
+          <max_samples>{STALL_HISTORY}</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>{STALL_HISTORY}</max_samples_per_instance>
+          <allocated_samples>{STALL_HISTORY}</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+    </data_writer>
+    <data_reader profile_name="stall_test_reader" is_default_profile="true">
+      <topic>
+        <resourceLimitsQos>
+          <max_samples>{STALL_HISTORY}</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>{STALL_HISTORY}</max_samples_per_instance>
+          <allocated_samples>{STALL_HISTORY}</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+    </data_reader>
+  </profiles>
+</dds>
+"""
+
+
+def stall_profile_env(tmp_path) -> dict:
+    """
+    Write the Fast DDS profile of :data:`STALL_HISTORY` samples; return the environment for it.
+
+    Fast DDS 2.14 (Jazzy) reads ``FASTRTPS_DEFAULT_PROFILES_FILE`` once per process, when its
+    first participant is made, so only a new process (the node under test, the stalled reader)
+    gets it, not this pytest process. rmw_fastrtps takes the default profile's resource limits
+    and overrides only what the ROS QoS sets (history kind and depth, reliability, durability).
+    ``RMW_FASTRTPS_USE_QOS_FROM_XML`` is pinned to 0, the default of every real run (with 1
+    the failure came at the 201st message; not looked into). ``FASTDDS_DEFAULT_PROFILES_FILE``
+    is the name Fast DDS 3 reads (2.14 ignores it).
+
+    :param tmp_path: the test's directory for the XML file
+    """
+    path = tmp_path / 'stall_profile.xml'
+    path.write_text(_STALL_PROFILE)
+    return {'FASTRTPS_DEFAULT_PROFILES_FILE': str(path),
+            'FASTDDS_DEFAULT_PROFILES_FILE': str(path),
+            'RMW_FASTRTPS_USE_QOS_FROM_XML': '0'}
+
+
+_STALLED_READER = """
+import importlib, sys, time
+import rclpy
+from rclpy.node import Node
+from moto_sim_node import qos
+ready, topics = sys.argv[1], sys.argv[2:]
+rclpy.init()
+node = Node('stalled_reader')
+for arg in topics:
+    module, name, topic = arg.split(':')
+    typ = getattr(importlib.import_module(module), name)
+    node.create_subscription(typ, topic, lambda _m: None, qos.SENSOR_QOS)
+end = time.monotonic() + 60.0
+while time.monotonic() < end and not all(
+        node.count_publishers(a.split(':')[2]) for a in topics):
+    time.sleep(0.01)
+time.sleep(0.5)                 # let the readers match the writers, not just see them
+open(ready, 'w').close()
+sys.stdin.read()                # never spun: nothing is ever taken; ends with the test
+"""
+
+
+@contextmanager
+def stalled_reader(tmp_path, topics, env):
+    """
+    Run a process whose node (never spun) has a reliable KEEP_ALL subscription on each topic.
+
+    The block starts once every topic has a publisher and the readers had 0.5 s to match it.
+
+    :param topics: ``(message type, topic name)`` pairs
+    :param env: extra environment (:func:`stall_profile_env`)
+    """
+    ready = tmp_path / 'stalled_reader.ready'
+    args = [sys.executable, '-c', _STALLED_READER, str(ready)] + [
+        f'{typ.__module__}:{typ.__name__}:{topic}' for typ, topic in topics]
+    log = tmp_path / 'stalled_reader.log'
+    proc = subprocess.Popen(args, cwd=REPO, env=_env(env), stdin=subprocess.PIPE,
+                            stdout=log.open('w'), stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    try:
+        wait_until(lambda: ready.exists() or proc.poll() is not None, 90.0,
+                   'the stalled reader to see the publishers')
+        assert proc.poll() is None, log.read_text()[-3000:]
+        yield proc
+    finally:
+        _kill_group(proc)
 
 
 class _Diagnostics:
@@ -229,31 +335,37 @@ class _Feeder(Node):
 
 
 def test_controller_survives_a_stalled_keep_all_reader_of_its_commands(tmp_path):
-    """10 500 commands with a KEEP_ALL reader that never takes: all reach the live reader."""
+    """
+    N_STALL commands past a KEEP_ALL reader that never takes: all reach the live reader.
+
+    With :data:`STALL_HISTORY` 200 the command writer fails at about the 401st command; the
+    WARN naming ``/moto/command`` shows that the failure did happen.
+    """
+    env = stall_profile_env(tmp_path)
     proc = _start('controller_node', {'sync': 'exact', 'stale_timeout': 60.0,
-                                      'diagnostics_period': 0.5}, tmp_path / 'ctrl.log')
+                                      'diagnostics_period': 0.5}, tmp_path / 'ctrl.log',
+                  env=env)
     try:
-        with ros_context() as stalled_ctx, ros_context() as ctx:
-            stalled = _stalled_reader(stalled_ctx, [(JointState, 'moto/command')])
+        with ros_context() as ctx, \
+                stalled_reader(tmp_path, [(JointState, 'moto/command')], env):
             feeder = _Feeder(ctx)
             diag = _Diagnostics(feeder, 'controller_node')
             with spinning(ctx, feeder):
                 wait_until(lambda: all(p.get_subscription_count() >= 1 for p in feeder.pubs)
                            and feeder.count_publishers('moto/command') >= 1
-                           and stalled.count_publishers('moto/command') >= 1, 30.0,
-                           'controller_node')
-                time.sleep(0.5)         # let the stalled reader match the command writer
+                           and feeder.count_subscribers('moto/command') >= 2, 30.0,
+                           'controller_node and the stalled reader')
+                time.sleep(0.5)         # let the feeder match the command writer
                 t0 = time.monotonic()
-                feeder.run(N_STALL_CTRL, 120.0)
+                feeder.run(N_STALL, STALL_DEADLINE)
                 wall = time.monotonic() - t0
                 wait_until(lambda: diag.warned('/moto/command'), 5.0,
-                           'a WARN naming /moto/command')
+                           'a WARN naming /moto/command (did publish() fail at all?)')
                 alive = proc.poll() is None
-            stalled.destroy_node()
         print(f'controller: {feeder.received} commands in {wall:.1f} s past a stalled reader')
         assert alive, (tmp_path / 'ctrl.log').read_text()[-3000:]
-        assert feeder.received >= N_STALL_CTRL, (feeder.received, feeder.sent)
-        assert feeder.last_stamp == (N_STALL_CTRL - 1) * PERIOD_NS
+        assert feeder.received >= N_STALL, (feeder.received, feeder.sent)
+        assert feeder.last_stamp == (N_STALL - 1) * PERIOD_NS
         msg = diag.warned('/moto/command')[-1].message
         assert 'a reader does not take' in msg and 'KEEP_LAST' in msg, msg
         assert 'publishing /moto/command failed' in (tmp_path / 'ctrl.log').read_text()
@@ -283,23 +395,36 @@ class _Answerer(Node):
 
 
 def test_sim_node_survives_a_stalled_keep_all_reader_of_its_outputs(tmp_path):
-    """Lockstep sim, 10 500 samples, a KEEP_ALL reader of every output that never takes."""
+    """
+    Lockstep sim, N_STALL samples, a KEEP_ALL reader of every output that never takes.
+
+    The stalled reader is up before the answerer, so the lockstep sim (which waits for two
+    subscribers of its outputs) starts with it matched; every output writer fails at about
+    the 401st sample, and the WARNs name each of them.
+
+    ``lockstep_wall_timeout`` is 30 s, not 2: here a sample or command now and then arrives
+    only after 2-2.3 s (a reliable repair, we think; in 5 of 8 runs here, 250-550 samples
+    after the fallback), and the sim's re-publication of the pending sample after 2 s would show as
+    a repeated stamp. The check is that nothing is lost or repeated by the guard, not the
+    re-publication (test_sim_node tests that).
+    """
+    env = stall_profile_env(tmp_path)
     proc = _start('sim_node', {'mode': 'lockstep', 'lockstep_min_subscribers': 2,
-                               'v0': 6.0, 'diagnostics_period': 1.0}, tmp_path / 'sim.log')
+                               'lockstep_wall_timeout': 30.0, 'v0': 6.0,
+                               'diagnostics_period': 1.0}, tmp_path / 'sim.log', env=env)
     try:
-        with ros_context() as stalled_ctx, ros_context() as ctx:
-            stalled = _stalled_reader(stalled_ctx, SIM_OUTPUTS)
+        with ros_context() as ctx, stalled_reader(tmp_path, SIM_OUTPUTS, env):
             ans = _Answerer(ctx)
             diag = _Diagnostics(ans, 'sim_node: publish')
             t0 = time.monotonic()
             with spinning(ctx, ans):
-                end = time.monotonic() + 150.0
+                end = time.monotonic() + STALL_DEADLINE
                 while ans.samples < N_STALL and time.monotonic() < end and proc.poll() is None:
                     time.sleep(0.05)
                 wall = time.monotonic() - t0
-                wait_until(lambda: diag.warned('imu/data'), 5.0, 'a WARN naming /imu/data')
+                wait_until(lambda: diag.warned('imu/data'), 5.0,
+                           'a WARN naming /imu/data (did publish() fail at all?)')
                 alive = proc.poll() is None
-            stalled.destroy_node()
         print(f'sim_node: {ans.samples} samples in {wall:.1f} s past a stalled reader')
         assert alive, (tmp_path / 'sim.log').read_text()[-3000:]
         assert ans.samples >= N_STALL

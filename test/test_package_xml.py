@@ -18,6 +18,7 @@ KEYS = {
     'diagnostic_msgs': 'diagnostic_msgs', 'geometry_msgs': 'geometry_msgs',
     'nav_msgs': 'nav_msgs', 'rcl_interfaces': 'rcl_interfaces', 'rosgraph_msgs': 'rosgraph_msgs',
     'sensor_msgs': 'sensor_msgs', 'std_msgs': 'std_msgs', 'std_srvs': 'std_srvs',
+    'tf2_msgs': 'tf2_msgs',
     'ament_index_python': 'ament_index_python', 'matplotlib': 'python3-matplotlib',
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
     'numba': 'python3-numba', 'rosbags': 'python3-rosbags-pip',

@@ -234,6 +234,10 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
     if abs(st['roll']) >= pp.roll_limit:
         raise ScenarioError(f'{src}: start.roll: beyond the roll limit {pp.roll_limit} rad')
     duration = _num(src, 'duration', data.get('duration', 60.0), 0.01, 1e6)
+    if not math.isfinite(traj.period) and duration > traj.span + 1e-9:
+        raise ScenarioError(f'{src}: duration: {duration:g} s runs past the end of the '
+                            f'reference at {traj.span:.2f} s (it is not periodic: the controller '
+                            'has nothing to follow after it)')
     seed = data.get('seed', 0)
     seed_lo, seed_hi = parameter_range('sim_node', 'seed')
     if isinstance(seed, bool) or not isinstance(seed, int) or not seed_lo <= seed <= seed_hi:

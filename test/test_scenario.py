@@ -123,3 +123,16 @@ def test_the_tables_and_the_scenario_check_need_no_ros():
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+def test_a_duration_past_the_end_of_an_open_reference_is_refused(tmp_path):
+    """An open (not periodic) reference ends: a longer run would leave the bike untracked."""
+    f = tmp_path / 'long.yaml'
+    f.write_text('plant: {params: pocket_bike}\ncontroller: {mode: tracking}\n'
+                 'reference: {type: double_lane_change, speed: 4.0, scale: 0.5}\n'
+                 'duration: 20.0\n')
+    with pytest.raises(ScenarioError, match=r'duration: 20 s runs past the end of the '
+                                            r'reference at 13.85 s'):
+        load_scenario(f)
+    f.write_text(f.read_text().replace('duration: 20.0', 'duration: 13.5'))
+    assert load_scenario(f).duration == 13.5

@@ -15,6 +15,6 @@ reference:
     - arc: {radius: 60.0, angle: -0.4}
     - line: 80.0
 start: from_reference
-duration: 25.0
+duration: 23.0
 noise: {velocity: 0.02, acceleration: 0.005, roll: {deg: 0.3}, yaw: {deg: 0.6}}
 seed: 1

@@ -6,5 +6,5 @@ plant: {model: lagrangian, params: pocket_bike}
 controller: {mode: tracking}
 reference: {type: double_lane_change, speed: 4.0, scale: 0.5}
 start: from_reference
-duration: 20.0
+duration: 13.5
 seed: 1

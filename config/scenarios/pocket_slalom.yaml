@@ -6,5 +6,5 @@ plant: {model: lagrangian, params: pocket_bike}
 controller: {mode: tracking}
 reference: {type: slalom, speed: 3.0, amplitude: 0.6, wavelength: 10.0, cycles: 3.0}
 start: from_reference
-duration: 20.0
+duration: 18.0
 seed: 1

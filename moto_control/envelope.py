@@ -404,40 +404,34 @@ def check_envelope(traj, env: Envelope, mode: str = 'tracking', samples: int = 4
     rate_use = phi_rate / rr
     var = 'tau' if mode == 'path' else 't'
     name = getattr(traj, 'name', 'reference')
+    deg = 180.0 / math.pi
 
     def where(i):
         return f'at {var} = {t[i]:.2f} s (arc length {s[i]:.1f} m, speed {v[i]:.2f} m/s)'
-    deg = 180.0 / math.pi
+
+    def refuse(i, what):
+        raise EnvelopeError(f'{name}: leaves the envelope of {env.name} {where(i)}: {what}')
+
     lo = v < env.v_min * (1.0 - 1e-9)
     if lo.any():
-        i = int(np.argmax(lo))
-        raise EnvelopeError(f'{name}: leaves the envelope of {env.name} {where(i)}: speed '
-                            f'below v_min {env.v_min:.2f} m/s ({env.config.v_min_factor:g} v*, '
-                            f'v* = {env.v_star:.2f} m/s: the EIC cannot balance by steering '
-                            'near v*)')
+        refuse(int(np.argmax(lo)),
+               f'speed below v_min {env.v_min:.2f} m/s ({env.config.v_min_factor:g} v*, '
+               f'v* = {env.v_star:.2f} m/s: the EIC cannot balance by steering near v*)')
     hi = v > env.v_max * (1.0 + 1e-9)
     if hi.any():
-        i = int(np.argmax(hi))
-        raise EnvelopeError(f'{name}: leaves the envelope of {env.name} {where(i)}: speed '
-                            f'above v_max {env.v_max:.2f} m/s (the drive)')
+        refuse(int(np.argmax(hi)), f'speed above v_max {env.v_max:.2f} m/s (the drive)')
     if turn_use.max() > 1.0:
         i = int(np.argmax(turn_use))
-        raise EnvelopeError(
-            f'{name}: leaves the envelope of {env.name} {where(i)}: turn radius '
-            f'{1.0 / abs(kappa[i]):.2f} m below R_min {1.0 / kmax[i]:.2f} m (limit: '
-            f'{env.limiting(v[i])}; steady lean {abs(phi[i]) * deg:.1f} deg)')
+        refuse(i, f'turn radius {1.0 / abs(kappa[i]):.2f} m below R_min {1.0 / kmax[i]:.2f} m '
+                  f'(limit: {env.limiting(v[i])}; steady lean {abs(phi[i]) * deg:.1f} deg)')
     if rate_use.max() > 1.0:
         i = int(np.argmax(rate_use))
-        raise EnvelopeError(
-            f'{name}: leaves the envelope of {env.name} {where(i)}: roll rate '
-            f'{phi_rate[i] * deg:.1f} deg/s above the limit {rr[i] * deg:.1f} deg/s (lean '
-            'changes faster than steering can make them)')
+        refuse(i, f'roll rate {phi_rate[i] * deg:.1f} deg/s above the limit '
+                  f'{rr[i] * deg:.1f} deg/s (lean changes faster than steering can make them)')
     if np.abs(a_t).max() > env.a_long_max:
         i = int(np.argmax(np.abs(a_t)))
-        raise EnvelopeError(
-            f'{name}: leaves the envelope of {env.name} {where(i)}: longitudinal '
-            f'acceleration {abs(a_t[i]):.2f} m/s^2 above {env.a_long_max:.2f} m/s^2 '
-            '(rear-tyre traction)')
+        refuse(i, f'longitudinal acceleration {abs(a_t[i]):.2f} m/s^2 above '
+                  f'{env.a_long_max:.2f} m/s^2 (rear-tyre traction)')
     return EnvelopeReport(float(v.min()), float(v.max()), float(turn_use.max()),
                           float(rate_use.max()), float(np.abs(a_t).max()),
                           float(np.abs(phi).max()))

@@ -35,7 +35,7 @@
   <exec_depend>python3-numba</exec_depend>
   <!-- rosbag2 reader/writer with MCAP storage (bag_recorder, bag_player, bag_report) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <!-- metadata.yaml of the bags the recorder writes (moto_sim_node/bagio.py) -->
+  <!-- metadata.yaml of the bags the recorder writes (moto_sim_node/bag/storage.py) -->
   <exec_depend>python3-ruamel.yaml</exec_depend>
   <!-- independent MCAP reader (bagio's chunk check, tests); pulls in the mcap package -->
   <exec_depend>mcap-ros2-support</exec_depend>

@@ -15,9 +15,9 @@ here = os.path.dirname(os.path.abspath(__file__))
 EXECUTABLES = {
     'sim_node': 'moto_sim_node.sim_node',
     'controller_node': 'moto_sim_node.controller_node',
-    'bag_recorder': 'moto_sim_node.bag_recorder',
-    'bag_player': 'moto_sim_node.bag_player',
-    'bag_report': 'moto_sim_node.bag_report',
+    'bag_recorder': 'moto_sim_node.bag.recorder',
+    'bag_player': 'moto_sim_node.bag.player',
+    'bag_report': 'moto_sim_node.bag.report',
     'demo': 'moto_sim_node.demo',
     'lean_steer_node': 'moto_sim_node.lean_steer_node',
     'envelope': 'moto_control.envelope',
@@ -40,14 +40,16 @@ def _config_data_files():
     return data_files
 
 
+PACKAGES = find_packages(exclude=['test', 'test.*', 'bench', 'bench.*'])
+
 console_scripts = [f'{name} = {module}:main' for name, module in EXECUTABLES.items()
                    if _module_exists(module)]
 
 setup(
     name=package_name,
     version='0.1.0',
-    packages=find_packages(exclude=['test', 'test.*', 'bench', 'bench.*']),
-    package_data={pkg: ['py.typed'] for pkg in ('moto_dynamics', 'moto_control', package_name)},
+    packages=PACKAGES,
+    package_data={pkg: ['py.typed'] for pkg in PACKAGES},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -328,7 +328,7 @@ def offline_figures(duration: float, seed: int) -> dict:
     from moto_control.eic import EICConfig
     from moto_control.offline import run_closed_loop
     from moto_control.velocity_field import VelocityFieldGains
-    from moto_dynamics.lagrangian import initial_state
+    from moto_dynamics.lagrangian.model import initial_state
     from moto_dynamics.params import load_params
     from moto_dynamics.sensors import NoiseConfig
     p = load_params('table1_racing')

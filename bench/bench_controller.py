@@ -25,7 +25,7 @@ from moto_control.eic import BikeState, eic_init, eic_step, EICConfig
 from moto_control.offline import run_closed_loop
 from moto_control.trajectories import eq68, eq69, figure_eight, general_track
 from moto_control.velocity_field import VelocityFieldGains
-from moto_dynamics.lagrangian import initial_state
+from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig
 import numpy as np

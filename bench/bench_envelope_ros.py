@@ -67,8 +67,8 @@ from moto_control.random_refs import random_suite
 from moto_control.reference_spec import build_reference
 from moto_control.sweep import controller_for, plant_params, run_case, scenario_for
 from moto_control.sweep import start_state
+from moto_dynamics.lagrangian.steady_turn import KAPPA_MIN
 from moto_dynamics.sensors import NoiseConfig
-from moto_dynamics.steady_turn import KAPPA_MIN
 import numpy as np
 import yaml
 
@@ -211,7 +211,7 @@ def ros_cross_track(case, bag: Path, transient: float):
     :param bag: the bag directory
     :param transient: samples before this time after the first are left out [s]
     """
-    from moto_sim_node.bag_report import load_bag
+    from moto_sim_node.bag.report import load_bag
     data = load_bag(bag)
     if not data.has('gt_odom'):
         return None

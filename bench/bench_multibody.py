@@ -1,10 +1,10 @@
 """
 Real-time factor of the 11-DoF multibody plant: numba-compiled against the numpy reference.
 
-The compiled plant (:mod:`moto_dynamics.multibody`: scalar kinematics written into
+The compiled plant (:mod:`moto_dynamics.multibody.model`: scalar kinematics written into
 preallocated scratch, analytic ``(dJ/dt) vartheta``, one Jacobian build per right-hand side)
 runs its RK4 loop for 2 s of simulated time at the default step, five times; the median gives
-the RTF. The baseline is :mod:`moto_dynamics.multibody_ref`, the straightforward interpreted
+the RTF. The baseline is :mod:`moto_dynamics.multibody.reference`, the straightforward interpreted
 numpy formulation (small arrays per vector operation, Jacobians rebuilt three times for a
 central-difference ``dJ/dt``), timed in the same run, interleaved with the compiled rounds, so
 the ratio is one run's and both sides see the same machine load. Goal of
@@ -23,9 +23,9 @@ N_REF = 20
 
 def main():
     """Print the RTF of the jitted RK4 loop and the speed-up over the numpy reference."""
-    from moto_dynamics import multibody as mb
-    from moto_dynamics import multibody_ref as ref
-    from moto_dynamics.multibody_params import load_multibody_params
+    from moto_dynamics.multibody import model as mb
+    from moto_dynamics.multibody import reference as ref
+    from moto_dynamics.multibody.params import load_multibody_params
     params, front, rear = load_multibody_params('nehaoua_2013')
     p, cf, cr = mb.pack(params, front, rear)
     x = mb.initial_state(20.0, phi=0.01, delta_dot=0.1)

@@ -20,7 +20,7 @@ import sys
 import time
 
 from moto_control.balance import lean_steer_rate
-from moto_dynamics.lagrangian import initial_state, rhs, rk4_integrate, S
+from moto_dynamics.lagrangian.model import initial_state, rhs, rk4_integrate, S
 from moto_dynamics.params import load_params
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -106,7 +106,7 @@ def main():
         print('solve_ivp did not reach our accuracy within rtol >= 1e-9')
     # interpreter cost of the same rhs: a child process with the JIT off
     code = ('import time, numpy as np\n'
-            'from moto_dynamics.lagrangian import initial_state, rhs\n'
+            'from moto_dynamics.lagrangian.model import initial_state, rhs\n'
             'from moto_dynamics.params import load_params\n'
             'p = load_params("table1_racing"); pv = p.to_array()\n'
             'x = initial_state(p, v0=8.0, phi=0.05); u = np.array([0.1, 26.0, 26.0])\n'

@@ -134,7 +134,7 @@ def publisher(mode, seconds, rate):
 
 def _run(mode, seconds, rate, workdir):
     bag = Path(workdir) / f'bag_{mode}'
-    rec = subprocess.Popen([sys.executable, '-m', 'moto_sim_node.bag_recorder', '-o', str(bag),
+    rec = subprocess.Popen([sys.executable, '-m', 'moto_sim_node.bag.recorder', '-o', str(bag),
                             '--status-period', '0'],
                            env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(1.0)

@@ -1,4 +1,4 @@
-# bag_recorder parameters (moto_sim_node/bag_recorder.py documents each one).
+# bag_recorder parameters (moto_sim_node/bag/recorder.py documents each one).
 # Use: bag_recorder --ros-args --params-file config/bag_recorder.yaml
 # Command-line flags (-o, --chunk-size, ...) override these values.
 # Keyed '/**' so it applies whatever the node's namespace or name (a key with the bare node

@@ -1,7 +1,7 @@
 """
 EIC trajectory tracking and balancing of the riderless motorcycle (seed 002, Sec. 4, App. C).
 
-Designed on the plant of :mod:`moto_dynamics.lagrangian` (SAE: x forward, y right, z down),
+Designed on the plant of :mod:`moto_dynamics.lagrangian.model` (SAE: x forward, y right, z down),
 whose model it reuses: ``eom_matrices`` for M, K_m, B_m and the plant's tyre law for forces.
 
 Structure (one controller step, period ``dt``):
@@ -91,10 +91,10 @@ from functools import cached_property
 import math
 from typing import NamedTuple, Optional
 
-from moto_dynamics.lagrangian import eom_matrices
-from moto_dynamics.lagrangian import tyre_forces as plant_tyre_forces
+from moto_dynamics.lagrangian.model import eom_matrices
+from moto_dynamics.lagrangian.model import tyre_forces as plant_tyre_forces
+from moto_dynamics.lagrangian.tyre import coupled_longitudinal
 from moto_dynamics.params import LagrangianParams, P
-from moto_dynamics.tyre import coupled_longitudinal
 import numpy as np
 
 from .errors import ControllerError, GainError

@@ -1,7 +1,7 @@
 """
 The Nehaoua et al. (2013) virtual rider: Lyapunov speed control and backstepping roll tracking.
 
-Seed 000, Sec. 5. Pure Python (no ROS), SI units, ISO axes of :mod:`moto_dynamics.multibody`:
+Seed 000, Sec. 5. Pure Python (no ROS), SI units, ISO axes of :mod:`moto_dynamics.multibody.model`:
 x forward, y left, z up; roll ``phi`` > 0 leans right, steer ``delta`` > 0 steers left, rider
 torque ``tau_r`` > 0 turns the handlebar left, yaw rate ``psi_dot`` > 0 and road curvature
 ``kappa`` > 0 turn left.
@@ -12,8 +12,8 @@ torque ``tau_r`` > 0 turns the handlebar left, yaw rate ``psi_dot`` > 0 and road
   (not ``-k_x e`` as printed; docs/errata.md).
 - :class:`LateralModel`: the linear lateral model (61), ``x_dot = A_L x + B tau_r`` with
   ``x = [v_y, psi_dot, phi_dot, delta_dot, phi, delta]``. Derived by **linearising the
-  multibody plant** (central differences, :func:`moto_dynamics.linear_stability.numeric_jacobian`)
-  about :func:`moto_dynamics.multibody_analysis.trim_straight` on a speed grid, with the two
+  multibody plant** (central differences, :func:`moto_dynamics.stability.linear.numeric_jacobian`)
+  about :func:`moto_dynamics.multibody.analysis.trim_straight` on a speed grid, with the two
   tyre relaxation states (``tan_a_f``, ``tan_a_r``) residualised (quasi-steady, which is what
   (61), having no tyre states, assumes). Between grid speeds ``A_L`` and ``B`` are interpolated
   linearly in speed.
@@ -37,10 +37,10 @@ from dataclasses import dataclass, field
 import math
 from typing import Callable, Dict, Optional, Tuple
 
-from moto_dynamics import linear_stability as ls
-from moto_dynamics import multibody as mb
-from moto_dynamics import multibody_analysis as ma
-from moto_dynamics.multibody_params import MultibodyParams
+from moto_dynamics.multibody import analysis as ma
+from moto_dynamics.multibody import model as mb
+from moto_dynamics.multibody.params import MultibodyParams
+from moto_dynamics.stability import linear as ls
 import numpy as np
 
 __all__ = ['SpeedGains', 'SpeedModel', 'SpeedController', 'LateralModel', 'RollGains',
@@ -337,7 +337,7 @@ def closed_loop(model: ma.MultibodyModel, x0: np.ndarray, speed_ref, roll_ref,
     (59) goes to ``u[1]`` signed (no brakes are used); the steer torque (63) to ``u[0]``.
 
     :returns: ``t``, ``x``, ``u``, ``out``, ``dx`` recorded every ``record_dt`` as
-        :func:`moto_dynamics.multibody_analysis.simulate`, plus ``v_ref``, ``phi_ref``,
+        :func:`moto_dynamics.multibody.analysis.simulate`, plus ``v_ref``, ``phi_ref``,
         ``status``.
     """
     dt = model.params.dt

@@ -14,10 +14,10 @@ import math
 import time
 from typing import Optional
 
-from moto_dynamics.lagrangian import evaluate, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.model import evaluate, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.steady_turn import start_state
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import NoiseConfig, SensorModel
-from moto_dynamics.steady_turn import start_state
 import numpy as np
 
 from .eic import BikeState, eic_init, eic_step, EICConfig, EICFlags
@@ -79,8 +79,8 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     :param plant_params: the plant's parameters (may differ from ``cfg.params``)
     :param cfg: controller configuration (its ``params`` are the controller's model)
     :param x0: initial plant state (SAE); None: the start of
-        :func:`moto_dynamics.steady_turn.start_state` on ``reference`` at t = 0 (in its steady
-        turn where it curves; tracking mode only)
+        :func:`moto_dynamics.lagrangian.steady_turn.start_state` on ``reference`` at t = 0 (in
+        its steady turn where it curves; tracking mode only)
     :param T: duration [s]
     :param reference: time-parameterised ``Trajectory`` (tracking mode)
     :param path: path ``Trajectory`` in tau (path-following mode, with ``vf_gains``)

@@ -19,8 +19,9 @@ smallest radius) and ``error_hist.png``.
 Case fields: ``bike`` (parameter set), ``kind``, ``mode`` (``'tracking'`` or
 ``'path_following'``), ``entry`` (``'straight'``: upright at the reference's start point,
 heading and speed; ``'steady'``: in the steady turn there, from
-``moto_dynamics.steady_turn.steady_state`` when that module exists, else upright, and the
-row says ``steady_fallback``), ``seed`` (sensor noise), ``duration`` [s], ``spec``; optional
+``moto_dynamics.lagrangian.steady_turn.steady_state`` when that module exists, else upright,
+and the row says ``steady_fallback``), ``seed`` (sensor noise), ``duration`` [s], ``spec``;
+optional
 ``perturb`` (factors on the *plant's* ``m, k_gamma, k_phi, k_lambda, h, I_x``; the controller
 keeps the nominal set), ``transient`` [s] (left out of the error figures; default
 :data:`~moto_control.path_errors.ERROR_WINDOW_START`), ``design`` (copied into the row as
@@ -42,7 +43,7 @@ import sys
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
-from moto_dynamics.lagrangian import initial_state, S
+from moto_dynamics.lagrangian.model import initial_state, S
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig
 import numpy as np
@@ -102,7 +103,7 @@ def controller_for(params, case: Mapping[str, Any]):
 
 def _steady_state_fn():
     try:
-        from moto_dynamics.steady_turn import steady_state
+        from moto_dynamics.lagrangian.steady_turn import steady_state
     except ImportError:
         return None
     return steady_state
@@ -113,7 +114,8 @@ def start_state(params, traj, entry: str):
     Return ``(x0, entry_used)``: the plant state at the reference's start.
 
     ``'straight'``: upright, rolling freely at the start speed, heading along the reference.
-    ``'steady'``: ``steady_state(params, v, kappa)`` of ``moto_dynamics.steady_turn`` with
+    ``'steady'``: ``steady_state(params, v, kappa)`` of ``moto_dynamics.lagrangian.steady_turn``
+    with
     the signed curvature of the start point (> 0 turning from +X to +Y), moved to the start
     point and turned so that the rear contact's velocity is along the reference; without
     that module (or on a straight start) the straight start, ``entry_used`` saying so.

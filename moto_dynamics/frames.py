@@ -1,7 +1,7 @@
 """
 The one adapter between the paper's SAE axes and ROS REP 103 / REP 105 (ENU) axes.
 
-The plant (:mod:`moto_dynamics.lagrangian`) works in the paper's SAE convention: x forward,
+The plant (:mod:`moto_dynamics.lagrangian.model`) works in the paper's SAE convention: x forward,
 y right, z down; yaw ``psi`` clockwise seen from above; steer angle positive to the right.
 Every published ROS quantity follows REP 103: x forward, y left, z up; yaw counter-clockwise
 seen from above; steer angle positive to the left (right hand about a steering axis that
@@ -36,7 +36,7 @@ applying ``T``, ``(phi_dot, yaw_rate sin(roll), yaw_rate cos(roll))`` in ROS wit
 Quaternions are ``(x, y, z, w)`` as in ``geometry_msgs/Quaternion``, Hamilton convention,
 mapping body to world.
 
-ISO axes (the multibody plant, :mod:`moto_dynamics.multibody`, seed 000): x forward, y left,
+ISO axes (the multibody plant, :mod:`moto_dynamics.multibody.model`, seed 000): x forward, y left,
 z up; yaw ``psi`` about z up (counter-clockwise seen from above), roll ``phi`` about x forward
 (positive leans right: +y, left, moves towards +z, up, so the right side goes down), pitch
 ``theta`` about y left (positive nose down), steer ``delta`` about the steering axis pointing
@@ -264,7 +264,7 @@ def command_to_sae(steer_rate_ros: float, omega_front: float, omega_rear: float)
     :param omega_front: front wheel-speed command, positive rolling forward [rad/s]
     :param omega_rear: rear wheel-speed command, positive rolling forward [rad/s]
     :return: ``[steer_rate_cmd, omega_f_cmd, omega_r_cmd]`` for
-        :meth:`moto_dynamics.lagrangian.LagrangianPlant.step` (wheel speeds unchanged)
+        :meth:`moto_dynamics.lagrangian.model.LagrangianPlant.step` (wheel speeds unchanged)
     """
     return np.array([steer_from_ros(steer_rate_ros), float(omega_front), float(omega_rear)])
 
@@ -334,6 +334,6 @@ def command_to_iso(steer_rate_ros: float, omega_front: float, omega_rear: float)
     :param omega_front: front wheel-speed command, positive rolling forward [rad/s]
     :param omega_rear: rear wheel-speed command, positive rolling forward [rad/s]
     :return: ``[steer_rate_cmd, omega_f_cmd, omega_r_cmd]`` for
-        :class:`moto_dynamics.multibody_actuators.InnerLoops` (ISO signs = ROS signs)
+        :class:`moto_dynamics.multibody.actuators.InnerLoops` (ISO signs = ROS signs)
     """
     return np.array([angle_iso_to_ros(steer_rate_ros), float(omega_front), float(omega_rear)])

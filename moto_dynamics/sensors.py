@@ -1,8 +1,8 @@
 """
 Sensor models of the riderless bike: IMU, odometry, encoders and ground truth (no ROS).
 
-Every function takes the plant state ``x`` (SAE, :data:`moto_dynamics.lagrangian.S` order)
-and the outputs ``out`` (:data:`moto_dynamics.lagrangian.OUT` order, e.g.
+Every function takes the plant state ``x`` (SAE, :data:`moto_dynamics.lagrangian.model.S` order)
+and the outputs ``out`` (:data:`moto_dynamics.lagrangian.model.OUT` order, e.g.
 ``plant.outputs()['_out']``) and returns samples in ROS axes (REP 103; signs converted by
 :mod:`moto_dynamics.frames` only). The samples are what ``/imu/data``, ``/odom`` and
 ``/joint_states`` carry (``../shared/INTERFACE.md``):
@@ -12,7 +12,7 @@ and the outputs ``out`` (:data:`moto_dynamics.lagrangian.OUT` order, e.g.
   ``(roll_rate, yaw_rate sin(roll), yaw_rate cos(roll))``; specific force
   ``f = R^T (a_P - g)`` at the IMU point ``P`` (``params.imu_x`` forward of C2 and
   ``params.imu_z`` above it in the rear frame), where ``a_P`` comes from
-  :func:`moto_dynamics.lagrangian.point_acceleration` and ``g = (0, 0, +g)`` in SAE. Upright
+  :func:`moto_dynamics.lagrangian.model.point_acceleration` and ``g = (0, 0, +g)`` in SAE. Upright
   at rest this reads ``(0, 0, -g)`` SAE, i.e. ``(0, 0, +g)`` ROS, as REP 145 requires.
 - Odometry: C2 position in ``odom`` with a yaw-only orientation; twist in ``base_footprint``:
   ``(v_rx, v_ry, yaw_rate)``.
@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from . import frames
-from .lagrangian import OUT, point_acceleration, S
+from .lagrangian.model import OUT, point_acceleration, S
 from .params import LagrangianParams
 from .units import deg_to_rad
 

@@ -10,8 +10,8 @@ in ROS axes (REP 103); it converts to the plant's axes through :mod:`moto_dynami
 Plants. The simulator runs any plant behind the small :class:`SimPlant` interface: reset,
 ``step(u, duration)`` with the ROS command held, the noise-free sensor quantities, the ground
 truth with its names, the limits it checks commands against. :class:`LagrangianSimPlant` is
-the Lagrangian plant (SAE, :mod:`moto_dynamics.lagrangian`); the multibody plant with its
-inner loops is :class:`moto_dynamics.multibody_sim.MultibodySimPlant`. :func:`make_plant`
+the Lagrangian plant (SAE, :mod:`moto_dynamics.lagrangian.model`); the multibody plant with its
+inner loops is :class:`moto_dynamics.multibody.sim_plant.MultibodySimPlant`. :func:`make_plant`
 builds either from a model name and a parameter set. The sensor noise
 (:class:`moto_dynamics.sensors.SensorModel`) is the same for both.
 
@@ -44,10 +44,12 @@ from typing import Protocol
 
 import numpy as np
 
-from . import frames, sensors
-from .lagrangian import initial_state, LagrangianPlant, OUT, S
+from . import frames
+
+from . import sensors
+from .lagrangian.model import initial_state, LagrangianPlant, OUT, S
+from .lagrangian.steady_turn import steady_command, steady_state
 from .params import LagrangianParams
-from .steady_turn import steady_command, steady_state
 
 __all__ = ['COMMAND_NAMES', 'ACTUATED_NAMES', 'InitialState', 'FailsafeConfig', 'CommandResult',
            'check_command', 'steps_per_period', 'SimSample', 'Simulator', 'TRUTH_NAMES',
@@ -77,7 +79,8 @@ class InitialState:
 
     With ``curvature`` 0: rolling freely at ``v0``, zero slip, leaning ``roll``. Otherwise the
     plant's own steady turn of that path curvature at the speed ``v0`` of C2
-    (:func:`moto_dynamics.steady_turn.steady_state`: roll, steer, side slip and wheel speeds
+    (:func:`moto_dynamics.lagrangian.steady_turn.steady_state`: roll, steer, side slip and wheel
+    speeds
     solved; ``roll`` must then be 0), heading ``yaw``; the Lagrangian plant only.
     """
 
@@ -370,7 +373,7 @@ def make_plant(model: str = 'lagrangian', params_file: str = 'table1_racing'):
         from .params import load_params
         return LagrangianSimPlant(load_params(params_file))
     if model == 'multibody':
-        from .multibody_sim import load_multibody_sim_plant
+        from .multibody.sim_plant import load_multibody_sim_plant
         return load_multibody_sim_plant(params_file)
     raise ValueError(f'model must be one of {list(MODELS)}, got {model!r}')
 

@@ -177,7 +177,7 @@ def _run(argv) -> int:
     t_wall = time.monotonic()
     try:
         # a generous drain: at shutdown the recorder takes everything still queued
-        procs['recorder'] = _spawn(['moto_sim_node.bag_recorder', '-o', str(bag),
+        procs['recorder'] = _spawn(['moto_sim_node.bag.recorder', '-o', str(bag),
                                     '--use-sim-time', '--ros-args', '-p',
                                     'drain_timeout:=60.0'], out / 'bag_recorder.log')
         procs['controller'] = _spawn(_node_args('controller_node', sc.controller_parameters),
@@ -232,7 +232,7 @@ def _run(argv) -> int:
     if status in (EXIT_BAD_INPUT, EXIT_INTERRUPTED) and not (bag / 'metadata.yaml').exists():
         return status
     print('demo: report ...')
-    rep = subprocess.run([sys.executable, '-m', 'moto_sim_node.bag_report', str(bag), '--out',
+    rep = subprocess.run([sys.executable, '-m', 'moto_sim_node.bag.report', str(bag), '--out',
                           str(out), '--wall-time', f'{wall:.3f}'])
     if rep.returncode != 0:
         print('demo: bag_report failed', file=sys.stderr)

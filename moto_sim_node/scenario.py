@@ -31,7 +31,8 @@ and ``controller.gains`` against the controller's; the error names the field.
 t = 0 with its heading and speed, as a tracking run needs. A whole ``start: from_reference``
 (or no ``start``) on a reference that curves at t = 0 (``|kappa| > 1e-6 1/m``) starts in the
 plant's own steady turn of that curvature and speed
-(:func:`moto_dynamics.steady_turn.start_state`: roll, steer, side slip and wheel speeds, C2's
+(:func:`moto_dynamics.lagrangian.steady_turn.start_state`: roll, steer, side slip and wheel
+speeds, C2's
 velocity along the tangent, so ``yaw0`` is the course minus the side-slip angle); ``sim_node``
 gets it as ``curvature0`` and solves the same turn on its plant. With the multibody plant, or
 when some start field is given, the start is upright (``roll``, default 0). Noise keys are those of
@@ -54,11 +55,11 @@ from moto_control.errors import MotoControlError
 from moto_control.reference_spec import build_reference
 from moto_dynamics import frames
 from moto_dynamics.errors import MotoDynamicsError
-from moto_dynamics.lagrangian import S
-from moto_dynamics.multibody_params import load_multibody_params
+from moto_dynamics.lagrangian.model import S
+from moto_dynamics.lagrangian.steady_turn import KAPPA_MIN, path_curvature, start_state
+from moto_dynamics.multibody.params import load_multibody_params
 from moto_dynamics.params import config_dir, load_params
 from moto_dynamics.sensors import NoiseConfig
-from moto_dynamics.steady_turn import KAPPA_MIN, path_curvature, start_state
 
 from .parameters import parameter_range, range_problem
 
@@ -150,7 +151,7 @@ def _steady_start(src: str, params, D) -> tuple:
     Return ``(yaw0, curvature0)`` (``odom``) of the start on a reference with ENU derivatives D.
 
     A straight start keeps the course as yaw and curvature 0; on a curve, the plant's steady
-    turn of :func:`moto_dynamics.steady_turn.start_state`: its yaw (the course minus the
+    turn of :func:`moto_dynamics.lagrangian.steady_turn.start_state`: its yaw (the course minus the
     side-slip angle) and the curvature for ``sim_node``'s ``curvature0``.
     """
     d = frames.planar_derivatives_from_ros(D[:3])

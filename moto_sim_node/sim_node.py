@@ -3,7 +3,7 @@ The plant node ``sim_node``: the riderless bike on the ROS graph (../shared/INTE
 
 The node is thin: :class:`moto_dynamics.simulator.Simulator` holds the plant (``model``:
 ``lagrangian``, the default, or ``multibody``, whose steering servo and wheel-speed inner loops
-turn ``/moto/command`` into torques: :mod:`moto_dynamics.multibody_sim`), the sensor
+turn ``/moto/command`` into torques: :mod:`moto_dynamics.multibody.sim_plant`), the sensor
 models and the command checks (all frame and sign conversions are in
 :mod:`moto_dynamics.frames`); this module declares the parameters, turns samples into
 messages and paces the simulation.
@@ -40,7 +40,7 @@ Published:
   roll_rate, v_rx, v_ry, steer, steer_rate, wheel speeds, relaxed slip ratios, lagged a_Gx),
   key outputs (yaw rate and accelerations, sigma, slip angles, normal loads, tyre forces,
   saturation flags, front camber, steering moment, servo torque). With ``model:=multibody``
-  (:data:`moto_dynamics.multibody_sim.GROUND_TRUTH_NAMES`): pose and rates of the rear body,
+  (:data:`moto_dynamics.multibody.sim_plant.GROUND_TRUTH_NAMES`): pose and rates of the rear body,
   C2 velocity, steer, wheel speeds, suspension travels (front fork, rear shock), shock force,
   slips, cambers, normal loads, wheel lift, tyre forces and moments, saturation flags and the
   inner loops' torques. Both end with ``fallen [1]``, ``plant_status [1]`` (0 ok, 1 fallen,
@@ -72,7 +72,8 @@ pocket bike) a ``front_wheel`` entry is ignored, with a one-time diagnostic
 
 Initial state: ``x0``, ``y0``, ``yaw0``, ``v0``, ``roll0`` (rolling freely, upright or leaning)
 or, with ``curvature0`` != 0 (``odom`` sign: positive turning left), the plant's own steady
-turn of that curvature at ``v0`` (:func:`moto_dynamics.steady_turn.steady_state`; Lagrangian
+turn of that curvature at ``v0`` (:func:`moto_dynamics.lagrangian.steady_turn.steady_state`;
+Lagrangian
 plant only), which a scenario's ``start: from_reference`` on a curve asks for.
 
 Services: ``~/reset`` (std_srvs/Trigger) puts the bike back to the initial-state parameters

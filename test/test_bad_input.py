@@ -16,7 +16,7 @@ import sys
 import time
 
 import pytest
-from test_bag_helpers import REPO, ros_env
+from test_bag_helpers import executable_module, REPO, ros_env
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -69,7 +69,7 @@ SCENARIOS = {'far.yaml': 'reference: {type: eq68}\nstart: {x: 1.0e+300}\nduratio
 
 
 def _start(module, args, **kwargs):
-    return subprocess.Popen([sys.executable, '-m', f'moto_sim_node.{module}', *args],
+    return subprocess.Popen([sys.executable, '-m', executable_module(module), *args],
                             cwd=REPO, env=ros_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True,
                             **kwargs)

@@ -5,6 +5,8 @@ No tests here. DDS isolation comes from test/conftest.py (a random ``ROS_DOMAIN_
 localhost discovery, inherited by subprocesses); every rclpy context here uses that domain.
 """
 
+import ast
+import functools
 import math
 import os
 from pathlib import Path
@@ -17,7 +19,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
 from moto_dynamics import frames
-from moto_sim_node import bagio
+from moto_sim_node.bag import storage as bagio
 from nav_msgs.msg import Odometry, Path as PathMsg
 import numpy as np
 import rclpy
@@ -51,17 +53,28 @@ def ros_env():
     return env
 
 
+@functools.lru_cache(maxsize=None)
+def executable_module(name):
+    """Return the module of executable ``name``, from setup.py's EXECUTABLES (the one table)."""
+    tree = ast.parse((REPO / 'setup.py').read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == 'EXECUTABLES' for t in node.targets):
+            return ast.literal_eval(node.value)[name]
+    raise AssertionError('setup.py has no EXECUTABLES table')
+
+
 def run_tool(module, *args, timeout=60):
-    """Run ``python -m moto_sim_node.<module> args`` to completion; return the result."""
-    return subprocess.run([PYTHON, '-m', f'moto_sim_node.{module}', *map(str, args)],
+    """Run executable ``module`` (``python -m`` its module) to completion; return the result."""
+    return subprocess.run([PYTHON, '-m', executable_module(module), *map(str, args)],
                           env=ros_env(), capture_output=True, text=True, timeout=timeout,
                           cwd=REPO)
 
 
 def start_tool(module, *args, log=None):
-    """Start ``python -m moto_sim_node.<module> args``; stdout and stderr go to ``log``."""
+    """Start executable ``module`` (``python -m`` its module); stdout and stderr go to ``log``."""
     out = open(log, 'w') if log else subprocess.DEVNULL
-    return subprocess.Popen([PYTHON, '-m', f'moto_sim_node.{module}', *map(str, args)],
+    return subprocess.Popen([PYTHON, '-m', executable_module(module), *map(str, args)],
                             env=ros_env(), stdout=out, stderr=subprocess.STDOUT, cwd=REPO)
 
 

@@ -1,14 +1,14 @@
 """
-moto_sim_node.bagio without DDS: the writer's chunks and splits, types, stamps, QoS helpers.
+moto_sim_node.bag.storage without DDS: the writer's chunks and splits, types, stamps, QoS helpers.
 
 Every bag written here is read back by rosbags and by mcap (an independent reader).
 """
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from moto_sim_node import bagio
-from moto_sim_node.bag_player import publisher_qos
-from moto_sim_node.bag_recorder import qos_to_rosbags, split_ros_args, subscription_qos
+from moto_sim_node.bag import storage as bagio
+from moto_sim_node.bag.player import publisher_qos
+from moto_sim_node.bag.recorder import qos_to_rosbags, split_ros_args, subscription_qos
 from moto_sim_node.qos import LATCHED_QOS, SENSOR_QOS
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy

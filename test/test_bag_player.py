@@ -15,8 +15,8 @@ import signal
 import threading
 import time
 
-from moto_sim_node import bagio
-from moto_sim_node.bag_player import BagPlayer
+from moto_sim_node.bag import storage as bagio
+from moto_sim_node.bag.player import BagPlayer
 from moto_sim_node.qos import COMMAND_QOS, SENSOR_QOS
 from nav_msgs.msg import Odometry
 import pytest

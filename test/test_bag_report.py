@@ -9,7 +9,9 @@ roll, steer and slip maxima.
 import json
 import math
 
-from moto_sim_node import bag_report, bagio
+from moto_sim_node.bag import report as bag_report
+
+from moto_sim_node.bag import storage as bagio
 import numpy as np
 import pytest
 from rosgraph_msgs.msg import Clock

@@ -30,7 +30,7 @@ from moto_control.offline import run_closed_loop
 from moto_control.trajectories import eq68
 from moto_control.velocity_field import VelocityFieldGains
 from moto_dynamics import frames
-from moto_dynamics.lagrangian import initial_state
+from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import NoiseConfig
 from moto_sim_node import qos

@@ -18,7 +18,8 @@ CORE_PACKAGES = ('moto_dynamics', 'moto_control')
 # Modules named explicitly so that a packaging slip (e.g. a module that walk_packages cannot
 # see) still fails here.
 REQUIRED_MODULES = (
-    'moto_dynamics', 'moto_dynamics.lagrangian', 'moto_dynamics.params', 'moto_dynamics.tyre',
+    'moto_dynamics', 'moto_dynamics.lagrangian.model', 'moto_dynamics.params',
+    'moto_dynamics.lagrangian.tyre', 'moto_dynamics.multibody.model', 'moto_dynamics.simulator',
     'moto_control',
 )
 

@@ -25,7 +25,7 @@ from moto_control.errors import GainError
 from moto_control.offline import run_closed_loop
 from moto_control.trajectories import Circle, eq68
 from moto_control.velocity_field import VelocityFieldGains
-from moto_dynamics.lagrangian import eom_matrices, evaluate, initial_state, OUT, S
+from moto_dynamics.lagrangian.model import eom_matrices, evaluate, initial_state, OUT, S
 from moto_dynamics.params import load_params, P
 from moto_dynamics.sensors import NoiseConfig
 import numpy as np

@@ -11,7 +11,7 @@ import math
 from moto_control.balance import lean_steer_rate
 from moto_control.estimator import estimator_init, estimator_update, EstimatorConfig
 from moto_control.estimator import kf2_gain, reading_from_samples
-from moto_dynamics.lagrangian import initial_state, LagrangianPlant, S
+from moto_dynamics.lagrangian.model import initial_state, LagrangianPlant, S
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig, SensorModel
 import numpy as np

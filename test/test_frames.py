@@ -3,7 +3,7 @@
 import math
 
 from moto_dynamics import frames
-from moto_dynamics.lagrangian import evaluate, initial_state, OUT, S
+from moto_dynamics.lagrangian.model import evaluate, initial_state, OUT, S
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import imu_truth, odom_truth, specific_force
 from moto_dynamics.units import G_STANDARD

@@ -1,9 +1,9 @@
 """
 A full disk while recording (issue 10 item 6): the recorder stops cleanly and keeps what it wrote.
 
-- In-process, :class:`moto_sim_node.bagio.BagWriter` over a file whose disk fills up (a fake
+- In-process, :class:`moto_sim_node.bag.storage.BagWriter` over a file whose disk fills up (a fake
   file object that writes what fits, then raises ENOSPC, as a real disk does): the writer
-  raises :class:`~moto_sim_node.bagio.BagWriteError`, keeps the complete chunks, and
+  raises :class:`~moto_sim_node.bag.storage.BagWriteError`, keeps the complete chunks, and
   ``close()`` writes the summary and ``metadata.yaml`` counting them; when not even the summary
   fits, ``metadata.yaml`` is still written and ``recover_bag`` reads the file.
 - As a user runs it: ``bag_recorder`` on a 2 MiB tmpfs (needs root to mount; skipped
@@ -20,7 +20,7 @@ import subprocess
 import tempfile
 
 from mcap.reader import make_reader
-from moto_sim_node import bagio
+from moto_sim_node.bag import storage as bagio
 import pytest
 from rclpy.duration import Duration
 from sensor_msgs.msg import JointState

@@ -1,7 +1,7 @@
 """
 Derive the seed-002 equations of motion with sympy and check the plant against them.
 
-The derivation here is independent of :mod:`moto_dynamics.lagrangian`: it starts from the
+The derivation here is independent of :mod:`moto_dynamics.lagrangian.model`: it starts from the
 position of the mass centre G in world coordinates as a function of (X, Y, psi, phi, sigma),
 forms T and V, and applies the Lagrange-d'Alembert principle with virtual displacements that
 respect the yaw constraint psi_dot = sigma v_rx / l (eq. 5):
@@ -23,7 +23,7 @@ import itertools
 import math
 from types import SimpleNamespace
 
-from moto_dynamics.lagrangian import eom_matrices, evaluate, OUT, point_acceleration, S
+from moto_dynamics.lagrangian.model import eom_matrices, evaluate, OUT, point_acceleration, S
 from moto_dynamics.params import LagrangianParams
 import numpy as np
 import pytest

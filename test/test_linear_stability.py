@@ -7,8 +7,8 @@ found by the generic tool (numeric Jacobian of the first-order model, tracked ei
 brentq), not by a closed-form formula.
 """
 
-from moto_dynamics import linear_stability as ls
-from moto_dynamics import whipple_benchmark as wb
+from moto_dynamics.stability import linear as ls
+from moto_dynamics.stability import whipple_benchmark as wb
 import numpy as np
 import pytest
 
@@ -192,7 +192,7 @@ def test_lagrangian_linearisation_predicts_nonlinear_roll_divergence(steer_free)
     """The largest eigenvalue is the growth rate of a small roll disturbance in the plant."""
     from dataclasses import replace
 
-    from moto_dynamics.lagrangian import rk4_integrate, S
+    from moto_dynamics.lagrangian.model import rk4_integrate, S
     from moto_dynamics.params import load_params
 
     params = load_params('table1_racing')

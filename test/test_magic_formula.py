@@ -6,9 +6,9 @@ camber stiffness about 0.70 and 0.46 /rad at Fz0 (shared/seed-notes.md, from the
 """
 
 from moto_dynamics.errors import ParameterError
-from moto_dynamics.magic_formula import (camber_stiffness, cornering_stiffness, MF, mf_forces,
-                                         slip_rates)
-from moto_dynamics.multibody_params import load_multibody_params, multibody_params_from_mapping
+from moto_dynamics.multibody.magic_formula import (camber_stiffness, cornering_stiffness, MF,
+                                                   mf_forces, slip_rates)
+from moto_dynamics.multibody.params import load_multibody_params, multibody_params_from_mapping
 import numpy as np
 import pytest
 

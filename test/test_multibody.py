@@ -8,8 +8,8 @@ conservation of the conservative model, and the static moment balance of eq. (60
 
 from dataclasses import replace
 
-from moto_dynamics import multibody as mb
-from moto_dynamics.multibody_params import load_multibody_params
+from moto_dynamics.multibody import model as mb
+from moto_dynamics.multibody.params import load_multibody_params
 import numpy as np
 import pytest
 

@@ -6,8 +6,8 @@ References: the moment balance of eq. (60) (corrected, docs/errata.md) at the st
 and the figures quoted in the text (0.4 g, no rear lift).
 """
 
-from moto_dynamics import multibody as mb
-from moto_dynamics import multibody_analysis as ma
+from moto_dynamics.multibody import analysis as ma
+from moto_dynamics.multibody import model as mb
 import numpy as np
 import pytest
 

@@ -1,15 +1,16 @@
 """
 The compiled multibody plant against its straightforward numpy reference.
 
-:mod:`moto_dynamics.multibody` computes ``(dJ/dt) vartheta`` analytically on preallocated
-scratch; :mod:`moto_dynamics.multibody_ref` is the original formulation (central difference of
+:mod:`moto_dynamics.multibody.model` computes ``(dJ/dt) vartheta`` analytically on preallocated
+scratch; :mod:`moto_dynamics.multibody.reference` is the original formulation (central difference
+of
 the Jacobians, plain numpy). At random states, far from trim, both agree to the reference's
 finite-difference error, and the kinematics agree to rounding.
 """
 
-from moto_dynamics import multibody as mb
-from moto_dynamics import multibody_ref as ref
-from moto_dynamics.multibody_params import load_multibody_params
+from moto_dynamics.multibody import model as mb
+from moto_dynamics.multibody import reference as ref
+from moto_dynamics.multibody.params import load_multibody_params
 import numpy as np
 import pytest
 

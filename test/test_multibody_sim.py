@@ -1,7 +1,8 @@
 """
 The multibody plant behind the simulator core and sim_node: inner loops, REP 145, contract signs.
 
-Covers moto_dynamics/multibody_actuators.py (pure inner loops), moto_dynamics/multibody_sim.py
+Covers moto_dynamics/multibody/actuators.py (pure inner loops),
+moto_dynamics/multibody/sim_plant.py
 (the plant adapter) through moto_dynamics/simulator.py, and a short sim_node lockstep run with
 ``model:=multibody``.
 """
@@ -13,10 +14,10 @@ import time
 
 from moto_control.balance import lean_steer_rate
 from moto_dynamics import frames
-from moto_dynamics.multibody_actuators import (ActuatorParams, InnerLoops, ServoState,
+from moto_dynamics.multibody.actuators import (ActuatorParams, InnerLoops, ServoState,
                                                steering_servo, wheel_speed_loops,
                                                WheelLoopState)
-from moto_dynamics.multibody_sim import GROUND_TRUTH_NAMES, load_multibody_sim_plant
+from moto_dynamics.multibody.sim_plant import GROUND_TRUTH_NAMES, load_multibody_sim_plant
 from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import (COMMAND_NAMES, InitialState, make_plant, Simulator)
 from moto_dynamics.units import G_STANDARD

@@ -7,9 +7,9 @@ tan(phi) = -v psi_dot / g, the mirror symmetry of the response, and the nonlinea
 growth of a small disturbance against exp(A t) of the linearisation.
 """
 
-from moto_dynamics import linear_stability as ls
-from moto_dynamics import multibody as mb
-from moto_dynamics import multibody_analysis as ma
+from moto_dynamics.multibody import analysis as ma
+from moto_dynamics.multibody import model as mb
+from moto_dynamics.stability import linear as ls
 import numpy as np
 import pytest
 from scipy.linalg import expm

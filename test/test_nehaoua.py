@@ -8,9 +8,9 @@ the speed-profile run 5 -> 23 m/s (Figs. 6-7) and the cornering run (Figs. 13-14
 import math
 
 from moto_control import nehaoua as nh
-from moto_dynamics import linear_stability as ls
-from moto_dynamics import multibody as mb
-from moto_dynamics import multibody_analysis as ma
+from moto_dynamics.multibody import analysis as ma
+from moto_dynamics.multibody import model as mb
+from moto_dynamics.stability import linear as ls
 import numpy as np
 import pytest
 import sympy as sp

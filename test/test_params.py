@@ -22,7 +22,7 @@ def test_table1_matches_paper_with_swapped_columns():
 
 def test_every_shipped_set_loads():
     """Each YAML in config/params is a valid parameter set with documented sources."""
-    from moto_dynamics.multibody_params import load_multibody_params
+    from moto_dynamics.multibody.params import load_multibody_params
     files = sorted((config_dir() / 'params').glob('*.yaml'))
     assert len(files) >= 2
     import yaml

@@ -11,7 +11,7 @@ only changes the path radius a little. See test_steady_turns for the numbers.
 import dataclasses
 import math
 
-from moto_dynamics.lagrangian import evaluate, initial_state, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.model import evaluate, initial_state, LagrangianPlant, OUT, S
 from moto_dynamics.params import load_params
 import numpy as np
 import pytest

@@ -11,10 +11,10 @@ import dataclasses
 
 from moto_control.balance import lean_steer_rate
 from moto_dynamics import frames
-from moto_dynamics import multibody as mb
-from moto_dynamics.multibody_actuators import ActuatorParams
-from moto_dynamics.multibody_params import load_multibody_params
-from moto_dynamics.multibody_sim import MultibodySimConfig, MultibodySimPlant
+from moto_dynamics.multibody import model as mb
+from moto_dynamics.multibody.actuators import ActuatorParams
+from moto_dynamics.multibody.params import load_multibody_params
+from moto_dynamics.multibody.sim_plant import MultibodySimConfig, MultibodySimPlant
 from moto_dynamics.params import config_dir
 from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import COMMAND_NAMES, InitialState, Simulator

@@ -31,7 +31,7 @@ def test_lockstep_replay_of_a_demo_run_is_bit_identical(tmp_path):
     ctl = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     report = tmp_path / 'replay.json'
     try:
-        play = subprocess.run([sys.executable, '-m', 'moto_sim_node.bag_player',
+        play = subprocess.run([sys.executable, '-m', 'moto_sim_node.bag.player',
                                str(out / 'bag'), '--lockstep', '--lockstep-report',
                                str(report), '--wait-for-subscribers', '1'],
                               capture_output=True, text=True, timeout=150)

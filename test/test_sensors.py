@@ -5,7 +5,7 @@ import math
 
 from moto_control.balance import lean_steer_rate
 from moto_dynamics import frames
-from moto_dynamics.lagrangian import initial_state, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.model import initial_state, LagrangianPlant, OUT, S
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import (GROUND_TRUTH_NAMES, ground_truth_state, imu_truth,
                                    integrate_wheel_angles, NoiseConfig, odom_truth,
@@ -123,7 +123,7 @@ def test_noise_statistics_match_the_configured_sigmas():
     model = SensorModel(p, noise, seed=42)
     x = initial_state(p, v0=5.0, phi=0.1, psi=0.4)
     out = np.zeros(len(OUT))
-    from moto_dynamics.lagrangian import evaluate
+    from moto_dynamics.lagrangian.model import evaluate
     evaluate(x, np.zeros(3), p.to_array(), np.empty(len(S)), out)
     n = 20000
     imu, odom, enc = _many_samples(model, x, out, n)

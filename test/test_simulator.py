@@ -4,7 +4,7 @@ import math
 
 from moto_control.balance import lean_steer_rate
 from moto_dynamics import frames
-from moto_dynamics.lagrangian import S
+from moto_dynamics.lagrangian.model import S
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import (check_command, COMMAND_NAMES, FailsafeConfig,

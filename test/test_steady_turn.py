@@ -1,5 +1,7 @@
 """
-Steady turns the plant holds (moto_dynamics.steady_turn) and consistent starts on a curve.
+Steady turns the plant holds, and consistent starts on a curve.
+
+Module under test: moto_dynamics.lagrangian.steady_turn.
 
 - :func:`steady_state` solves the plant's own equations: every derivative but the pose's is
   ~0, the yaw rate is ``v kappa``, C2's speed is ``v``, and the roll is the root of (55) at the
@@ -20,11 +22,12 @@ from moto_control.offline import run_closed_loop, true_bike_state
 from moto_control.reference_spec import build_reference
 from moto_dynamics import frames
 from moto_dynamics.errors import SteadyTurnError
-from moto_dynamics.lagrangian import evaluate, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.model import evaluate, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.steady_turn import (path_curvature, start_state, steady_command,
+                                                  steady_state)
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import InitialState, Simulator
-from moto_dynamics.steady_turn import path_curvature, start_state, steady_command, steady_state
 from moto_sim_node.scenario import load_scenario
 import numpy as np
 import pytest

@@ -3,7 +3,7 @@
 import math
 
 from moto_control.balance import lean_steer_rate
-from moto_dynamics.lagrangian import evaluate, initial_state, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.model import evaluate, initial_state, LagrangianPlant, OUT, S
 from moto_dynamics.params import load_params
 import numpy as np
 import pytest

@@ -6,10 +6,10 @@ k_y0 = 24000 N, a_1 = -5/3, a_2 = -2, a_3 = 10; longitudinal lambda_sm0 = 0.15,
 lambda_max = 0.5, alpha_x = 0.8; lateral lambda_gamma_m0 = 0.11, x_max = 1, alpha_y = 0.9.
 """
 
-from moto_dynamics.lagrangian import evaluate, initial_state, OUT, S
+from moto_dynamics.lagrangian.model import evaluate, initial_state, OUT, S
+from moto_dynamics.lagrangian.tyre import (coupled_lateral, coupled_longitudinal,
+                                           piecewise_coeffs, piecewise_force)
 from moto_dynamics.params import LagrangianParams
-from moto_dynamics.tyre import (coupled_lateral, coupled_longitudinal, piecewise_coeffs,
-                                piecewise_force)
 import numpy as np
 import pytest
 

@@ -14,7 +14,7 @@ from moto_control.offline import run_closed_loop
 from moto_control.trajectories import eq68
 from moto_control.velocity_field import (field, field_rate, potential, special_trajectory,
                                          VelocityFieldGains, vf_step)
-from moto_dynamics.lagrangian import initial_state
+from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.params import load_params
 import numpy as np
 import pytest

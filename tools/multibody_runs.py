@@ -14,9 +14,9 @@ import argparse
 from pathlib import Path
 import sys
 
-from moto_dynamics import linear_stability as ls
-from moto_dynamics import multibody as mb
-from moto_dynamics import multibody_analysis as ma
+from moto_dynamics.multibody import analysis as ma
+from moto_dynamics.multibody import model as mb
+from moto_dynamics.stability import linear as ls
 import numpy as np
 
 S = mb.S

@@ -17,8 +17,8 @@ from pathlib import Path
 import sys
 
 from moto_control import nehaoua as nh
-from moto_dynamics import multibody as mb
-from moto_dynamics import multibody_analysis as ma
+from moto_dynamics.multibody import analysis as ma
+from moto_dynamics.multibody import model as mb
 import numpy as np
 
 S = mb.S

@@ -1,7 +1,7 @@
 # Seed 000 (Nehaoua, Arioui, Seguy, Mammar 2013): the 11-DoF, six-body motorcycle.
 # SI units, ISO axes (x forward, y left, z up); angles in rad or as {deg: x}. Every scalar key is
-# a field of moto_dynamics.multibody_params.MultibodyParams; front_tyre / rear_tyre hold the
-# MF-MC coefficients (moto_dynamics.magic_formula.MF_NAMES). Unknown keys are an error.
+# a field of moto_dynamics.multibody.params.MultibodyParams; front_tyre / rear_tyre hold the
+# MF-MC coefficients (moto_dynamics.multibody.magic_formula.MF_NAMES). Unknown keys are an error.
 name: nehaoua_2013
 sources:
   table1: >-
@@ -35,7 +35,7 @@ sources:
     Fz0 = 1100 N (front) and 1600 N (rear) are the nominal loads of [20] (shared/seed-notes.md;
     TUMFTM writes its static loads 1139.58 / 1305.17 N there). The formula is MBSim's
     MagicFormulaSharp. Values are in the published (native) convention, pKy1 and pKy6 > 0;
-    moto_dynamics.magic_formula maps them to ISO (appendix 8; docs/errata.md). At Fz0:
+    moto_dynamics.multibody.magic_formula maps them to ISO (appendix 8; docs/errata.md). At Fz0:
     K_alpha/Fz = 16.68 (front), 13.42 (rear) /rad; K_gamma/Fz = 0.697, 0.455 /rad.
 x_Gr: 0.1289
 z_Gr: 0.1116

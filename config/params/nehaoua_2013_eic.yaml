@@ -5,7 +5,7 @@
 name: nehaoua_2013_eic
 sources:
   geometry: >-
-    From the multibody plant at its static trim (moto_dynamics.multibody_analysis.trim_straight
+    From the multibody plant at its static trim (moto_dynamics.multibody.analysis.trim_straight
     at 0 m/s, centre_of_mass, mass_matrix): total mass m = 216.97 kg; wheelbase l = 1.365 m
     (contact to contact); b = 0.696 m (rear contact to the CoG of all six bodies, horizontal);
     h = 0.460 m (CoG height); caster xi = 23.37 deg (eps = 24.0 deg less the 0.63 deg static
@@ -20,7 +20,7 @@ sources:
     cornering 15.0 /rad against 16.7 front and 13.4 rear; camber 0.77 /rad against 0.70 and
     0.46). Peak slips, tails, coupling, relaxation and the actuator limits are table1_racing's.
   imu: >-
-    imu_x = imu_z = 0.5 m: moto_dynamics.multibody_sim mounts the multibody IMU 0.5 m ahead of
+    imu_x = imu_z = 0.5 m: moto_dynamics.multibody.sim_plant mounts the multibody IMU 0.5 m ahead of
     C2 and 0.5 m above the ground at rest.
 m: 216.97
 b: 0.696

@@ -5,7 +5,7 @@
 # known to this project: every value below is a scaled or re-estimated ESTIMATE; measure and
 # replace them for a real bike. Same keys, units and axes as nehaoua_2013.yaml. Keys starting
 # with "_" are ignored by the loader; "_sim" holds the matching inner loops and IMU mount for
-# moto_dynamics.multibody_sim.MultibodySimConfig (used by test/test_pocket_multibody.py).
+# moto_dynamics.multibody.sim_plant.MultibodySimConfig (used by test/test_pocket_multibody.py).
 name: pocket_bike_multibody
 sources:
   scaling_law: >-
@@ -21,7 +21,7 @@ sources:
     (90/65-6.5 tyre, pocket_bike.yaml r), not L * 0.31 m: the pocket bike's wheels are
     relatively smaller. h_p = rho_r - z_Rr so that the rear wheel centre sits rho_r above the
     ground at zero travel, as in nehaoua_2013. x_Rf, z_Rf and l_PB were then solved (Newton,
-    on moto_dynamics.multibody.kinematics at zero travel) for three conditions: front wheel
+    on moto_dynamics.multibody.model.kinematics at zero travel) for three conditions: front wheel
     centre rho_f above the ground, wheelbase 0.9500 m, and trail 0.060 m (pocket_bike.yaml
     l_t; 0.94 of the L-scaled 0.0924 m trail of nehaoua_2013, i.e. about the same
     trail/wheelbase 0.063 against 0.068; with the L-scaled fork offset the small wheel alone
@@ -74,7 +74,7 @@ sources:
     (pocket_bike.yaml estimates 12 /rad cornering and 15 longitudinal against 16.7 / 13.4
     /rad and 25.9 here); no MF fit of such a tyre was found, so the sports-tyre shape is kept.
   sim: >-
-    _sim.actuators: the inner loops of moto_dynamics.multibody_actuators re-tuned by the
+    _sim.actuators: the inner loops of moto_dynamics.multibody.actuators re-tuned by the
     rules of ActuatorParams' docstring for this bike's inertias (see _sim.notes);
     _sim.imu_x / imu_z: IMU 0.3 m ahead of the rear axle line and 0.3 m above the ground at
     rest (pocket_bike.yaml imu_x, imu_z).
@@ -253,7 +253,7 @@ rear_tyre:
   Ct: 1.3153
 _sim:
   notes: >-
-    Inner loops re-tuned with the rules of moto_dynamics.multibody_actuators.ActuatorParams
+    Inner loops re-tuned with the rules of moto_dynamics.multibody.actuators.ActuatorParams
     for this bike. The full-size defaults are sized for the 0.763 kg m^2 steer and 0.64 kg m^2
     rear-wheel inertias: here steer_kd dt / J = 0.96 on M[delta, delta] = 0.078 kg m^2 at
     trim (0.1 on the full-size bike, near the discrete limit), and in the 5 m/s straight run of

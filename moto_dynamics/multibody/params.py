@@ -21,10 +21,10 @@ from typing import Any, Dict, Mapping, Tuple, Union
 
 import numpy as np
 
-from .errors import ParameterError
 from .magic_formula import MF_NAMES
-from .params import NumericParams, param_field, read_param_file
-from .units import deg_to_rad, G_STANDARD
+from ..errors import ParameterError
+from ..params import NumericParams, param_field, read_param_file
+from ..units import deg_to_rad, G_STANDARD
 
 __all__ = ['MultibodyParams', 'MFMCTyre', 'MB', 'load_multibody_params',
            'multibody_params_from_mapping']
@@ -85,7 +85,7 @@ class MFMCTyre:
         return dict(zip(MF_NAMES, self.coeffs))
 
     def to_array(self) -> np.ndarray:
-        """Pack into a float64 vector (index with :data:`moto_dynamics.magic_formula.MF`)."""
+        """Pack into a float64 vector (index with :data:`~.magic_formula.MF`)."""
         return np.array(self.coeffs, dtype=np.float64)
 
 

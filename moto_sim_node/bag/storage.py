@@ -2,7 +2,7 @@
 Shared rosbag2 / MCAP helpers of the bag tools (recorder, player, report).
 
 Everything here is plain Python on top of ``rosbags`` and ``mcap``: no rclpy, so
-:mod:`moto_sim_node.bag_report` runs where ROS is not installed.
+:mod:`moto_sim_node.bag.report` runs where ROS is not installed.
 
 - :class:`BagWriter` writes a Jazzy rosbag2 directory (metadata version 9, MCAP storage) with
   rosbags' MCAP storage writer. It adds what rosbags' own ``Writer`` lacks for a recorder:
@@ -42,6 +42,8 @@ from rosbags.rosbag2.storage_mcap import write_string
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
 from ruamel.yaml import YAML
 
+from .errors import BagError, BagWriteError
+
 __all__ = [
     'BagError', 'BagWriteError', 'BagWriter', 'FileStats', 'JAZZY_METADATA_VERSION', 'has_header',
     'header_stamp_ns', 'import_msg_class', 'iter_raw', 'message_definition', 'normalise_topic',
@@ -56,14 +58,6 @@ ROSBAGS_MAX_CHUNK = 2 ** 20
 MIN_CHUNK = 1024
 _INT64_MAX = 2 ** 63 - 1
 _UNKNOWN_TYPE = re.compile(r"[Tt]ype '([^']+)' is unknown")
-
-
-class BagError(Exception):
-    """A bag is missing, unreadable or not what a tool expects; the message says which."""
-
-
-class BagWriteError(BagError):
-    """Writing a bag failed (disk full, I/O error); what was complete before is kept."""
 
 
 @functools.lru_cache(maxsize=1)

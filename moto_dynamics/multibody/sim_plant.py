@@ -2,10 +2,11 @@
 The multibody plant behind the simulator's plant interface (no ROS).
 
 :class:`MultibodySimPlant` is what :class:`moto_dynamics.simulator.Simulator` runs when
-``sim_node`` has ``model:=multibody``. It wraps :class:`moto_dynamics.multibody.MultibodyPlant`
+``sim_node`` has ``model:=multibody``. It wraps
+:class:`moto_dynamics.multibody.model.MultibodyPlant`
 (11 DoF, seed 000; ISO axes) with
 
-- the inner loops of :mod:`moto_dynamics.multibody_actuators` between ``/moto/command`` and the
+- the inner loops of :mod:`moto_dynamics.multibody.actuators` between ``/moto/command`` and the
   plant's torques, run once per plant step (1 kHz, zero-order hold);
 - the sensor quantities of the contract (``../shared/INTERFACE.md``) in ROS axes, converted
   through :mod:`moto_dynamics.frames` (ISO and REP 103 axes coincide; the functions are the
@@ -28,7 +29,7 @@ Sensor definitions on the multibody bike:
   roll differs from ``phi`` by second-order terms in the pitch). Angular velocity: the rear
   body's, in ``imu_link``. Specific force ``R^T (a_Q - g)`` at the IMU point ``Q``, with the
   acceleration of ``Q`` from the plant's accelerations and the residual terms of eq. (8)
-  (the same central difference of the Jacobians as :func:`moto_dynamics.multibody.evaluate`).
+  (the same central difference of the Jacobians as :func:`moto_dynamics.multibody.model.evaluate`).
 - ``/joint_states``: steer ``delta`` and its rate; wheel spins relative to their carriers (the
   encoders): front ``zeta_f`` (relative to the fork), rear ``zeta_r - mu`` (relative to the
   swing arm).
@@ -44,15 +45,15 @@ from typing import Mapping, Optional
 
 import numpy as np
 
-from . import frames
-from . import multibody as mb
-from .errors import ParameterError
-from .multibody_actuators import ActuatorParams, InnerLoops
-from .multibody_analysis import MultibodyModel, trim_straight
-from .multibody_params import load_multibody_params, MFMCTyre, MultibodyParams
-from .params import read_param_file
-from .sensors import EncoderSample, ImuSample, OdomSample
-from .units import deg_to_rad
+from . import model as mb
+from .actuators import ActuatorParams, InnerLoops
+from .analysis import MultibodyModel, trim_straight
+from .params import load_multibody_params, MFMCTyre, MultibodyParams
+from .. import frames
+from ..errors import ParameterError
+from ..params import read_param_file
+from ..sensors import EncoderSample, ImuSample, OdomSample
+from ..units import deg_to_rad
 
 __all__ = ['MultibodySimConfig', 'PlantLimits', 'MultibodySimPlant', 'GROUND_TRUTH_NAMES',
            'load_multibody_sim_plant', 'sim_config_from_file']

@@ -18,7 +18,7 @@ Errata applied (see docs/errata.md):
 - beyond ``x_max`` the force holds at ``alpha F_m`` (the paper leaves it undefined).
 """
 
-from ._jit import njit
+from .._jit import njit
 
 __all__ = ['piecewise_force', 'piecewise_coeffs', 'coupled_longitudinal',
            'coupled_lateral']

@@ -21,11 +21,13 @@ A model is a callable ``f(x, u, v) -> x_dot`` (state ``x`` [n], input ``u`` [m],
    matplotlib's Agg backend, like Fig. 3 of Meijaard et al. 2007).
 
 Two problems are built in: the Meijaard et al. (2007) benchmark bicycle
-(:func:`benchmark_problem`, :mod:`moto_dynamics.whipple_benchmark`) and the Lagrangian plant's
-lateral dynamics (:func:`lagrangian_problem`, :mod:`moto_dynamics.lagrangian`). Regenerate the
+(:func:`benchmark_problem`, :mod:`moto_dynamics.stability.whipple_benchmark`) and the Lagrangian
+plant's
+lateral dynamics (:func:`lagrangian_problem`, :mod:`moto_dynamics.lagrangian.model`). Regenerate
+the
 figures of ``docs/stability.md`` with::
 
-    .venv/bin/python -m moto_dynamics.linear_stability --benchmark --lagrangian --out docs/
+    .venv/bin/python -m moto_dynamics.stability.linear --benchmark --lagrangian --out docs/
 
 Eigenvalues are in 1/s; a real part > 0 is an unstable mode.
 """
@@ -575,9 +577,10 @@ def benchmark_problem(par=None) -> StraightRunning:
 
     State ``(phi, delta, phi_dot, delta_dot)``, input ``(T_phi, T_delta)``; the equilibrium is
     zero at every speed. Linearised by complex step through
-    :func:`moto_dynamics.whipple_benchmark.state_derivative`.
+    :func:`moto_dynamics.stability.whipple_benchmark.state_derivative`.
 
-    :param par: :class:`~moto_dynamics.whipple_benchmark.BenchmarkParameters` (benchmark if
+    :param par: :class:`~moto_dynamics.stability.whipple_benchmark.BenchmarkParameters` (benchmark
+        if
         None).
     """
     from . import whipple_benchmark as wb
@@ -595,14 +598,14 @@ def benchmark_problem(par=None) -> StraightRunning:
                            method='complex', name='Meijaard et al. (2007) benchmark bicycle')
 
 
-#: The Lagrangian plant's lateral states (:mod:`moto_dynamics.lagrangian`), the servo's
+#: The Lagrangian plant's lateral states (:mod:`moto_dynamics.lagrangian.model`), the servo's
 #: integrated reference excluded.
 LAGRANGIAN_LATERAL = ('phi', 'phi_dot', 'v_ry', 'steer', 'steer_rate', 'lam_g_f', 'lam_g_r')
 
 
 def _lagrangian_trim(params, p, v: float):
     """Return ``(x_e, u_e)``: upright, straight, rear wheel speed trimmed against drag."""
-    from .lagrangian import evaluate, initial_state, OUTPUT_NAMES, S, STATE_NAMES
+    from ..lagrangian.model import evaluate, initial_state, OUTPUT_NAMES, S, STATE_NAMES
     dx = np.empty(len(STATE_NAMES))
     out = np.empty(len(OUTPUT_NAMES))
     x = initial_state(params, v)
@@ -627,7 +630,8 @@ def lagrangian_problem(params=None, lateral: bool = True, name: str = '') -> Str
     """
     Return the Lagrangian plant about upright straight running as a :class:`StraightRunning`.
 
-    Equilibrium at ``v``: :func:`moto_dynamics.lagrangian.initial_state` (upright, zero steer,
+    Equilibrium at ``v``: :func:`moto_dynamics.lagrangian.model.initial_state` (upright, zero
+    steer,
     ``v_rx = v``, wheel speeds ``v / r``), the rear wheel speed and its command trimmed so
     that the drive force balances drag (``v_rx_dot = 0``), steer-rate command zero, the front
     wheel released. The model is not complex-safe (numba), so the Jacobian is central
@@ -641,8 +645,8 @@ def lagrangian_problem(params=None, lateral: bool = True, name: str = '') -> Str
     :param lateral: analyse the lateral states only.
     :param name: label.
     """
-    from .lagrangian import evaluate, OUTPUT_NAMES, STATE_NAMES
-    from .params import load_params
+    from ..lagrangian.model import evaluate, OUTPUT_NAMES, STATE_NAMES
+    from ..params import load_params
     params = load_params('table1_racing') if params is None else params
     p = params.to_array()
     n_out = len(OUTPUT_NAMES)
@@ -713,7 +717,7 @@ def _benchmark_report(out: Path) -> str:
 
 
 def _lagrangian_variants():
-    from .params import load_params
+    from ..params import load_params
     base = load_params('table1_racing')
     return (
         ('kinematic', 'Lagrangian plant, steer-rate servo (steer_dynamic 0)', base),
@@ -760,7 +764,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     :param argv: command-line arguments (``sys.argv[1:]`` if None).
     :returns: the exit status.
     """
-    ap = argparse.ArgumentParser(prog='python -m moto_dynamics.linear_stability',
+    ap = argparse.ArgumentParser(prog='python -m moto_dynamics.stability.linear',
                                  description=__doc__.strip().splitlines()[0])
     ap.add_argument('--benchmark', action='store_true',
                     help='the Meijaard et al. (2007) benchmark bicycle, 0-10 m/s')

@@ -43,9 +43,10 @@ is a frame vector (``e_zp, e_th, e_d, e_zf``) or a cross product with a body vec
 change with the frames' angular velocities ``phi_dot e_x``, ``+ theta_dot e_th``,
 ``+ delta_dot e_d`` and the bodies' configuration velocities ``J_v[:, 3:9] q_dot``. Then Q_R
 (13), gravity (42), steer torque and damper (43), drive and brakes (44), suspensions (45)-(48)
-and tyres (49)-(55) with :mod:`moto_dynamics.magic_formula`. ``M vartheta_dot = Q_a - Q_R`` is
+and tyres (49)-(55) with :mod:`moto_dynamics.multibody.magic_formula`. ``M vartheta_dot = Q_a -
+Q_R`` is
 solved by an in-place Cholesky. All of it is numba-compiled (cached); :func:`rk4_integrate`
-allocates the scratch once per call. :mod:`moto_dynamics.multibody_ref` keeps the original
+allocates the scratch once per call. :mod:`moto_dynamics.multibody.reference` keeps the original
 straightforward numpy formulation (central-difference ``dJ/dt``) as the benchmark's baseline
 and as a test reference.
 """
@@ -55,9 +56,9 @@ import math
 
 import numpy as np
 
-from ._jit import njit
 from .magic_formula import mf_forces, slip_rates
-from .multibody_params import MB, MFMCTyre, MultibodyParams
+from .params import MB, MFMCTyre, MultibodyParams
+from .._jit import njit
 
 __all__ = ['S', 'STATE_NAMES', 'BODY', 'OUT', 'OUTPUT_NAMES', 'NX', 'kinematics',
            'mass_matrix', 'evaluate', 'rhs', 'rk4_integrate', 'energy', 'pack',

@@ -1,14 +1,15 @@
 """
 Reference implementation of the multibody right-hand side: straightforward, interpreted numpy.
 
-This is the original, readable formulation of :mod:`moto_dynamics.multibody` kept as the
+This is the original, readable formulation of :mod:`moto_dynamics.multibody.model` kept as the
 baseline of ``bench/bench_multibody.py`` and as an independent check of the compiled code
 (``test/test_multibody_fast.py``): one small array per vector operation, the body Jacobians
 rebuilt three times per call, and ``(dJ/dt) vartheta`` as a central difference of the
 Jacobians along the configuration velocity (step ``1e-6 / max(1, |q_dot|)``). Nothing here is
 compiled; the tyre functions run as their plain-Python originals. Same signatures as the
-compiled :func:`moto_dynamics.multibody.kinematics`, :func:`~moto_dynamics.multibody.mass_matrix`
-and :func:`~moto_dynamics.multibody.evaluate`.
+compiled :func:`moto_dynamics.multibody.model.kinematics`,
+:func:`~moto_dynamics.multibody.model.mass_matrix`
+and :func:`~moto_dynamics.multibody.model.evaluate`.
 """
 
 import math
@@ -16,8 +17,8 @@ import math
 import numpy as np
 
 from .magic_formula import mf_native, slip_rates
-from .multibody import _NEXTRA, _NQ, NX, OUT, OUTPUT_NAMES
-from .multibody_params import MB
+from .model import _NEXTRA, _NQ, NX, OUT, OUTPUT_NAMES
+from .params import MB
 
 __all__ = ['kinematics', 'mass_matrix', 'evaluate', 'rhs']
 

@@ -37,12 +37,12 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from .._jit import njit
 
 __all__ = ['MF_NAMES', 'MF', 'mf_forces', 'mf_native', 'slip_rates', 'cornering_stiffness',
            'camber_stiffness']
 
-#: Coefficient order of the packed tyre vector (see :class:`moto_dynamics.multibody_params`).
+#: Coefficient order of the packed tyre vector (see :class:`moto_dynamics.multibody.params`).
 MF_NAMES = (
     'Fz0', 'R0',
     'pDx1', 'pDx2', 'pEx1', 'pEx2', 'pEx3', 'pEx4', 'pKx1', 'pKx2', 'pKx3', 'Cx',

@@ -1,17 +1,17 @@
 """
 Steady turns of the Lagrangian plant, and consistent start states (no ROS; seed 002).
 
-Frame and signs: SAE, as :mod:`moto_dynamics.lagrangian` (x forward, y right, z down). The
+Frame and signs: SAE, as :mod:`moto_dynamics.lagrangian.model` (x forward, y right, z down). The
 path curvature ``kappa`` [1/m] of the rear contact C2 is positive for a right turn
 (``psi`` increasing: ``psi_dot = v kappa > 0``); such a turn has roll ``phi > 0`` (right side
 down), steer > 0 and ``sigma > 0``, and C2 slides outwards (``v_ry < 0``). A left turn is the
 mirror image (``kappa < 0``). ROS (``odom``, ENU) numbers convert in
 :mod:`moto_dynamics.frames` only (:func:`~moto_dynamics.frames.curvature_from_ros`).
 
-:func:`steady_state` returns the full plant state (:data:`moto_dynamics.lagrangian.S` order)
+:func:`steady_state` returns the full plant state (:data:`moto_dynamics.lagrangian.model.S` order)
 of the turn at speed ``v`` (of C2, ``hypot(v_rx, v_ry)``) and curvature ``kappa`` that the plant
 itself holds with constant commands (:func:`steady_command`): it solves the plant's own
-equations (:func:`moto_dynamics.lagrangian.evaluate`) for
+equations (:func:`moto_dynamics.lagrangian.model.evaluate`) for
 
 - unknowns: roll ``phi``, steer, ``v_rx``, ``v_ry``, both wheel spins, the two relaxed
   side-slip ratios, the lagged ``a_Gx`` (and, with ``steer_dynamic``, the servo's angle
@@ -29,7 +29,7 @@ a run from it stays near it only for a fraction of a second without a controller
 :func:`start_state` turns a reference's derivatives at t = 0 into the start state: on the
 path, with C2's velocity along the path tangent (``psi`` = course minus the side-slip angle
 ``atan2(v_ry, v_rx)``) and, where the path curves (``|kappa| > KAPPA_MIN``), in its steady
-turn; elsewhere rolling freely upright (:func:`moto_dynamics.lagrangian.initial_state`).
+turn; elsewhere rolling freely upright (:func:`moto_dynamics.lagrangian.model.initial_state`).
 """
 
 import math
@@ -37,9 +37,9 @@ import math
 import numpy as np
 from scipy.optimize import root
 
-from .errors import SteadyTurnError
-from .lagrangian import evaluate, initial_state, OUTPUT_NAMES, S, STATE_NAMES
-from .params import LagrangianParams
+from .model import evaluate, initial_state, OUTPUT_NAMES, S, STATE_NAMES
+from ..errors import SteadyTurnError
+from ..params import LagrangianParams
 
 __all__ = ['KAPPA_MIN', 'steady_state', 'steady_command', 'path_curvature', 'start_state']
 
@@ -55,7 +55,7 @@ def steady_command(params: LagrangianParams, x: np.ndarray) -> np.ndarray:
     Return the plant input (SAE) that holds a steady state ``x``: no steering, front released.
 
     :param params: plant parameters
-    :param x: plant state (:data:`~moto_dynamics.lagrangian.S` order)
+    :param x: plant state (:data:`~moto_dynamics.lagrangian.model.S` order)
     :return: ``[steer_rate_cmd, omega_f_cmd, omega_r_cmd]`` [rad/s]: zero, ``omega_max`` (the
         front brake released; ignored by a passive front), the rear wheel's own spin
     """

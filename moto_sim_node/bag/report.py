@@ -5,7 +5,7 @@ Usage::
 
     bag_report BAG [--out DIR] [--report-dir DIR] [--summary FILE] [--wall-time S] [--no-plots]
                [--namespace NS]
-    python -m moto_sim_node.bag_report BAG ...   (same thing)
+    python -m moto_sim_node.bag.report BAG ...   (same thing)
 
 Layout (../shared/INTERFACE.md): for a run directory ``DIR`` holding ``bag/``, the plots go to
 ``DIR/report/*.png`` and the summary to ``DIR/summary.json``. ``DIR`` is the bag's parent
@@ -91,8 +91,8 @@ from moto_control.path_errors import polyline_errors, rms as _rms
 from moto_dynamics import frames
 import numpy as np
 
-from . import bagio
-from .cli import ArgumentParser, EXIT_INTERRUPTED
+from . import storage as bagio
+from ..cli import ArgumentParser, EXIT_INTERRUPTED
 
 __all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'find_namespace',
            'in_namespace', 'load_bag', 'main', 'make_report', 'polyline_errors', 'summarise']

@@ -2,7 +2,7 @@
 Inner loops of the multibody plant: steering servo and wheel-speed loops (no ROS, pure).
 
 ``/moto/command`` carries a steering-rate command and two wheel-speed commands, as on the real
-bike. The multibody plant (:mod:`moto_dynamics.multibody`) takes torques
+bike. The multibody plant (:mod:`moto_dynamics.multibody.model`) takes torques
 ``u = [tau_r, tau_D, tau_Bf, tau_Br]`` [N m]. These loops sit between the two, as the
 embedded controllers of a real bike do. They run at the plant step ``dt`` (1 kHz by default)
 with a zero-order hold: each plant step reads the measured steer angle and rate and the wheel

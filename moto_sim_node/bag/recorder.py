@@ -5,7 +5,7 @@ Usage::
 
     bag_recorder [-o BAG] [TOPIC ...] [--use-sim-time] [--chunk-size BYTES] ...
     bag_recorder --recover BAG [-o NEW_BAG]
-    python -m moto_sim_node.bag_recorder ...   (same thing)
+    python -m moto_sim_node.bag.recorder ...   (same thing)
 
 Exit status: 0 closed; 1 a write error stopped the recording (what was complete is kept and
 closed); 2 bad input (option, parameter, output directory), one line each.
@@ -81,11 +81,11 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosgraph_msgs.msg import Clock
 
-from . import bagio
-from .cli import ArgumentParser, EXIT_BAD_INPUT
-from .errors import StartupError
-from .node_main import refuse_undeclared, ros_init, startup_message
-from .qos import SENSOR_QOS
+from . import storage as bagio
+from ..cli import ArgumentParser, EXIT_BAD_INPUT
+from ..errors import StartupError
+from ..node_main import refuse_undeclared, ros_init, startup_message
+from ..qos import SENSOR_QOS
 
 __all__ = ['BagRecorder', 'RecorderConfig', 'declare_string_array', 'main', 'qos_to_rosbags',
            'split_ros_args', 'subscription_qos']
@@ -537,7 +537,7 @@ class BagRecorder(Node):
         if self._wall_first is not None:
             wall = self._wall_last - self._wall_first
         self._writer.custom_data.update({
-            'recorder': 'moto_sim_node.bag_recorder',
+            'recorder': 'moto_sim_node.bag.recorder',
             'wall_time_s': f'{wall:.6f}',
             'recording_wall_time_s': f'{time.monotonic() - self._wall_open:.6f}',
             'use_sim_time': str(self._use_sim_time).lower(),

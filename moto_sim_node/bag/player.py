@@ -5,7 +5,7 @@ Usage::
 
     bag_player BAG [--rate R] [--topics T ...] [--remap FROM:=TO ...] [--loop]
                [--start-offset S] [--no-clock] [--lockstep] ...
-    python -m moto_sim_node.bag_player BAG ...   (same thing)
+    python -m moto_sim_node.bag.player BAG ...   (same thing)
 
 Timed playback (the default) republishes every selected message, still serialized, at its
 recorded log time divided by ``rate`` (2.0 plays twice as fast), from ``start_offset`` [s] of
@@ -47,13 +47,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock
 
-from . import bagio
-from .bag_recorder import declare_string_array, split_ros_args
-from .cli import ArgumentParser, EXIT_BAD_INPUT
-from .errors import StartupError
-from .node_main import refuse_undeclared, ros_init, startup_message
-from .publish_guard import PublishGuard
-from .qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
+from . import storage as bagio
+from .recorder import declare_string_array, split_ros_args
+from ..cli import ArgumentParser, EXIT_BAD_INPUT
+from ..errors import StartupError
+from ..node_main import refuse_undeclared, ros_init, startup_message
+from ..publish_guard import PublishGuard
+from ..qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 
 __all__ = ['BagPlayer', 'PlayerConfig', 'main', 'publisher_qos']
 

@@ -1,7 +1,8 @@
 """
 Experiments on the 11-DoF multibody plant: trim, Sec. 5.1 braking, counter-steer, Fig. 12.
 
-Seed 000 (Nehaoua et al. 2013), Sec. 5. ISO axes as :mod:`moto_dynamics.multibody`: x forward,
+Seed 000 (Nehaoua et al. 2013), Sec. 5. ISO axes as :mod:`moto_dynamics.multibody.model`: x
+forward,
 y left, z up; roll ``phi`` > 0 leans right, steer ``delta`` > 0 steers left, rider torque
 ``tau_r`` > 0 turns the handlebar to the left (about ``k_eps``, up), yaw rate > 0 turns left.
 
@@ -14,7 +15,7 @@ y left, z up; roll ``phi`` > 0 leans right, steer ``delta`` > 0 steers left, rid
   decelerations and loads and the load transfer of eq. (60) (corrected, docs/errata.md).
 - :func:`countersteer_run`: a steer-torque step at speed.
 - :func:`lateral_problem`: straight running as a
-  :class:`~moto_dynamics.linear_stability.StraightRunning` for the eigenvalue sweep of Fig. 12;
+  :class:`~moto_dynamics.stability.linear.StraightRunning` for the eigenvalue sweep of Fig. 12;
   :func:`fig12` runs it and names capsize, weave and wobble.
 
 Reproduce every number and figure with ``.venv/bin/python tools/multibody_runs.py``.
@@ -26,9 +27,9 @@ from typing import Callable, Dict, Optional, Tuple
 import numpy as np
 from scipy.optimize import fsolve
 
-from . import linear_stability as ls
-from . import multibody as mb
-from .multibody_params import load_multibody_params, MFMCTyre, MultibodyParams
+from . import model as mb
+from .params import load_multibody_params, MFMCTyre, MultibodyParams
+from ..stability import linear as ls
 
 __all__ = ['MultibodyModel', 'trim_straight', 'centre_of_mass', 'brake_profile',
            'RollStabiliser', 'simulate', 'eq60_loads', 'braking_run', 'countersteer_run',

@@ -61,9 +61,9 @@ import math
 
 import numpy as np
 
-from ._jit import njit
-from .params import LagrangianParams, P
 from .tyre import coupled_lateral, coupled_longitudinal, piecewise_force
+from .._jit import njit
+from ..params import LagrangianParams, P
 
 __all__ = ['S', 'STATE_NAMES', 'STATE_UNITS', 'OUT', 'OUTPUT_NAMES', 'rhs', 'evaluate',
            'eom_matrices', 'tyre_forces', 'rk4_integrate', 'point_acceleration', 'initial_state',

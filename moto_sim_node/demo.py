@@ -112,6 +112,74 @@ def _stop(p: subprocess.Popen, timeout: float = 20.0) -> None:
         p.wait()
 
 
+def _cpu_s(pid) -> float:
+    """Return the CPU time (user + system) of process ``pid`` [s]; NaN when unreadable."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            fields = f.read().rpartition(')')[2].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return math.nan
+
+
+def _cpu_times(procs: dict) -> dict:
+    """Return ``{process: CPU time [s]}`` for the children and this process (``demo``)."""
+    out = {k: _cpu_s(p.pid) for k, p in procs.items()}
+    t = os.times()
+    out['demo'] = t.user + t.system
+    return out
+
+
+def _cpu_per_step(first: dict, last: dict, steps: int) -> dict:
+    """Return ``{process: CPU [ms] per step}`` of the running part (Linux ``/proc``)."""
+    if steps <= 0:
+        return {}
+    out = {k: 1e3 * (last[k] - first[k]) / steps for k in last if k in first}
+    out = {k: round(v, 3) for k, v in out.items() if math.isfinite(v)}
+    out['total'] = round(sum(out.values()), 3)
+    return out
+
+
+class _GlobalSpin:
+    """The monitor's loop before moto_sim_node.event_loop: ``rclpy.spin_once`` (for benches)."""
+
+    def __init__(self, node):
+        self._node = node
+
+    def add_node(self, node):
+        pass
+
+    def spin_once(self, timeout_sec=None):
+        import rclpy
+        rclpy.spin_once(self._node, timeout_sec=timeout_sec)
+
+    def shutdown(self):
+        pass
+
+
+def _wall_split(t_wall, t_run, t_end, run_sim, sim_time) -> dict:
+    """
+    Return the summary's wall-time figures: start-up and running part apart.
+
+    :param t_wall: monotonic time the demo started the processes [s]
+    :param t_run: monotonic time the first sample arrived [s]
+    :param t_end: monotonic time the last awaited sample arrived [s]
+    :param run_sim: sim time covered between those two samples [s]
+    :param sim_time: sim time the bag covers [s] (None: unknown)
+    """
+    run_wall = t_end - t_run
+    total = sim_time / (t_end - t_wall) if sim_time and t_end > t_wall else None
+    return {
+        'startup_wall_time_s': t_run - t_wall,
+        'run_wall_time_s': run_wall,
+        'run_sim_time_s': run_sim,
+        #: the running part only (first sample to last); start-up apart
+        'real_time_factor': run_sim / run_wall if run_wall > 0 else None,
+        #: sim time over start-up plus run (what real_time_factor was before)
+        'real_time_factor_with_startup': total,
+    }
+
+
 def main(argv=None) -> int:
     """Run a scenario end to end; return the exit status (Ctrl-C: 130 after one line)."""
     # Ctrl-C is a KeyboardInterrupt, even when started with SIGINT ignored (a background job
@@ -136,6 +204,9 @@ def _run(argv) -> int:
                     help='override the scenario duration [s of sim time]')
     ap.add_argument('--start-timeout', type=float, default=120.0,
                     help='wall time allowed for the processes to come up [s]')
+    ap.add_argument('--event-loop', choices=('waitset', 'executor'), default='waitset',
+                    help="the processes' event loop (moto_sim_node.event_loop): 'waitset' "
+                         "(default) or rclpy's 'executor'")
     a = ap.parse_args(argv)
     try:
         sc = load_scenario(a.scenario)
@@ -163,32 +234,40 @@ def _run(argv) -> int:
     print(f'demo: scenario {sc.name} ({sc.mode}, {duration:g} s sim) -> {out}/ '
           f'(ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}, discovery '
           f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})')
-    sim_params = dict(sc.sim_parameters, lockstep_min_subscribers=3)
+    sim_params = dict(sc.sim_parameters, lockstep_min_subscribers=3, event_loop=a.event_loop)
+    controller_params = dict(sc.controller_parameters, event_loop=a.event_loop)
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
     from .demo_monitor import Monitor, spin_until
+    from .event_loop import EventLoop
     # Python's own SIGINT handler, not rclpy's: Ctrl-C is a KeyboardInterrupt wherever it
     # lands, not a context shut down under a node being built
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     mon = Monitor()
+    loop = EventLoop() if a.event_loop == 'waitset' else _GlobalSpin(mon)
+    loop.add_node(mon)
     procs = {}
     status = 0
     t_wall = time.monotonic()
+    t_run = t_end = None
+    cpu_first = cpu_end = {}
+    n_first = 0
     try:
         # a generous drain: at shutdown the recorder takes everything still queued
         procs['recorder'] = _spawn(['moto_sim_node.bag.recorder', '-o', str(bag),
                                     '--use-sim-time', '--ros-args', '-p',
-                                    'drain_timeout:=60.0'], out / 'bag_recorder.log')
-        procs['controller'] = _spawn(_node_args('controller_node', sc.controller_parameters),
+                                    'drain_timeout:=60.0', '-p', f'event_loop:={a.event_loop}'],
+                                   out / 'bag_recorder.log')
+        procs['controller'] = _spawn(_node_args('controller_node', controller_params),
                                      out / 'controller_node.log')
-        if not spin_until(mon, lambda: mon.recorder_has(_CONTROLLER_TOPICS), a.start_timeout,
+        if not spin_until(loop, mon, lambda: mon.recorder_has(_CONTROLLER_TOPICS), a.start_timeout,
                           procs.values()):
             raise RuntimeError('bag_recorder did not subscribe to the controller topics; see '
                                'the logs')
         procs['sim'] = _spawn(_node_args('sim_node', sim_params), out / 'sim_node.log')
         sim_topics = _SIM_TOPICS + (_TF_TOPICS if _have_tf2_msgs() else ())
-        if not spin_until(mon, lambda: mon.recorder_has(sim_topics), a.start_timeout,
+        if not spin_until(loop, mon, lambda: mon.recorder_has(sim_topics), a.start_timeout,
                           procs.values()):
             raise RuntimeError('bag_recorder did not subscribe to the sim topics; see the logs')
         mon.open_gate()
@@ -196,10 +275,11 @@ def _run(argv) -> int:
         last = 0.0
         t_run = None
         while mon.t < duration and not mon.fallen:
-            rclpy.spin_once(mon, timeout_sec=0.1)
+            loop.spin_once(timeout_sec=0.1)
             now = time.monotonic()
             if mon.n and t_run is None:
-                t_run = now
+                t_run, t_first, n_first = now, mon.t, mon.n
+                cpu_first = _cpu_times(procs)
                 mon.close_gate()
             if mon.n == 0 and now - t_wall > a.start_timeout:
                 raise RuntimeError(f'no sample within {a.start_timeout:g} s')
@@ -213,6 +293,8 @@ def _run(argv) -> int:
                         f'max|roll| = {math.degrees(mon.max_roll):5.1f} deg  '
                         f'({rtf:4.1f}x real time)')
                 print('\r' + line if tty else line, end='' if tty else '\n', flush=True)
+        t_end = time.monotonic()
+        cpu_end = _cpu_times(procs)
         if tty:
             print()
         if mon.fallen:
@@ -226,6 +308,7 @@ def _run(argv) -> int:
         status = EXIT_BAD_INPUT
     finally:
         _stop_all(procs, interrupted=status == EXIT_INTERRUPTED)
+        loop.shutdown()
         mon.destroy_node()
         rclpy.try_shutdown()
     wall = time.monotonic() - t_wall
@@ -243,6 +326,10 @@ def _run(argv) -> int:
         summary = json.loads(summary_file.read_text())
         summary.setdefault('scenario', sc.name)
         summary['scenario'] = sc.name
+        if t_run is not None and t_end is not None:
+            summary.update(_wall_split(t_wall, t_run, t_end, mon.t - t_first,
+                                       summary.get('sim_time_s')))
+            summary['cpu_ms_per_step'] = _cpu_per_step(cpu_first, cpu_end, mon.n - n_first)
         summary_file.write_text(json.dumps(summary, indent=2) + '\n')
         fell = bool(summary.get('fell', fell))
     if status:

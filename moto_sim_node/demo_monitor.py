@@ -10,7 +10,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from moto_dynamics import frames
 from nav_msgs.msg import Odometry
-import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -67,10 +66,11 @@ class Monitor(Node):
         self._gate = []
 
 
-def spin_until(mon: Monitor, cond, timeout: float, procs) -> bool:
+def spin_until(loop, mon: Monitor, cond, timeout: float, procs) -> bool:
+    """Spin ``loop`` (holding ``mon``) until ``cond()``; False on timeout or a dead process."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        rclpy.spin_once(mon, timeout_sec=0.05)
+        loop.spin_once(timeout_sec=0.05)
         if cond():
             return True
         if any(p.poll() is not None for p in procs):

@@ -2,7 +2,8 @@
 Start-up and shutdown of the ROS executables: bad input is one line, never a traceback.
 
 - :func:`run_node` is the ``main()`` of a node (talker pattern, CONVENTIONS.md item 9):
-  ``rclpy.init``, construct, spin, clean up. Bad ROS arguments (a malformed ``-p``, a missing
+  ``rclpy.init``, construct, spin (in the loop the node's ``event_loop`` parameter names:
+  :mod:`moto_sim_node.event_loop`), clean up. Bad ROS arguments (a malformed ``-p``, a missing
   ``--params-file``), a bad or undeclared parameter (:class:`StartupError`,
   ``ParameterException``) become one FATAL line ``cannot start: ...`` and exit code
   :data:`~moto_sim_node.cli.EXIT_STARTUP` (1). Ctrl-C (SIGINT) ends the node quietly with 0,
@@ -21,6 +22,7 @@ from rclpy.executors import ExternalShutdownException
 
 from .cli import EXIT_STARTUP
 from .errors import StartupError
+from .event_loop import declare_event_loop, make_loop
 
 __all__ = ['rcl_message', 'refuse_undeclared', 'ros_init', 'run_node', 'startup_message',
            'undeclared_parameters']
@@ -77,8 +79,13 @@ def refuse_undeclared(node) -> None:
     """
     Raise :class:`StartupError` naming the first undeclared parameter override.
 
+    Every node calls it at the end of its construction, so it first declares the
+    ``event_loop`` parameter that :func:`run_node` (or the tool's ``main()``) reads
+    (:func:`moto_sim_node.event_loop.declare_event_loop`).
+
     :raises StartupError: ``parameter 'foo': not a parameter of <node> ...``
     """
+    declare_event_loop(node)
     names = undeclared_parameters(node)
     if not names:
         return
@@ -112,13 +119,15 @@ def run_node(factory, name: str, args=None, *, before_spin=None) -> int:
         _fatal(name, f'cannot start: {problem}')
         return EXIT_STARTUP
     node = None
+    loop = None
     code = 0
     try:
         node = factory()
+        loop = make_loop(node)      # the event_loop parameter (moto_sim_node.event_loop)
         refuse_undeclared(node)
         if before_spin is not None:
             before_spin()
-        rclpy.spin(node)
+        loop.spin()
     except (StartupError, ParameterException) as exc:
         _fatal(name, f'cannot start: {startup_message(exc)}')
         code = getattr(exc, 'exit_code', EXIT_STARTUP)
@@ -129,6 +138,8 @@ def run_node(factory, name: str, args=None, *, before_spin=None) -> int:
             raise
     finally:
         try:
+            if loop is not None:
+                loop.shutdown()
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()

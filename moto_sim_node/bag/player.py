@@ -40,7 +40,7 @@ from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -51,6 +51,7 @@ from . import storage as bagio
 from .recorder import declare_string_array, split_ros_args
 from ..cli import ArgumentParser, EXIT_BAD_INPUT
 from ..errors import StartupError
+from ..event_loop import make_loop
 from ..node_main import refuse_undeclared, ros_init, startup_message
 from ..publish_guard import PublishGuard
 from ..qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
@@ -621,11 +622,11 @@ def main(args=None):
         print(f'bag_player: error: {problem}', file=sys.stderr)
         return EXIT_BAD_INPUT
     node = None
+    executor = None
     code = 0
     try:
         node = BagPlayer(parameter_overrides=_overrides(opts))
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        executor = make_loop(node)
         node.start()
         while rclpy.ok() and not node.finished:
             executor.spin_once(timeout_sec=0.1)
@@ -637,6 +638,8 @@ def main(args=None):
         code = EXIT_BAD_INPUT
     finally:
         try:
+            if executor is not None:
+                executor.shutdown()
             if node is not None:
                 node.stop()
                 node.destroy_node()

@@ -72,7 +72,7 @@ from rcl_interfaces.msg import ParameterType, SetParametersResult
 import rclpy
 from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.exceptions import InvalidHandle, ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -84,6 +84,7 @@ from rosgraph_msgs.msg import Clock
 from . import storage as bagio
 from ..cli import ArgumentParser, EXIT_BAD_INPUT
 from ..errors import StartupError
+from ..event_loop import make_loop
 from ..node_main import refuse_undeclared, ros_init, startup_message
 from ..qos import SENSOR_QOS
 
@@ -655,8 +656,7 @@ def main(args=None):
     code = 0
     try:
         node = BagRecorder(parameter_overrides=_overrides(opts))
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        executor = make_loop(node)
         while rclpy.ok() and not stop.stop and not node.error:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -73,6 +73,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
+from .deadline_diag import deadline_monitor, deadline_status
 from .errors import EnvelopeRefusal, StartupError
 from .node_main import refuse_undeclared, run_node
 from .parameters import CONTROLLER_PARAMETERS
@@ -287,6 +288,7 @@ class ControllerNode(Node):
     def _setup(self) -> None:
         v = self._declare()
         refuse_undeclared(self)     # a typo such as ratehz:=50.0 is not ignored silently
+        self._deadline = deadline_monitor(self)
         if v['mode'] not in MODES:
             raise StartupError('mode', f"must be one of {list(MODES)}, got {v['mode']!r}")
         if v['sync'] not in SYNCS:
@@ -580,6 +582,8 @@ class ControllerNode(Node):
         stamp = imu.header.stamp
         self._publish_cmd(stamp, frames.command_from_sae((out.steer_rate, out.omega_f,
                                                           out.omega_r)))
+        self._deadline.step(time.perf_counter() - t_start,     # moto_sim_node.deadlines
+                            (self._clock.now().nanoseconds - k) * 1e-9)
         tau_now = self._tau
         self._tau = tau_next
         self._v_last = xb.v_rx
@@ -606,7 +610,8 @@ class ControllerNode(Node):
             float(out.lam_fs), float(out.lam_rs), frames.roll_to_ros(xb.phi), float(xb.v_rx),
             float(mask), step_us]
         self._guard.publish(self._pub_state, self._state_msg)
-        if mask and (self._pub_level is None or self._pub_level < _WARN):
+        if (mask and (self._pub_level is None or self._pub_level < _WARN)) \
+                or self._deadline.fresh:
             self._publish_diag(periodic=False)      # a limit started binding: say so now
         else:
             self._maybe_diag()
@@ -713,7 +718,8 @@ class ControllerNode(Node):
         msg = DiagnosticArray()
         now = self._clock.now()
         msg.header.stamp = now.to_msg()
-        msg.status = [st]
+        msg.status = [st, deadline_status(f'{NODE_NAME}: deadline', self._deadline)]
+        self._deadline.published(periodic)
         self._guard.reported()
         self._guard.publish(self._pub_diag, msg)
         self._pub_level, self._pub_kind = level, kind

@@ -59,6 +59,14 @@ _sim += [
     ('diagnostics_period', 1.0, 'sim time between periodic /diagnostics [s]',
      (0.001, 3600.0), True),
 ]
+_sim += [
+    ('deadline_budget', 0.005, 'realtime deadline (moto_sim_node.deadlines): a sample '
+     'published later than this past its wall time (realtime) or a step taking longer from '
+     'command to sample (lockstep) is an overrun, WARN in the sim_node: deadline status [s]',
+     (1e-5, 10.0), True),
+    ('deadline_behind_limit', 0.1, 'realtime: ERROR in the sim_node: deadline status while '
+     'the pacing is behind the wall clock by more than this [s]', (1e-4, 3600.0), True),
+]
 #: sim_node: ``(name, default, description, (lo, hi) or None, read_only)``
 _sim.append(
     ('publish_joint_tf', True, 'also broadcast the links of the joints steering, front_wheel '
@@ -123,6 +131,11 @@ CONTROLLER_PARAMETERS = (
     ('brake_decel', 1.0, 'safe command: wheel-speed ramp-down [m/s^2]', (0.0, 20.0)),
     ('diagnostics_period', 1.0, 'node-clock time between periodic /diagnostics [s]',
      (1e-3, 3600.0)),
+    ('deadline_budget', 0.005, 'realtime deadline (moto_sim_node.deadlines): a step from the '
+     'sample completing a set to the command published that takes longer is an overrun, '
+     'WARN in the controller_node: deadline status [s]', (1e-5, 10.0)),
+    ('deadline_behind_limit', 0.1, 'ERROR in the controller_node: deadline status while the '
+     'sample answered is older (node clock) than this [s]', (1e-4, 3600.0)),
 )
 
 _TABLES = {'sim_node': SIM_PARAMETERS, 'controller_node': CONTROLLER_PARAMETERS}

@@ -108,6 +108,7 @@ import gc
 import math
 from pathlib import Path
 import sys
+import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -116,6 +117,7 @@ from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import (COMMAND_NAMES, FailsafeConfig, InitialState, make_plant,
                                      MODELS, SimSample, Simulator, steps_per_period)
 from moto_sim_node import qos
+from moto_sim_node.deadline_diag import deadline_monitor, deadline_status
 from moto_sim_node.errors import StartupError
 from moto_sim_node.node_main import refuse_undeclared, run_node
 from moto_sim_node.parameters import SIM_PARAMETERS
@@ -312,6 +314,7 @@ class SimNode(Node):
         self._srv_pause = self.create_service(SetBool, '~/pause', self._on_pause)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._deadline = deadline_monitor(self)
         self._new_messages()
         self._paused = False
         self._last_msgs = []
@@ -455,7 +458,8 @@ class SimNode(Node):
         due = (self._diag_last_ns is None or self.sim.t_ns - self._diag_last_ns >= period_ns)
         worse = any(lv > old for lv, old in zip(levels, self._diag_levels))
         self._diag_levels = levels
-        if not (force or due or worse or self._health.fresh or self._guard.fresh):
+        if not (force or due or worse or self._health.fresh or self._guard.fresh
+                or self._deadline.fresh):
             return
         msg = DiagnosticArray()
         msg.header.stamp = self._stamp(self.sim.t_ns)
@@ -463,7 +467,9 @@ class SimNode(Node):
         msg.status = [_status('sim_node: plant', conditions[0], 'running', values),
                       _status('sim_node: command', conditions[1], 'ok', values),
                       _status('sim_node: publish', self._guard.conditions(),
-                              'every publication accepted', values)]
+                              'every publication accepted', values),
+                      deadline_status('sim_node: deadline', self._deadline)]
+        self._deadline.published(periodic=due)
         self._guard.reported()
         self._guard.publish(self._pub_diag, msg)
         if due:
@@ -490,6 +496,12 @@ class SimNode(Node):
         for _ in range(max(n, 0)):
             self.sim.advance()
             self._publish_sample()
+            # pacing (moto_sim_node.deadlines): lateness past this sample's wall time, and
+            # the samples still due
+            done = self._steady.now().nanoseconds
+            due = self._wall_ref_ns + (self.sim.k - self._k_ref) * period_wall_ns
+            self._deadline.step((done - due) * 1e-9,
+                                max(target - self.sim.k, 0) * period_wall_ns * 1e-9)
 
     # ------------------------------------------------------------------ lockstep
     def _lockstep_ready(self) -> bool:
@@ -533,6 +545,7 @@ class SimNode(Node):
     # ------------------------------------------------------------------ callbacks
     def _on_command(self, msg: JointState) -> None:
         """Hold a /moto/command; in lockstep, advance one period on the matching stamp."""
+        t_rx = time.perf_counter()
         lockstep = self.config.mode == 'lockstep'
         if lockstep:
             stamp_ns = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
@@ -553,6 +566,7 @@ class SimNode(Node):
                 return
             self.sim.advance()
             self._publish_sample()
+            self._deadline.step(time.perf_counter() - t_rx)   # command -> sample [s]
         else:
             self._maybe_publish_diagnostics()
 

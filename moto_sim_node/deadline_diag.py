@@ -1,0 +1,37 @@
+"""
+ROS glue of :mod:`moto_sim_node.deadlines`: a node's monitor from its parameters, its status.
+
+Both ``sim_node`` and ``controller_node`` declare ``deadline_budget`` and
+``deadline_behind_limit`` (ranges in :mod:`moto_sim_node.parameters`) and publish a
+``<node>: deadline`` status beside their others on ``/diagnostics``: level (OK, WARN past the
+budget in the period, ERROR while behind by more than the limit), message, and the period's and
+the run's median, p99, max and overruns [ms] (the run's figures are what ``bag_report`` puts in
+``summary.json``).
+"""
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from .deadlines import DeadlineConfig, DeadlineMonitor
+
+__all__ = ['deadline_monitor', 'deadline_status']
+
+_LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
+
+
+def deadline_monitor(node) -> DeadlineMonitor:
+    """Return a monitor built from ``node``'s ``deadline_budget`` and ``deadline_behind_limit``."""
+    return DeadlineMonitor(DeadlineConfig(
+        budget=float(node.get_parameter('deadline_budget').value),
+        behind_limit=float(node.get_parameter('deadline_behind_limit').value)))
+
+
+def deadline_status(name: str, monitor: DeadlineMonitor) -> DiagnosticStatus:
+    """Return the ``DiagnosticStatus`` called ``name`` of ``monitor``'s current period."""
+    level, message = monitor.condition()
+    st = DiagnosticStatus()
+    st.name = name
+    st.hardware_id = 'moto'
+    st.level = _LEVELS[level]
+    st.message = message
+    st.values = [KeyValue(key=k, value=v) for k, v in monitor.values()]
+    return st

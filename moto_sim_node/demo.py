@@ -140,6 +140,23 @@ def _cpu_per_step(first: dict, last: dict, steps: int) -> dict:
     return out
 
 
+def _print_timing(summary: dict) -> None:
+    """Print the running part's RTF, CPU per step and the deadlines of sim and controller."""
+    if summary.get('real_time_factor') is not None and 'run_wall_time_s' in summary:
+        print(f"demo: running part {summary['run_sim_time_s']:.1f} s sim in "
+              f"{summary['run_wall_time_s']:.1f} s wall ({summary['real_time_factor']:.2f}x "
+              f"real time); start-up {summary['startup_wall_time_s']:.1f} s")
+    cpu = summary.get('cpu_ms_per_step') or {}
+    if cpu:
+        print('demo: CPU per step [ms]: ' + ', '.join(f'{k} {v:.2f}' for k, v in cpu.items()))
+    for node, d in (summary.get('deadlines') or {}).items():
+        if d.get('steps'):
+            print(f"demo: {node} deadline: median {d['median_ms']:.2f} ms, p99 "
+                  f"{d['p99_ms']:.2f} ms, max {d['max_ms']:.2f} ms, {d['overruns']} of "
+                  f"{d['steps']} past {d['budget_ms']:g} ms; max behind "
+                  f"{d['max_behind_ms']:.1f} ms ({d['last_level']})")
+
+
 class _GlobalSpin:
     """The monitor's loop before moto_sim_node.event_loop: ``rclpy.spin_once`` (for benches)."""
 
@@ -330,6 +347,7 @@ def _run(argv) -> int:
             summary.update(_wall_split(t_wall, t_run, t_end, mon.t - t_first,
                                        summary.get('sim_time_s')))
             summary['cpu_ms_per_step'] = _cpu_per_step(cpu_first, cpu_end, mon.n - n_first)
+        _print_timing(summary)
         summary_file.write_text(json.dumps(summary, indent=2) + '\n')
         fell = bool(summary.get('fell', fell))
     if status:

@@ -70,7 +70,13 @@ a reference-point topic.
 - ``max_abs_slip_ratio_front``, ``max_abs_slip_ratio_rear``, ``max_abs_slip_angle_front_rad``,
   ``max_abs_slip_angle_rear_rad``.
 - ``sim_time_s``: stamped time covered; ``wall_time_s``: ``--wall-time``, else the recorder's
-  ``custom_data.wall_time_s``; ``real_time_factor``.
+  ``custom_data.wall_time_s``; ``real_time_factor`` (their ratio; ``demo`` replaces it by the
+  running part's and adds ``startup_wall_time_s``, ``run_wall_time_s``,
+  ``real_time_factor_with_startup`` and ``cpu_ms_per_step``).
+- ``deadlines``: per node (``sim_node``, ``controller_node``), the run's step latency (or
+  realtime pacing lateness) from its last ``<node>: deadline`` diagnostic: ``steps``,
+  ``median_ms``, ``p99_ms``, ``max_ms``, ``overruns`` past ``budget_ms``, ``max_behind_ms``,
+  ``behind_limit_ms``, ``last_level`` (:mod:`moto_sim_node.deadlines`).
 - ``message_counts`` per topic, ``plots`` written, ``warnings``.
 
 Exit status: 0 done; 2 bad input (missing bag, corrupt or truncated file, a topic of an
@@ -175,6 +181,8 @@ class BagData:
     reference_topic: str = None              #: topic of the reference point series
     fall_events: list = field(default_factory=list)  #: stamps of fall diagnostics [ns]
     message_counts: dict = field(default_factory=dict)
+    #: the last ``<node>: deadline`` status of each node: ``{node: {key: text}}``
+    deadlines: dict = field(default_factory=dict)
     custom_data: dict = field(default_factory=dict)
     start_ns: int = 0                        #: bag start (log time) [ns]
     warnings: list = field(default_factory=list)
@@ -254,6 +262,30 @@ def _diag_key(key):
     return None
 
 
+_DEADLINE_SUFFIX = ': deadline'
+#: summary.json's ``deadlines`` figures: (summary key, diagnostic key)
+_DEADLINE_KEYS = (('steps', 'run steps'), ('median_ms', 'run median [ms]'),
+                  ('p99_ms', 'run p99 [ms]'), ('max_ms', 'run max [ms]'),
+                  ('overruns', 'run overruns'), ('budget_ms', 'budget [ms]'),
+                  ('max_behind_ms', 'max behind [ms]'), ('behind_limit_ms', 'behind limit [ms]'))
+
+
+def deadline_summary(deadlines):
+    """Return ``{node: {steps, median_ms, p99_ms, max_ms, overruns, ...}}`` (numbers)."""
+    out = {}
+    for node, values in sorted(deadlines.items()):
+        row = {}
+        for key, diag_key in _DEADLINE_KEYS:
+            try:
+                number = float(values[diag_key])
+            except (KeyError, ValueError):
+                continue
+            row[key] = int(number) if key in ('steps', 'overruns') else number
+        row['last_level'] = ('OK', 'WARN', 'ERROR', 'STALE')[min(int(values['level']), 3)]
+        out[node] = row
+    return out
+
+
 def _add_diagnostics(data, msg, log):
     stamp = _stamp(msg.header) or log
     series = data.series.setdefault('diag_values', _Series())
@@ -263,6 +295,10 @@ def _add_diagnostics(data, msg, log):
             else int(status.level)
         if level == 2 and 'fall' in status.message.lower():
             data.fall_events.append(stamp)
+        if status.name.endswith(_DEADLINE_SUFFIX):
+            data.deadlines[status.name[:-len(_DEADLINE_SUFFIX)]] = dict(
+                {kv.key: kv.value for kv in status.values}, level=level,
+                message=status.message)
         for kv in status.values:
             name = _diag_key(kv.key)
             if name is None:
@@ -602,6 +638,8 @@ def summarise(data, d=None, wall_time=None):
     out['real_time_factor'] = (out['sim_time_s'] / out['wall_time_s']
                                if out['wall_time_s'] else None)
     out['message_counts'] = dict(sorted(data.message_counts.items()))
+    #: run-wide step latency / pacing of sim and controller (moto_sim_node.deadlines)
+    out['deadlines'] = deadline_summary(data.deadlines)
     out['warnings'] = warnings
     return out
 

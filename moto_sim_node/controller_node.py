@@ -289,6 +289,8 @@ class ControllerNode(Node):
         v = self._declare()
         refuse_undeclared(self)     # a typo such as ratehz:=50.0 is not ignored silently
         self._deadline = deadline_monitor(self)
+        self._eval_every = max(1, int(round(v['rate_hz'] / v['evaluation_rate_hz']))) \
+            if v['evaluation_rate_hz'] > 0 else 1
         if v['mode'] not in MODES:
             raise StartupError('mode', f"must be one of {list(MODES)}, got {v['mode']!r}")
         if v['sync'] not in SYNCS:
@@ -601,7 +603,9 @@ class ControllerNode(Node):
         self._condition(_OK, 'running', f'{self.cfg.mode} running')
         self._ref_msg.header.stamp = stamp
         self._ref_msg.point.x, self._ref_msg.point.y = float(ref_pt[0]), float(ref_pt[1])
-        self._guard.publish(self._pub_ref, self._ref_msg)
+        evaluation = self._counts['steps'] % self._eval_every == 0     # evaluation_rate_hz
+        if evaluation:
+            self._guard.publish(self._pub_ref, self._ref_msg)
         self._state_msg.header.stamp = stamp
         self._state_msg.position = [
             frames.roll_to_ros(out.phi_e), frames.roll_to_ros(out.L_phi_e), float(tau_now),
@@ -609,7 +613,8 @@ class ControllerNode(Node):
             frames.lateral_to_ros(out.a_ry), frames.steer_to_ros(out.omega_sigma),
             float(out.lam_fs), float(out.lam_rs), frames.roll_to_ros(xb.phi), float(xb.v_rx),
             float(mask), step_us]
-        self._guard.publish(self._pub_state, self._state_msg)
+        if evaluation:
+            self._guard.publish(self._pub_state, self._state_msg)
         if (mask and (self._pub_level is None or self._pub_level < _WARN)) \
                 or self._deadline.fresh:
             self._publish_diag(periodic=False)      # a limit started binding: say so now

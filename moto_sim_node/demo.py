@@ -221,6 +221,12 @@ def _run(argv) -> int:
                     help='override the scenario duration [s of sim time]')
     ap.add_argument('--start-timeout', type=float, default=120.0,
                     help='wall time allowed for the processes to come up [s]')
+    ap.add_argument('--monitor', choices=('poll', 'every'), default='poll',
+                    help="the demo's progress: 'poll' the newest ground truth every 0.1 s "
+                         "(default) or take 'every' sample")
+    ap.add_argument('--evaluation-rate', type=float, default=0.0, metavar='HZ',
+                    help='rate of the evaluation-only topics (ground truth, controller state '
+                         'and reference) [Hz]; 0 (default): every sample')
     ap.add_argument('--event-loop', choices=('waitset', 'executor'), default='waitset',
                     help="the processes' event loop (moto_sim_node.event_loop): 'waitset' "
                          "(default) or rclpy's 'executor'")
@@ -251,8 +257,11 @@ def _run(argv) -> int:
     print(f'demo: scenario {sc.name} ({sc.mode}, {duration:g} s sim) -> {out}/ '
           f'(ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}, discovery '
           f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]})')
-    sim_params = dict(sc.sim_parameters, lockstep_min_subscribers=3, event_loop=a.event_loop)
-    controller_params = dict(sc.controller_parameters, event_loop=a.event_loop)
+    sim_params = dict(sc.sim_parameters, lockstep_min_subscribers=3, event_loop=a.event_loop,
+                      evaluation_rate_hz=a.evaluation_rate)
+    controller_params = dict(sc.controller_parameters, event_loop=a.event_loop,
+                             evaluation_rate_hz=a.evaluation_rate)
+    rate_hz = float(sim_params.get('rate_hz', 100.0))
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -261,7 +270,7 @@ def _run(argv) -> int:
     # Python's own SIGINT handler, not rclpy's: Ctrl-C is a KeyboardInterrupt wherever it
     # lands, not a context shut down under a node being built
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    mon = Monitor()
+    mon = Monitor(poll=a.monitor == 'poll')
     loop = EventLoop() if a.event_loop == 'waitset' else _GlobalSpin(mon)
     loop.add_node(mon)
     procs = {}
@@ -269,7 +278,6 @@ def _run(argv) -> int:
     t_wall = time.monotonic()
     t_run = t_end = None
     cpu_first = cpu_end = {}
-    n_first = 0
     try:
         # a generous drain: at shutdown the recorder takes everything still queued
         procs['recorder'] = _spawn(['moto_sim_node.bag.recorder', '-o', str(bag),
@@ -293,9 +301,10 @@ def _run(argv) -> int:
         t_run = None
         while mon.t < duration and not mon.fallen:
             loop.spin_once(timeout_sec=0.1)
+            mon.poll()
             now = time.monotonic()
             if mon.n and t_run is None:
-                t_run, t_first, n_first = now, mon.t, mon.n
+                t_run, t_first = now, mon.t
                 cpu_first = _cpu_times(procs)
                 mon.close_gate()
             if mon.n == 0 and now - t_wall > a.start_timeout:
@@ -346,7 +355,8 @@ def _run(argv) -> int:
         if t_run is not None and t_end is not None:
             summary.update(_wall_split(t_wall, t_run, t_end, mon.t - t_first,
                                        summary.get('sim_time_s')))
-            summary['cpu_ms_per_step'] = _cpu_per_step(cpu_first, cpu_end, mon.n - n_first)
+            summary['cpu_ms_per_step'] = _cpu_per_step(
+                cpu_first, cpu_end, int(round((mon.t - t_first) * rate_hz)))
         _print_timing(summary)
         summary_file.write_text(json.dumps(summary, indent=2) + '\n')
         fell = bool(summary.get('fell', fell))

@@ -11,9 +11,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from moto_dynamics import frames
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
 from .qos import DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, SENSOR_QOS
+
+#: the poll mode's ground-truth reader: best effort (the sim's reliable KEEP_ALL writer never
+#: waits for it), the newest sample only
+_LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                         history=HistoryPolicy.KEEP_LAST)
 
 __all__ = ['Monitor', 'spin_until']
 
@@ -21,18 +27,54 @@ __all__ = ['Monitor', 'spin_until']
 class Monitor(Node):
     """Progress figures from ground truth and the sim's diagnostics."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, poll: bool = False, **kwargs):
+        """
+        Subscribe to ``ground_truth/odom`` and ``diagnostics``.
+
+        :param poll: take ``ground_truth/odom`` only when :meth:`poll` is called (best effort,
+            depth 1, on a node of its own that no loop waits on), instead of a callback per
+            sample: the demo then wakes for diagnostics and its 0.1 s timeout only, not once
+            per 10 ms step (issue 11: fewer wake-ups per step)
+        """
         super().__init__('demo_monitor', **kwargs)
         self.t = 0.0
         self.n = 0
         self.max_roll = 0.0
         self.speed = 0.0
         self.fallen = False
-        self.create_subscription(Odometry, 'ground_truth/odom', self._on_odom, GROUND_TRUTH_QOS)
+        self._poll_node = self._poll_sub = None
+        if poll:
+            self._poll_node = Node('demo_monitor_poll', **kwargs)
+            self._poll_sub = self._poll_node.create_subscription(
+                Odometry, 'ground_truth/odom', self._on_odom, _LATEST_QOS)
+        else:
+            self.create_subscription(Odometry, 'ground_truth/odom', self._on_odom,
+                                     GROUND_TRUTH_QOS)
         self.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, DIAGNOSTICS_QOS)
 
+    def poll(self) -> None:
+        """Take the newest ``ground_truth/odom`` sample (poll mode; no effect otherwise)."""
+        sub = self._poll_sub
+        if sub is None:
+            return
+        latest = None
+        while True:
+            taken = sub.handle.take_message(sub.msg_type, sub.raw)   # as the executor does
+            if taken is None:
+                break
+            latest = taken[0]
+        if latest is not None:
+            self._on_odom(latest)
+
+    def destroy_node(self):
+        """Destroy the poll node too."""
+        if self._poll_node is not None:
+            self._poll_node.destroy_node()
+            self._poll_node = None
+        return super().destroy_node()
+
     def _on_odom(self, msg: Odometry) -> None:
-        self.n += 1
+        self.n += 1     # samples seen (poll mode: polls that found one)
         self.t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         q = msg.pose.pose.orientation
         roll, _ = frames.quaternion_to_roll_yaw((q.x, q.y, q.z, q.w))

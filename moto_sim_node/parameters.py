@@ -66,6 +66,9 @@ _sim += [
      (1e-5, 10.0), True),
     ('deadline_behind_limit', 0.1, 'realtime: ERROR in the sim_node: deadline status while '
      'the pacing is behind the wall clock by more than this [s]', (1e-4, 3600.0), True),
+    ('evaluation_rate_hz', 0.0, 'rate of the evaluation-only ground truth (ground_truth/odom, '
+     'ground_truth/state): every round(rate_hz / evaluation_rate_hz)-th sample; 0: every '
+     'sample (the default) [Hz]', (0.0, 1000.0), True),
 ]
 #: sim_node: ``(name, default, description, (lo, hi) or None, read_only)``
 _sim.append(
@@ -136,6 +139,9 @@ CONTROLLER_PARAMETERS = (
      'WARN in the controller_node: deadline status [s]', (1e-5, 10.0)),
     ('deadline_behind_limit', 0.1, 'ERROR in the controller_node: deadline status while the '
      'sample answered is older (node clock) than this [s]', (1e-4, 3600.0)),
+    ('evaluation_rate_hz', 0.0, 'rate of the evaluation-only moto/reference and '
+     'moto/controller_state: every round(rate_hz / evaluation_rate_hz)-th step; 0: every step '
+     '(the default) [Hz]', (0.0, 1000.0)),
 )
 
 _TABLES = {'sim_node': SIM_PARAMETERS, 'controller_node': CONTROLLER_PARAMETERS}

@@ -315,6 +315,9 @@ class SimNode(Node):
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._deadline = deadline_monitor(self)
+        eval_rate = self.get_parameter('evaluation_rate_hz').value
+        self._eval_every = max(1, int(round(cfg.rate_hz / eval_rate))) if eval_rate > 0 else 1
+        self._eval_pubs = (self._pub_gt_odom, self._pub_gt_state)
         self._new_messages()
         self._paused = False
         self._last_msgs = []
@@ -441,6 +444,8 @@ class SimNode(Node):
         s = self.sim.sample()
         self._health.observe(s)
         self._last_msgs = self._messages(s)
+        if self._eval_every > 1 and self.sim.k % self._eval_every:  # evaluation_rate_hz
+            self._last_msgs = [m for m in self._last_msgs if m[0] not in self._eval_pubs]
         self._last_msgs += self._tf.messages(s, self._m_clock.clock)
         publish = self._guard.publish
         for pub, msg in self._last_msgs:

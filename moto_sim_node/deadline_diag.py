@@ -18,11 +18,16 @@ __all__ = ['deadline_monitor', 'deadline_status']
 _LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 
 
-def deadline_monitor(node) -> DeadlineMonitor:
-    """Return a monitor built from ``node``'s ``deadline_budget`` and ``deadline_behind_limit``."""
+def deadline_monitor(node, enforce: bool = True) -> DeadlineMonitor:
+    """
+    Return a monitor built from ``node``'s ``deadline_budget`` and ``deadline_behind_limit``.
+
+    :param enforce: False: measure only, the status stays OK (a lockstep sim)
+    """
     return DeadlineMonitor(DeadlineConfig(
         budget=float(node.get_parameter('deadline_budget').value),
-        behind_limit=float(node.get_parameter('deadline_behind_limit').value)))
+        behind_limit=float(node.get_parameter('deadline_behind_limit').value),
+        enforce=enforce))
 
 
 def deadline_status(name: str, monitor: DeadlineMonitor) -> DiagnosticStatus:

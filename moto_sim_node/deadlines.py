@@ -11,9 +11,11 @@ No ROS imports (the nodes wrap it: :mod:`moto_sim_node.deadline_diag`). A
   the sample it answers; the realtime sim: the samples still due × the wall period).
 
 Levels: OK; WARN when a step since the last report went past ``budget``; ERROR while the loop
-is behind by more than ``behind_limit``. Run-wide quantiles come from a log-spaced histogram
-(bins 1 % wide from 1 us to 1000 s: O(1) per step, at most 1 % error); the report period's
-from the exact values of that period (kept in a list, at most ``window``).
+is behind by more than ``behind_limit`` (``enforce`` False: figures only, always OK, as for a
+lockstep sim). The first ``warmup`` steps (first calls, caches) are left out. Run-wide
+quantiles come from a log-spaced histogram (bins 1 % wide from 1 us to 1000 s: O(1) per step,
+at most 1 % error); the report period's from the exact values of that period (kept in a list,
+at most ``window``).
 """
 
 from dataclasses import dataclass
@@ -36,6 +38,10 @@ class DeadlineConfig:
     budget: float           #: a step's latency past this is an overrun (WARN) [s]
     behind_limit: float     #: ERROR while the loop is behind by more than this [s]
     window: int = 1000      #: most values kept for the report period's quantiles [1]
+    #: first steps left out of every figure (imports, first calls, caches) [1]
+    warmup: int = 10
+    #: False: figures only, the level stays OK (a lockstep sim has no wall-clock deadline)
+    enforce: bool = True
 
     def __post_init__(self):
         """Refuse a non-positive budget, limit or window."""
@@ -45,6 +51,8 @@ class DeadlineConfig:
                 raise ValueError(f'{name} must be > 0 and finite, not {value!r}')
         if self.window < 1:
             raise ValueError(f'window must be >= 1, not {self.window!r}')
+        if self.warmup < 0:
+            raise ValueError(f'warmup must be >= 0, not {self.warmup!r}')
 
 
 def _quantile(sorted_values, q):
@@ -136,9 +144,13 @@ class DeadlineMonitor:
         self._period_max = 0.0
         self._period_max_behind = 0.0
         self._published_level = OK
+        self._warmup = config.warmup
 
     def step(self, latency: float, behind: float = 0.0) -> None:
         """Record one step: its latency [s] and how far the loop is behind [s]."""
+        if self._warmup:
+            self._warmup -= 1
+            return
         self.run.add(latency)
         latency = max(float(latency), 0.0)
         if len(self._period) < self.config.window:
@@ -154,6 +166,8 @@ class DeadlineMonitor:
     def condition(self):
         """Return ``(level, message)`` for the current report period."""
         cfg = self.config
+        if not cfg.enforce:
+            return OK, 'measured (no wall-clock deadline in this mode)'
         if self._period_max_behind > cfg.behind_limit:
             return ERROR, (f'fell behind by {self._period_max_behind * 1e3:.1f} ms (limit '
                            f'{cfg.behind_limit * 1e3:g} ms)')
@@ -166,6 +180,8 @@ class DeadlineMonitor:
     @property
     def level(self) -> int:
         """Return the period's level: OK, WARN or ERROR (cheap, every step)."""
+        if not self.config.enforce:
+            return OK
         if self._period_max_behind > self.config.behind_limit:
             return ERROR
         return WARN if self._period_overruns else OK

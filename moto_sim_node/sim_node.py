@@ -314,7 +314,7 @@ class SimNode(Node):
         self._srv_pause = self.create_service(SetBool, '~/pause', self._on_pause)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._deadline = deadline_monitor(self)
+        self._deadline = deadline_monitor(self, enforce=cfg.mode == 'realtime')
         eval_rate = self.get_parameter('evaluation_rate_hz').value
         self._eval_every = max(1, int(round(cfg.rate_hz / eval_rate))) if eval_rate > 0 else 1
         self._eval_pubs = (self._pub_gt_odom, self._pub_gt_state)

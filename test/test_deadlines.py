@@ -36,7 +36,7 @@ def test_empty_and_degenerate_values():
 
 
 @pytest.mark.parametrize('field,value', [('budget', 0.0), ('behind_limit', -1.0),
-                                         ('budget', math.inf), ('window', 0)])
+                                         ('budget', math.inf), ('window', 0), ('warmup', -1)])
 def test_config_refuses_bad_values(field, value):
     kwargs = {'budget': 1e-3, 'behind_limit': 0.1}
     kwargs[field] = value
@@ -45,7 +45,10 @@ def test_config_refuses_bad_values(field, value):
 
 
 def test_levels_warn_past_budget_error_when_behind_and_reset_per_period():
-    mon = DeadlineMonitor(DeadlineConfig(budget=2e-3, behind_limit=0.05, window=10))
+    mon = DeadlineMonitor(DeadlineConfig(budget=2e-3, behind_limit=0.05, window=10,
+                                         warmup=3))
+    for _ in range(3):
+        mon.step(10.0, behind=10.0)           # warm-up: left out
     for _ in range(20):
         mon.step(1e-3)
     assert mon.condition() == (OK, 'deadlines held') and not mon.fresh
@@ -68,3 +71,11 @@ def test_levels_warn_past_budget_error_when_behind_and_reset_per_period():
     assert summary['count'] == 23 and summary['overruns'] == 1
     assert summary['max_behind_ms'] == 80.0 and summary['behind_limit_ms'] == 50.0
     np.testing.assert_allclose(summary['median_ms'], 1.0, rtol=0.011)
+
+
+def test_measure_only_stays_ok():
+    mon = DeadlineMonitor(DeadlineConfig(budget=1e-3, behind_limit=0.01, warmup=0,
+                                         enforce=False))
+    mon.step(5e-3, behind=1.0)
+    assert mon.condition()[0] == OK and not mon.fresh
+    assert mon.summary()['overruns'] == 1 and mon.summary()['max_behind_ms'] == 1000.0

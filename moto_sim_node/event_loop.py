@@ -8,8 +8,12 @@ deliveries per lockstep step it rebuilds the wait set and runs its generator and
 :class:`EventLoop` instead:
 
 - builds its wait set **once** (again only when a node gains or loses an entity: the recorder
-  subscribes as topics appear, the demo drops its gate subscriptions) and only re-adds the
+  subscribes as topics appear, the demo drops its gate subscriptions; checked every
+  :data:`REFRESH_PERIOD`, and at once when a handle turns out destroyed) and only re-adds the
   handles before each wait (``rcl_wait`` nulls the ones that were not ready);
+- adds the QoS event handlers (incompatible QoS and the like, rclpy's default ones: about two
+  per publisher and subscription) only every :data:`EVENTS_PERIOD`: re-adding 44 of them per
+  wake-up was about 8 % of sim + controller;
 - after each wake-up runs **everything ready**: every ready timer, every queued message of every
   ready subscription (up to :data:`MAX_TAKE` per subscription and wake-up, so one flooding
   topic cannot starve the others), every request, response, guard condition and QoS event;
@@ -53,12 +57,20 @@ from rclpy.utilities import get_default_context
 
 from .errors import StartupError
 
-__all__ = ['EVENT_LOOPS', 'EventLoop', 'MAX_TAKE', 'declare_event_loop', 'make_loop', 'spin']
+__all__ = ['EVENT_LOOPS', 'EVENTS_PERIOD', 'EventLoop', 'MAX_TAKE', 'REFRESH_PERIOD',
+           'declare_event_loop', 'make_loop', 'spin']
 
 #: the choices of the ``event_loop`` parameter; the first is the default
 EVENT_LOOPS = ('waitset', 'executor')
 #: most messages taken from one subscription per wake-up [messages]
 MAX_TAKE = 1000
+#: how often the nodes' entity lists are compared with the wait set's (a new subscription
+#: waits at most this long to be waited on; its messages queue meanwhile) [s]
+REFRESH_PERIOD = 0.1
+#: how often the QoS event handlers (incompatible QoS, lost messages: about two per
+#: publisher and subscription, 44 in sim + controller) join the wait set; their events are
+#: level-triggered and wait in rmw, so they are only reported up to this late [s]
+EVENTS_PERIOD = 0.5
 
 _NS = 1_000_000_000
 _InvalidHandle = _rclpy.InvalidHandle
@@ -91,6 +103,8 @@ class EventLoop:
         self._signature = None
         self._ws = None
         self._stopped = False
+        self._next_refresh = 0.0
+        self._next_events = 0.0
         #: wake-ups and callbacks run so far (for the benches)
         self.wakeups = 0
         self.callbacks = 0
@@ -170,21 +184,23 @@ class EventLoop:
         """
         if not self._context.ok():
             raise ExternalShutdownException()
-        self._refresh()
+        now = time.monotonic()
+        if now >= self._next_refresh or self._signature is None:
+            self._next_refresh = now + REFRESH_PERIOD
+            self._refresh()
         ws = self._ws
-        ws.clear_entities()
-        for handle in self._sub_handles:
-            ws.add_subscription(handle)
-        for handle in self._timer_handles:
-            ws.add_timer(handle)
-        for handle in self._srv_handles:
-            ws.add_service(handle)
-        for handle in self._cli_handles:
-            ws.add_client(handle)
-        for handle in self._gc_handles:
-            ws.add_guard_condition(handle)
-        for waitable in self._waitables:
-            waitable.add_to_wait_set(ws)
+        try:
+            self._fill(ws)
+        except _InvalidHandle:          # an entity was destroyed: rebuild at once
+            self._signature = None
+            self._refresh()
+            ws = self._ws
+            self._fill(ws)
+        events = now >= self._next_events
+        if events:
+            self._next_events = now + EVENTS_PERIOD
+            for waitable in self._waitables:
+                waitable.add_to_wait_set(ws)
         if timeout_sec is None or timeout_sec < 0:
             timeout_ns = -1
         else:
@@ -213,12 +229,26 @@ class EventLoop:
                 if gc is not None and gc.callback is not None:
                     _run(gc.callback())
                     ran += 1
-        for waitable in self._waitables:
-            if waitable.is_ready(ws):
-                _run(waitable.execute(waitable.take_data()))
-                ran += 1
+        if events:
+            for waitable in self._waitables:
+                if waitable.is_ready(ws):
+                    _run(waitable.execute(waitable.take_data()))
+                    ran += 1
         self.callbacks += ran
         return ran
+
+    def _fill(self, ws):
+        ws.clear_entities()
+        for handle in self._sub_handles:
+            ws.add_subscription(handle)
+        for handle in self._timer_handles:
+            ws.add_timer(handle)
+        for handle in self._srv_handles:
+            ws.add_service(handle)
+        for handle in self._cli_handles:
+            ws.add_client(handle)
+        for handle in self._gc_handles:
+            ws.add_guard_condition(handle)
 
     # -- internals -----------------------------------------------------------------------------
 

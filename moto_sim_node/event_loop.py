@@ -74,6 +74,8 @@ EVENTS_PERIOD = 0.5
 
 _NS = 1_000_000_000
 _InvalidHandle = _rclpy.InvalidHandle
+#: what a destroyed entity raises: InvalidHandle, or RCLError when rcl finds its pointer null
+_GONE = (_rclpy.InvalidHandle, _rclpy.RCLError)
 
 
 def _run(result):
@@ -191,7 +193,7 @@ class EventLoop:
         ws = self._ws
         try:
             self._fill(ws)
-        except _InvalidHandle:          # an entity was destroyed: rebuild at once
+        except _GONE:                   # an entity was destroyed: rebuild at once
             self._signature = None
             self._refresh()
             ws = self._ws
@@ -323,7 +325,8 @@ class EventLoop:
                 if not tmr.handle.is_timer_ready():     # a cancelled timer (rcl quirk)
                     continue
                 tmr.handle.call_timer()
-            except _InvalidHandle:
+            except _GONE:
+                self._signature = None
                 continue
             _run(tmr.callback())
             ran += 1
@@ -341,7 +344,8 @@ class EventLoop:
             for _ in range(MAX_TAKE):
                 try:
                     taken = take(msg_type, raw)
-                except _InvalidHandle:      # destroyed by a callback in this wake-up
+                except _GONE:               # destroyed by a callback in this wake-up
+                    self._signature = None
                     break
                 if taken is None:
                     break
@@ -358,7 +362,8 @@ class EventLoop:
             while True:
                 try:
                     request, header = srv.handle.service_take_request(srv.srv_type.Request)
-                except _InvalidHandle:
+                except _GONE:
+                    self._signature = None
                     break
                 if header is None:
                     break
@@ -376,7 +381,8 @@ class EventLoop:
             while True:
                 try:
                     header, response = cli.handle.take_response(cli.srv_type.Response)
-                except _InvalidHandle:
+                except _GONE:
+                    self._signature = None
                     break
                 if header is None:
                     break

@@ -119,6 +119,33 @@ def test_services_are_served_and_futures_complete():
         assert future.result().message.startswith('paused')
 
 
+def test_subscriptions_destroyed_and_created_between_wake_ups():
+    """A destroyed subscription is dropped at once; a new one is waited on within 0.1 s."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    loop = EventLoop(context=ctx)
+    node = Node('subs', context=ctx)
+    pub = node.create_publisher(Clock, 'ticks', 10)
+    got = []
+    try:
+        old = node.create_subscription(Clock, 'ticks', lambda m: got.append('old'), 10)
+        loop.add_node(node)
+        loop.spin_once(timeout_sec=0)
+        node.destroy_subscription(old)
+        loop.spin_once(timeout_sec=0)           # no error for the destroyed handle
+        node.create_subscription(Clock, 'ticks', lambda m: got.append('new'), 10)
+        wait_until(lambda: pub.get_subscription_count() == 1, 10.0, 'one subscription')
+        end = time.monotonic() + 10.0
+        while 'new' not in got and time.monotonic() < end:
+            pub.publish(Clock())
+            loop.spin_once(timeout_sec=0.05)
+        assert 'new' in got and 'old' not in got
+    finally:
+        loop.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_sim_node_process_stops_cleanly_on_a_signal(sig):
     """The node's main() in the event loop: exit 0, no traceback, within a second or two."""

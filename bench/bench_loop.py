@@ -6,8 +6,9 @@ Prints, with the date and the machine's ``uptime`` load at each measurement:
 - **lockstep** (``demo``: recorder + lockstep sim + controller + the demo's monitor, full bag):
   the real-time factor of the running part (first sample to last, start-up apart) and CPU ms
   per 10 ms step per process (``summary.json`` ``cpu_ms_per_step``, from ``/proc/<pid>/stat``),
-  for ``--event-loop executor`` and ``waitset``, interleaved ``--repeats`` times; medians and
-  their ratio;
+  for :data:`CONFIGS` (today's code: rclpy's executor, the monitor taking every sample, the
+  recorder waking per delivery; the event loop with the demo's defaults; the same with the
+  evaluation-only topics at 10 Hz), interleaved ``--repeats`` times; medians and the ratio;
 - **realtime** 100 Hz with the recorder: IMU receipt -> command receipt median / p99 / max in
   a probe in this process (as ``bench/bench_latency.py``), and the controller's own step
   latency from its ``controller_node: deadline`` status, per loop;
@@ -32,6 +33,13 @@ import time
 
 REPO = Path(__file__).resolve().parent.parent
 LOOPS = ('executor', 'waitset')
+#: the lockstep configurations: name -> demo options. 'executor' is today's code (rclpy's
+#: executor everywhere, the monitor taking every sample, the recorder waking per delivery)
+CONFIGS = {
+    'executor': ['--event-loop', 'executor', '--monitor', 'every', '--recorder-interval', '0'],
+    'waitset': ['--event-loop', 'waitset'],
+    'waitset_eval10': ['--event-loop', 'waitset', '--evaluation-rate', '10'],
+}
 
 
 def _load() -> str:
@@ -43,11 +51,11 @@ def _median(values):
     return statistics.median(values) if values else None
 
 
-def lockstep_run(loop: str, duration: float, out: Path) -> dict:
-    """Run the demo once with ``loop``; return its summary figures and the load."""
+def lockstep_run(config: str, duration: float, out: Path) -> dict:
+    """Run the demo once with ``CONFIGS[config]``; return its summary figures and the load."""
     load = _load()
     proc = subprocess.run([sys.executable, '-m', 'moto_sim_node.demo', '--duration',
-                           f'{duration:g}', '--out', str(out), '--event-loop', loop],
+                           f'{duration:g}', '--out', str(out)] + CONFIGS[config],
                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     summary_file = out / 'summary.json'
     if not summary_file.exists():
@@ -182,16 +190,17 @@ def main(argv=None) -> int:
     print(f'bench_loop: {start:%Y-%m-%d %H:%M} UTC, {os.cpu_count()} cores, load {_load()}',
           flush=True)
     tmp = Path(tempfile.mkdtemp(prefix='bench_loop_'))
-    runs = {loop: [] for loop in LOOPS}
+    names = list(CONFIGS)
+    runs = {loop: [] for loop in names}
     for r in range(a.repeats):
-        for loop in (LOOPS if r % 2 == 0 else LOOPS[::-1]):     # interleaved, alternating
+        for loop in (names if r % 2 == 0 else names[::-1]):     # interleaved, alternating
             res = lockstep_run(loop, a.duration, tmp / f'{loop}_{r}')
             runs[loop].append(res)
             if 'error' in res:
                 print(f'  lockstep {loop} #{r}: FAILED\n{res["error"]}', flush=True)
                 continue
             cpu = res['cpu']
-            print(f'  lockstep {loop:8s} #{r}: {res["rtf"]:.2f}x real time, CPU/step '
+            print(f'  lockstep {loop:14s} #{r}: {res["rtf"]:.2f}x real time, CPU/step '
                   + ', '.join(f'{k} {v:.2f}' for k, v in cpu.items())
                   + f' ms; {res["messages"]} msgs; load {res["load"]}', flush=True)
     lat = {}
@@ -204,18 +213,22 @@ def main(argv=None) -> int:
     def med(loop, get):
         return _median([get(x) for x in runs[loop] if 'error' not in x])
     rows = [('lockstep RTF, running part [x]', lambda x: x['rtf'])]
-    procs = sorted({k for loop in LOOPS for x in runs[loop] if 'error' not in x
+    procs = sorted({k for loop in names for x in runs[loop] if 'error' not in x
                     for k in x['cpu']}, key=lambda k: (k == 'total', k))
     rows += [(f'CPU ms/step {k}', lambda x, k=k: x['cpu'].get(k)) for k in procs]
     rows += [('controller step p99 (lockstep) [ms]', lambda x: x['ctl_p99'])]
     print(f'\nbench_loop ({start:%Y-%m-%d %H:%M} UTC, {os.cpu_count()} cores; loads per run '
           'above; lockstep medians of', a.repeats, f'run(s) of {a.duration:g} s sim)')
-    print(f'| {"figure":38s} | {"executor":>9s} | {"waitset":>9s} | {"ratio":>6s} |')
-    print(f'|{"-" * 40}|{"-" * 11}|{"-" * 11}|{"-" * 8}|')
+    print('(ratio: how many times better the waitset column is than the executor column; '
+          'eval 10 Hz: ground truth and controller state at 10 Hz)')
+    print(f'| {"figure":38s} | {"executor":>9s} | {"waitset":>9s} | {"ratio":>6s} | '
+          f'{"waitset, eval 10 Hz":>19s} |')
+    print(f'|{"-" * 40}|{"-" * 11}|{"-" * 11}|{"-" * 8}|{"-" * 21}|')
     for name, get in rows:
-        e, w = med('executor', get), med('waitset', get)
+        e, w, w10 = (med(c, get) for c in names)
         ratio = (w / e if name.startswith('lockstep RTF') else e / w) if e and w else None
-        print(f'| {name:38s} | {_fmt(e):>9s} | {_fmt(w):>9s} | {_fmt(ratio):>6s} |')
+        print(f'| {name:38s} | {_fmt(e):>9s} | {_fmt(w):>9s} | {_fmt(ratio):>6s} | '
+              f'{_fmt(w10):>19s} |')
     for key, name in (('median', 'realtime IMU->command median [ms]'),
                       ('p99', 'realtime IMU->command p99 [ms]'),
                       ('max', 'realtime IMU->command max [ms]'),
@@ -226,10 +239,11 @@ def main(argv=None) -> int:
             v = lat.get(loop, {}).get(key)
             vals.append(None if v in (None, 'nan') else float(v))
         ratio = vals[0] / vals[1] if all(vals) else None
-        print(f'| {name:38s} | {_fmt(vals[0]):>9s} | {_fmt(vals[1]):>9s} | {_fmt(ratio):>6s} |')
+        print(f'| {name:38s} | {_fmt(vals[0]):>9s} | {_fmt(vals[1]):>9s} | {_fmt(ratio):>6s} | '
+              f'{"":>19s} |')
     if off:
         print(f'| {"offline closed loop RTF [x]":38s} | {_fmt(off["rtf"], ".1f"):>21s} | '
-              f'{"":>6s} |')
+              f'{"":>6s} | {"":>19s} |')
         print(f'offline: {off["sim"]:.1f} s sim in {off["wall"]:.2f} s wall, controller step '
               f'median {off["step_us_median"]:.0f} us; load {off["load"]}')
     print('realtime loads: ' + '; '.join(f'{k} {v.get("load")}' for k, v in lat.items()))

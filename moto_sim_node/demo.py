@@ -227,6 +227,9 @@ def _run(argv) -> int:
     ap.add_argument('--evaluation-rate', type=float, default=0.0, metavar='HZ',
                     help='rate of the evaluation-only topics (ground truth, controller state '
                          'and reference) [Hz]; 0 (default): every sample')
+    ap.add_argument('--recorder-interval', type=float, default=0.005, metavar='S',
+                    help="the recorder's min_wake_interval [s] (default 0.005; 0: wake at "
+                         'once)')
     ap.add_argument('--event-loop', choices=('waitset', 'executor'), default='waitset',
                     help="the processes' event loop (moto_sim_node.event_loop): 'waitset' "
                          "(default) or rclpy's 'executor'")
@@ -282,7 +285,8 @@ def _run(argv) -> int:
         # a generous drain: at shutdown the recorder takes everything still queued
         procs['recorder'] = _spawn(['moto_sim_node.bag.recorder', '-o', str(bag),
                                     '--use-sim-time', '--ros-args', '-p',
-                                    'drain_timeout:=60.0', '-p', f'event_loop:={a.event_loop}'],
+                                    'drain_timeout:=60.0', '-p', f'event_loop:={a.event_loop}',
+                                    '-p', f'min_wake_interval:={a.recorder_interval!r}'],
                                    out / 'bag_recorder.log')
         procs['controller'] = _spawn(_node_args('controller_node', controller_params),
                                      out / 'controller_node.log')

@@ -97,8 +97,18 @@ class EventLoop:
     ``shutdown`` behave as the executor's.
     """
 
-    def __init__(self, *, context=None):
+    def __init__(self, *, context=None, min_interval: float = 0.0):
+        """
+        Make the loop (no nodes yet).
+
+        :param context: the rclpy context (None: the default one)
+        :param min_interval: shortest time between the starts of two waits [s]: a node that
+            is not latency-bound (the recorder) sleeps the rest, so that more messages are
+            taken per wake-up; 0 (the nodes): wait at once
+        """
         self._context = get_default_context() if context is None else context
+        self.min_interval = min_interval
+        self._last_wait = 0.0
         self._nodes = []
         self._wake = GuardCondition(None, None, context=self._context)
         self._sigint = SignalHandlerGuardCondition(self._context)
@@ -187,6 +197,13 @@ class EventLoop:
         if not self._context.ok():
             raise ExternalShutdownException()
         now = time.monotonic()
+        if self.min_interval > 0.0:
+            rest = self._last_wait + self.min_interval - now
+            if rest > 0.0:
+                time.sleep(rest if timeout_sec is None or timeout_sec < 0
+                           else min(rest, timeout_sec))
+                now = time.monotonic()
+            self._last_wait = now
         if now >= self._next_refresh or self._signature is None:
             self._next_refresh = now + REFRESH_PERIOD
             self._refresh()

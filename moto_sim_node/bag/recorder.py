@@ -124,6 +124,8 @@ class RecorderConfig:
     max_bag_duration: float     #: split after this much log time [s]; 0 never
     status_period: float        #: status line period [s]; 0 never
     drain_timeout: float        #: time allowed to take queued messages at shutdown [s]
+    #: shortest time between two wake-ups of the event loop (more messages per wake-up) [s]
+    min_wake_interval: float = 0.0
 
 
 def _qos_time(duration):
@@ -270,7 +272,11 @@ class BagRecorder(Node):
                 lo=0.0, hi=3600.0)).value,
             drain_timeout=p('drain_timeout', 2.0, _descriptor(
                 'at shutdown, time allowed to take messages still queued [s]', dbl,
-                lo=0.0, hi=60.0)).value)
+                lo=0.0, hi=60.0)).value,
+            min_wake_interval=p('min_wake_interval', 0.0, _descriptor(
+                'event_loop waitset: shortest time between two wake-ups, so that more '
+                'messages are taken per wake-up (they queue in the KEEP_ALL readers '
+                'meanwhile) [s]; 0 wakes at once', dbl, lo=0.0, hi=1.0)).value)
         if cfg.compression not in ('none', 'zstd'):
             raise StartupError('compression', f"{cfg.compression!r} is not 'none' or 'zstd'")
         refuse_undeclared(self)
@@ -657,6 +663,7 @@ def main(args=None):
     try:
         node = BagRecorder(parameter_overrides=_overrides(opts))
         executor = make_loop(node)
+        executor.min_interval = node.cfg.min_wake_interval   # EventLoop: fewer wake-ups
         while rclpy.ok() and not stop.stop and not node.error:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):

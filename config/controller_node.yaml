@@ -82,3 +82,8 @@
     stale_timeout: 0.1            # [s] node clock: a sensor silent this long is stale
     brake_decel: 1.0              # [m/s^2] safe command: wheel speeds ramp down, steering held
     diagnostics_period: 1.0       # [s] node clock between periodic /diagnostics
+
+    # --- realtime deadlines and wake-ups (docs/realtime.md)
+    deadline_budget: 0.005        # [s] wall: a step (sample -> command) longer: WARN
+    deadline_behind_limit: 0.1    # [s] node clock: the sample answered older than this: ERROR
+    evaluation_rate_hz: 0.0       # [Hz] moto/reference, moto/controller_state rate; 0: every step

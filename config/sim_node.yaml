@@ -39,3 +39,7 @@
     lockstep_min_subscribers: 1   # subscribers per sensor topic before sample 0 (lockstep)
     diagnostics_period: 1.0       # [s] sim time between periodic /diagnostics
     publish_joint_tf: true        # tf of the joint links (false: a robot_state_publisher does it)
+    # --- realtime deadlines and wake-ups (docs/realtime.md)
+    deadline_budget: 0.005        # [s] wall: realtime sample later than this past its time: WARN
+    deadline_behind_limit: 0.1    # [s] wall: realtime pacing behind by more: ERROR
+    evaluation_rate_hz: 0.0       # [Hz] ground_truth/* rate; 0: every sample

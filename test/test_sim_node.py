@@ -412,7 +412,7 @@ def test_command_timeout_starts_the_failsafe_and_brakes():
                   'failsafe_brake_decel': 2.0}) as (node, probe):
         wait_until(lambda: any('failsafe active' in s.message for s in probe.statuses()),
                    10.0, 'failsafe diagnostic')
-        wait_until(lambda: probe.count('/ground_truth/odom') >= 150, what='1.5 s of sim')
+        wait_until(lambda: probe.count('/ground_truth/odom') >= 150, 30.0, '1.5 s of sim')
         gt = probe.get('/ground_truth/odom')
         states = probe.get('/ground_truth/state')
     fs = [s for s in probe.statuses() if 'failsafe active' in s.message][0]

@@ -1,7 +1,8 @@
 # Parameters of controller_node (moto_sim_node/controller_node.py), with their defaults. SI
 # units, angles in rad. Floating-point values need a decimal point (ROS 2 parameters are
-# statically typed). Every parameter is read-only: it is read once at start-up, and a bad
-# value stops the node with "cannot start: parameter '<name>': ...".
+# statically typed). A bad value stops the node with "cannot start: parameter '<name>': ...".
+# Gains, limits, estimator noises and timeouts can be changed while it runs (ros2 param set;
+# validated as at start-up; docs/controller_node.md, "Live tuning"); the rest are read-only.
 # Use: ros2 run moto_sim_node controller_node --ros-args --params-file config/controller_node.yaml
 #      (add -p use_sim_time:=true with sim_node, which publishes /clock)
 # How the gains were chosen: docs/controller_node.md, moto_control/eic.py (EICGains),

@@ -42,6 +42,12 @@ next good sample set. An ``/odom`` position step that the measured speed cannot 
 (:class:`_JumpCheck`) rejects the set the same way, with a WARN naming the jump. A reference
 that is not C^4 or is infeasible for the bike, or a bad gain, stops the node at start-up
 with a message naming the parameter (exit code 1).
+
+Live tuning: the parameters of :data:`~moto_sim_node.parameters.CONTROLLER_LIVE_PARAMETERS`
+(gains, limits, estimator noises, timeouts) can be set while the node runs (``ros2 param
+set``); :meth:`ControllerNode._on_set_parameters` validates the set through the start-up
+validation (:meth:`ControllerNode._configure`) and the new configuration is swapped in
+between two steps. The others are read-only and their descriptors say so.
 """
 
 import dataclasses
@@ -68,14 +74,15 @@ from moto_dynamics.errors import MotoDynamicsError
 from moto_dynamics.params import load_params
 from nav_msgs.msg import Odometry, Path
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from .errors import EnvelopeRefusal, StartupError
 from .node_main import refuse_undeclared, run_node
-from .parameters import CONTROLLER_PARAMETERS
+from .parameters import (CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS,
+                         CONTROLLER_READ_ONLY_NOTE)
 from .publish_guard import PublishGuard
 from .qos import (command_publisher, DIAGNOSTICS_QOS, LATCHED_QOS, sensor_subscription,
                   stream_publisher)
@@ -270,7 +277,10 @@ class ControllerNode(Node):
     def _declare(self) -> dict:
         values = {}
         for name, default, text, rng in _PARAMS:
-            desc = ParameterDescriptor(description=text, read_only=True)
+            live = name in CONTROLLER_LIVE_PARAMETERS
+            desc = ParameterDescriptor(
+                description=text + ('' if live else CONTROLLER_READ_ONLY_NOTE),
+                read_only=not live)
             if rng is not None:
                 desc.floating_point_range = [FloatingPointRange(
                     from_value=float(rng[0]), to_value=float(rng[1]), step=0.0)]
@@ -295,36 +305,9 @@ class ControllerNode(Node):
             model = load_params(v['params_file'])
         except MotoDynamicsError as exc:
             raise StartupError('params_file', str(exc)) from None
-        dt = 1.0 / v['rate_hz']
-        if v['eic_preset'] not in EIC_PRESETS:
-            raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
-                                             f"{v['eic_preset']!r}")
-        over = {k: v[k] for k in ('lock_fraction', 'v_blend_width', 'v_lat_lo', 'v_lat_hi',
-                                  'slip_margin') if v[k] > 0.0}
-        try:
-            eic = EICConfig.preset(v['eic_preset'], params=model, **over)
-        except MotoControlError as exc:
-            raise StartupError(next(iter(over), 'eic_preset'), str(exc)) from None
-        if eic.v_lat_hi <= eic.v_lat_lo:
-            raise StartupError('v_lat_hi', f'v_lat_hi = {eic.v_lat_hi:g} m/s must exceed '
-                                           f'v_lat_lo = {eic.v_lat_lo:g} m/s')
-        gains = self._gains(v, eic.gains, model, dt)
-        eic = dataclasses.replace(eic, gains=gains)
-        try:
-            vf = VelocityFieldGains(beta1=v['beta1'], beta2=v['beta2'], k_f=v['field_gain'],
-                                    length_scale=v['length_scale'],
-                                    v_max=v['path_v_max'] or math.inf,
-                                    jerk_feedforward=v['jerk_feedforward'])
-        except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
-            raise StartupError('beta1', str(exc)) from None
-        try:
-            est = EstimatorConfig(dt=dt, roll=v['noise_roll'], yaw=v['noise_yaw'],
-                                  gyro=v['noise_gyro'], velocity=v['noise_velocity'])
-        except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
-            raise StartupError('noise_roll', str(exc)) from None
-        self.cfg = ControllerNodeConfig(v['mode'], v['sync'], v['rate_hz'], eic, vf, est,
-                                        v['stale_timeout'], v['brake_decel'],
-                                        v['diagnostics_period'], model.r)
+        self.cfg = self._configure(v, model)
+        self._values, self._model, self._next_cfg = v, model, None    # for live sets
+        dt = self.cfg.est.dt
         self._envelope_check = bool(v['envelope_check'])
         self._params_file = v['params_file']
         self.traj = self._build_reference(v['reference'], v['reference_file'], model)
@@ -374,7 +357,7 @@ class ControllerNode(Node):
         self._period_flags = [0] * len(LIMIT_FLAGS)
         self._counts = {'steps': 0, 'safe_commands': 0, 'bad_samples': 0,
                         'implausible_samples': 0, 'controller_errors': 0, 'limited_steps': 0,
-                        'ignored_stamps': 0, 'commands_not_published': 0}
+                        'ignored_stamps': 0, 'commands_not_published': 0, 'live_sets': 0}
         self._cmd_msg = JointState()
         self._front_passive = bool(self.cfg.eic.params.front_passive)
         self._cmd_msg.name = list(ACTUATED_NAMES if self._front_passive else COMMAND_NAMES)
@@ -394,9 +377,84 @@ class ControllerNode(Node):
         # watches for stale sensors (a quarter of the rate is plenty, and cheaper in lockstep)
         period = dt if self.cfg.sync == 'latest' else min(4.0 * dt, 0.5 * v['stale_timeout'])
         self.create_timer(max(period, dt), self._on_timer)
+        # live tuning (ros2 param set) of CONTROLLER_LIVE_PARAMETERS; the rest are read-only
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f'{self.cfg.mode} on {self.traj.name} (sync {self.cfg.sync}, '
             f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(self._sensor_names)}')
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """
+        Validate a live set as at start-up (:meth:`_configure`); apply it before the next step.
+
+        rclpy has checked the descriptors (read-only, type, range) already. The set is applied
+        whole or not at all: :meth:`_apply_live` swaps the configuration at the start of the
+        next step or timer tick, never inside one. A refusal names the parameter and why.
+        """
+        values = dict(self._values)
+        for prm in parameters:
+            if prm.name not in values:
+                continue                     # use_sim_time and rclpy's own
+            if prm.name not in CONTROLLER_LIVE_PARAMETERS:     # read_only catches it first
+                return SetParametersResult(successful=False, reason=(
+                    f'parameter {prm.name!r} is read-only{CONTROLLER_READ_ONLY_NOTE}'))
+            values[prm.name] = prm.value
+        try:
+            cfg = self._configure(values, self._model)
+        except StartupError as exc:
+            return SetParametersResult(successful=False, reason=f'refused: {exc}')
+        self._values, self._next_cfg = values, cfg
+        changed = ', '.join(f'{p.name} = {p.value}' for p in parameters if p.name in values)
+        if changed:
+            self.get_logger().info(f'live set accepted: {changed} (applied at the next step)')
+        return SetParametersResult(successful=True)
+
+    def _apply_live(self) -> None:
+        """Swap in a configuration accepted by :meth:`_on_set_parameters` (between steps)."""
+        cfg, self._next_cfg = self._next_cfg, None
+        if cfg is not None:
+            self.cfg = cfg
+            self._counts['live_sets'] += 1
+
+    def _configure(self, v: dict, model) -> ControllerNodeConfig:
+        """
+        Return the configuration of the parameter values ``v``; refuse a bad set (named).
+
+        The one validation of start-up and of a live ``ros2 param set``
+        (:meth:`_on_set_parameters`).
+
+        :raises StartupError: a value, a combination or a gain set is invalid
+        """
+        dt = 1.0 / v['rate_hz']
+        if v['eic_preset'] not in EIC_PRESETS:
+            raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
+                                             f"{v['eic_preset']!r}")
+        over = {k: v[k] for k in ('lock_fraction', 'v_blend_width', 'v_lat_lo', 'v_lat_hi',
+                                  'slip_margin') if v[k] > 0.0}
+        try:
+            eic = EICConfig.preset(v['eic_preset'], params=model, **over)
+        except MotoControlError as exc:
+            raise StartupError(next(iter(over), 'eic_preset'), str(exc)) from None
+        if eic.v_lat_hi <= eic.v_lat_lo:
+            raise StartupError('v_lat_hi', f'v_lat_hi = {eic.v_lat_hi:g} m/s must exceed '
+                                           f'v_lat_lo = {eic.v_lat_lo:g} m/s')
+        gains = self._gains(v, eic.gains, model, dt)
+        eic = dataclasses.replace(eic, gains=gains)
+        try:
+            vf = VelocityFieldGains(beta1=v['beta1'], beta2=v['beta2'], k_f=v['field_gain'],
+                                    length_scale=v['length_scale'],
+                                    v_max=v['path_v_max'] or math.inf,
+                                    jerk_feedforward=v['jerk_feedforward'])
+        except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
+            raise StartupError('beta1', str(exc)) from None
+        try:
+            est = EstimatorConfig(dt=dt, roll=v['noise_roll'], yaw=v['noise_yaw'],
+                                  gyro=v['noise_gyro'], velocity=v['noise_velocity'])
+        except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
+            raise StartupError('noise_roll', str(exc)) from None
+        return ControllerNodeConfig(v['mode'], v['sync'], v['rate_hz'], eic, vf, est,
+                                    v['stale_timeout'], v['brake_decel'],
+                                    v['diagnostics_period'], model.r)
 
     @staticmethod
     def _gains(v: dict, preset: EICGains, model, dt: float) -> EICGains:
@@ -503,6 +561,7 @@ class ControllerNode(Node):
         self._step(s[0], s[1], s[2])
 
     def _on_timer(self) -> None:
+        self._apply_live()
         now = self._clock.now().nanoseconds
         missing = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is None]
         stale = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is not None
@@ -531,6 +590,7 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ control step
     def _step(self, imu: Imu, odom: Odometry, js: JointState) -> None:
+        self._apply_live()
         t_start = time.perf_counter()
         try:
             z = _reading(imu, odom, js)

@@ -13,7 +13,9 @@ import math
 
 from moto_dynamics.sensors import NoiseConfig
 
-__all__ = ['CONTROLLER_PARAMETERS', 'parameter_range', 'range_problem', 'SIM_PARAMETERS']
+__all__ = ['BRIDGE_PARAMETERS', 'CONTROLLER_LIVE_PARAMETERS', 'CONTROLLER_PARAMETERS',
+           'CONTROLLER_READ_ONLY_NOTE', 'DRIVER_EMULATOR_PARAMETERS', 'parameter_range',
+           'range_problem', 'SIM_PARAMETERS']
 
 _TWO_PI = 2.0 * math.pi
 _sim = [
@@ -125,6 +127,21 @@ CONTROLLER_PARAMETERS = (
      (1e-3, 3600.0)),
 )
 
+#: controller_node parameters that are safe to change while it runs (``ros2 param set``): gains,
+#: limits, estimator noise levels and timeouts. A set is validated exactly as at start-up and
+#: applied between two steps. The others are read-only (their descriptor says so): ``mode``,
+#: ``sync``, ``rate_hz``, ``params_file`` and ``eic_preset`` shape the whole controller;
+#: ``reference``, ``reference_file``, ``envelope_check`` and ``path_v_max`` are what the
+#: start-up reference and envelope checks accepted; ``length_scale`` is the velocity field's
+#: geometry under the bike.
+CONTROLLER_LIVE_PARAMETERS = frozenset((
+    'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'lock_fraction', 'v_blend_width', 'v_lat_lo',
+    'v_lat_hi', 'slip_margin', 'beta1', 'beta2', 'field_gain', 'jerk_feedforward',
+    'noise_roll', 'noise_yaw', 'noise_velocity', 'noise_gyro', 'stale_timeout', 'brake_decel',
+    'diagnostics_period'))
+#: why a controller_node parameter outside :data:`CONTROLLER_LIVE_PARAMETERS` is read-only
+CONTROLLER_READ_ONLY_NOTE = ' (read-only: set at start-up; restart the node to change it)'
+
 _TABLES = {'sim_node': SIM_PARAMETERS, 'controller_node': CONTROLLER_PARAMETERS}
 
 
@@ -151,3 +168,60 @@ def range_problem(node: str, name: str, value: float) -> str:
         return (f'{value:g} is outside [{rng[0]:g}, {rng[1]:g}] (the range of {node} '
                 f'parameter {name})')
     return ''
+
+
+#: ros2_control_bridge: ``(name, default, description, (lo, hi) or None, read_only)``
+BRIDGE_PARAMETERS = (
+    ('steering_interface', 'position', 'the steering controller of ros2_control: position '
+     '(forward_command_controller on a position interface; the steer-rate command is '
+     'integrated from the measured angle) or velocity (JointGroupVelocityController: the '
+     'steer rate as it is)', None, True),
+    ('wheel_joints', ['rear_wheel'], 'joints of the wheel JointGroupVelocityController, in the '
+     'order of its joints parameter (front_wheel, rear_wheel); a wheel the command does not '
+     'name gets 0', None, True),
+    ('steer_limit', 0.6, 'position interface: the integrated steer angle is clamped to '
+     '+-steer_limit [rad]', (0.01, 1.5), False),
+    ('command_timeout', 0.2, 'wall time without a /moto/command after which the steering is '
+     'held and the wheel speeds ramp down [s]', (0.005, 60.0), False),
+    ('wheel_decel', 10.0, 'ramp-down of the wheel-speed commands after a timeout [rad/s^2]',
+     (0.0, 1e4), False),
+)
+
+#: driver_emulator: ``(name, default, description, (lo, hi) or None, read_only)``
+DRIVER_EMULATOR_PARAMETERS = (
+    ('model', 'lagrangian', 'plant model: lagrangian or multibody', None, True),
+    ('params_file', 'pocket_bike', 'plant parameter set: a name in config/params/ or a path',
+     None, True),
+    ('imu_rate', 200.0, 'IMU driver rate (imu/data) [Hz]; the plant is sampled at this rate',
+     (1.0, 1000.0), True),
+    ('encoder_rate', 50.0, 'wheel and steering encoder driver rate (joint_states) [Hz]; a '
+     'divisor of imu_rate', (1.0, 1000.0), True),
+    ('odom_rate', 20.0, 'GNSS/INS odometry rate (odom) [Hz]; a divisor of imu_rate',
+     (1.0, 1000.0), True),
+    ('sensor_latency', 0.005, 'delay from the sample time (its stamp) to its publication [s]',
+     (0.0, 1.0), True),
+    ('sensor_jitter', 0.001, 'uniform extra delay in [0, jitter] of each sample [s]',
+     (0.0, 1.0), True),
+    ('drop_probability', 0.01, 'probability that a sample is never published [1]',
+     (0.0, 0.5), True),
+    ('command_latency', 0.005, 'delay from a command arriving to the motors applying it [s]',
+     (0.0, 1.0), True),
+    ('command_jitter', 0.001, 'uniform extra command delay in [0, jitter] [s]', (0.0, 1.0),
+     True),
+    ('motor_timeout', 0.1, "the motor driver's own watchdog: wall time without a command "
+     'after which the steering is held and the wheels brake [s]', (0.005, 60.0), True),
+    ('brake_decel', 1.0, 'watchdog braking deceleration [m/s^2]', (0.0, 20.0), True),
+    ('rate_factor', 1.0, 'plant seconds per wall second [1] (1: real time)', (0.01, 100.0),
+     True),
+    ('x0', 0.0, 'initial C2 position east in odom [m]', (-1e6, 1e6), True),
+    ('y0', 0.0, 'initial C2 position north in odom [m]', (-1e6, 1e6), True),
+    ('yaw0', 0.0, 'initial yaw, counter-clockwise from east [rad]', (-_TWO_PI, _TWO_PI),
+     True),
+    ('v0', 0.1, 'initial forward speed [m/s]', (0.0, 100.0), True),
+    ('curvature0', 0.0, "initial path curvature [1/m]; nonzero: the plant's own steady turn "
+     'at v0 (lagrangian)', (-10.0, 10.0), True),
+    ('seed', 0, 'seed of the sensor noise, the jitter and the drops [1]', (0, 2 ** 31 - 1),
+     True),
+) + tuple((f'noise_{f.name}', float(f.default), f'noise standard deviation of '
+           f'{f.metadata["doc"]} [{f.metadata["unit"]}]', (0.0, 100.0), True)
+          for f in fields(NoiseConfig))

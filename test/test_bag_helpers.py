@@ -10,6 +10,7 @@ import functools
 import math
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import threading
@@ -71,11 +72,32 @@ def run_tool(module, *args, timeout=60):
                           cwd=REPO)
 
 
-def start_tool(module, *args, log=None):
-    """Start executable ``module`` (``python -m`` its module); stdout and stderr go to ``log``."""
+def start_tool(module, *args, log=None, new_session=False, env=None):
+    """
+    Start executable ``module`` (``python -m`` its module); stdout and stderr go to ``log``.
+
+    :param new_session: start it in a process group of its own (stop it with
+        :func:`stop_group`)
+    :param env: extra environment variables
+    """
     out = open(log, 'w') if log else subprocess.DEVNULL
     return subprocess.Popen([PYTHON, '-m', executable_module(module), *map(str, args)],
-                            env=ros_env(), stdout=out, stderr=subprocess.STDOUT, cwd=REPO)
+                            env=dict(ros_env(), **(env or {})), stdout=out,
+                            stderr=subprocess.STDOUT, cwd=REPO, start_new_session=new_session)
+
+
+def stop_group(proc, timeout=10):
+    """SIGINT the process group of ``proc`` (see :func:`start_tool`), then SIGKILL what is left."""
+    try:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=timeout)
+    except (ProcessLookupError, subprocess.TimeoutExpired):
+        pass
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait(timeout=timeout)
 
 
 def wait_for(predicate, timeout, period=0.01):

@@ -21,6 +21,8 @@ EXECUTABLES = {
     'demo': 'moto_sim_node.demo',
     'lean_steer_node': 'moto_sim_node.lean_steer_node',
     'envelope': 'moto_control.envelope',
+    'ros2_control_bridge': 'moto_sim_node.ros2_control_bridge',
+    'driver_emulator': 'moto_sim_node.driver_emulator',
 }
 
 
@@ -55,6 +57,10 @@ setup(
         ('share/' + package_name, ['package.xml']),
         *_config_data_files(),
         # robot models of the shipped Lagrangian parameter sets (tools/make_urdf.py)
+        # launch files (launch/*.launch.py: `ros2 launch moto_sim_node <file>`)
+        ('share/' + package_name + '/launch',
+         sorted(os.path.join('launch', f) for f in os.listdir(os.path.join(here, 'launch'))
+                if f.endswith('.launch.py'))),
         ('share/' + package_name + '/urdf',
          sorted(os.path.join('urdf', f) for f in os.listdir(os.path.join(here, 'urdf'))
                 if f.endswith('.urdf'))),

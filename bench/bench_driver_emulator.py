@@ -34,8 +34,9 @@ sys.path.insert(0, str(REPO))
 from moto_sim_node.parameters import DRIVER_EMULATOR_PARAMETERS  # noqa: E402
 from moto_sim_node.scenario import load_scenario  # noqa: E402
 
-RECORDED = ['imu/data', 'odom', 'joint_states', 'moto/command', 'moto/reference_path',
-            'moto/reference', 'moto/controller_state', 'ground_truth/odom',
+#: what the report needs (the 200 Hz driver topics are left out: on a 2-core machine shared
+#: with other jobs the recorder's CPU is the controller's)
+RECORDED = ['moto/command', 'moto/reference_path', 'moto/reference', 'ground_truth/odom',
             'ground_truth/state', 'diagnostics']
 EMULATOR_NAMES = {row[0] for row in DRIVER_EMULATOR_PARAMETERS}
 #: the controller's stale_timeout against drivers: five odometry periods at 20 Hz [s] (the
@@ -94,15 +95,24 @@ class _Monitor:
         from moto_sim_node.qos import COMMAND_NEWEST_QOS, STREAM_REALTIME_QOS
         rclpy.init()
         self.rclpy = rclpy
-        self.node = rclpy.create_node('bench_driver_emulator')
+        self.node = None
+        self._make = lambda node: (
+            node.create_subscription(JointState, 'moto/command', self._on_cmd,
+                                     COMMAND_NEWEST_QOS),
+            node.create_subscription(JointState, 'ground_truth/state', self._on_truth,
+                                     STREAM_REALTIME_QOS),
+            node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, 100))
+        self.reset()
+
+    def reset(self):
+        """Start afresh: a new node, so that nothing queued from the last run arrives."""
+        if self.node is not None:
+            self.node.destroy_node()
+        self.node = self.rclpy.create_node('bench_driver_emulator')
+        self._make(self.node)
         self.first_command = None
         self.fallen = False
         self.diag = {}
-        self.node.create_subscription(JointState, 'moto/command', self._on_cmd,
-                                      COMMAND_NEWEST_QOS)
-        self.node.create_subscription(JointState, 'ground_truth/state', self._on_truth,
-                                      STREAM_REALTIME_QOS)
-        self.node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, 100)
 
     def _on_cmd(self, _msg):
         if self.first_command is None:
@@ -136,7 +146,7 @@ def emulated(sc, duration, out: Path, overrides: dict, mon: _Monitor) -> dict:
     if bag.exists():
         shutil.rmtree(bag)
     procs = {}
-    mon.first_command, mon.fallen, mon.diag = None, False, {}
+    mon.reset()
     t_wall = time.monotonic()
     try:
         procs['recorder'] = _start('moto_sim_node.bag.recorder', ['-o', str(bag), *RECORDED],

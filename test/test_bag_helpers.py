@@ -72,6 +72,16 @@ def run_tool(module, *args, timeout=60):
                           cwd=REPO)
 
 
+def param_args(params):
+    """Return ``['-p', 'name:=value', ...]`` of a parameter dict (bools lower case)."""
+    out = []
+    for k, v in params.items():
+        v = ('true' if v else 'false') if isinstance(v, bool) else repr(v) \
+            if isinstance(v, float) else str(v)
+        out += ['-p', f'{k}:={v}']
+    return out
+
+
 def start_tool(module, *args, log=None, new_session=False, env=None):
     """
     Start executable ``module`` (``python -m`` its module); stdout and stderr go to ``log``.

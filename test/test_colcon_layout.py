@@ -192,13 +192,13 @@ def test_urdf_is_installed_and_vendor_is_not_a_package(workspace):
     assert not (ws / 'install' / 'tf2_msgs').exists()
 
 
-
 def test_launch_files_are_installed(workspace):
     """launch/*.launch.py lands in share/<pkg>/launch, where ``ros2 launch`` looks."""
     ws, _env = workspace
     share_launch = ws / 'install' / PKG / 'share' / PKG / 'launch'
     source = sorted(p.name for p in (REPO / 'launch').glob('*.launch.py'))
     assert source and sorted(p.name for p in share_launch.glob('*.launch.py')) == source
+
 
 _LISTEN = textwrap.dedent("""
     import sys

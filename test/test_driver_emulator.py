@@ -22,19 +22,10 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
-from test_bag_helpers import RosNode, start_tool, stop_group, wait_for
+from test_bag_helpers import param_args, RosNode, start_tool, stop_group, wait_for
 
 TIMEOUT = 40.0
 LATENCY = 0.02
-
-
-def _params(d):
-    out = []
-    for k, v in d.items():
-        v = ('true' if v else 'false') if isinstance(v, bool) else repr(v) \
-            if isinstance(v, float) else str(v)
-        out += ['-p', f'{k}:={v}']
-    return out
 
 
 def test_driver_emulator_rates_qos_clock_and_closed_loop(tmp_path):
@@ -59,13 +50,13 @@ def test_driver_emulator_rates_qos_clock_and_closed_loop(tmp_path):
     for topic, typ in (('imu/data', Imu), ('odom', Odometry), ('joint_states', JointState)):
         node.create_subscription(typ, '/' + topic, on(topic), qos_profile_sensor_data)
     node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 100)
-    controller = start_tool('controller_node', '--ros-args', *_params(ctrl),
+    controller = start_tool('controller_node', '--ros-args', *param_args(ctrl),
                             log=tmp_path / 'controller.log', new_session=True)
     emulator = None
     try:
         assert wait_for(lambda: node.count_publishers('/moto/command') > 0, TIMEOUT), \
             (tmp_path / 'controller.log').read_text()
-        emulator = start_tool('driver_emulator', '--ros-args', *_params(emu),
+        emulator = start_tool('driver_emulator', '--ros-args', *param_args(emu),
                               log=tmp_path / 'emulator.log', new_session=True)
 
         def status():

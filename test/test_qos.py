@@ -24,7 +24,6 @@ The node under test and the stalled reader are subprocesses in their own process
 from contextlib import contextmanager
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import threading
@@ -44,6 +43,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from test_bag_helpers import stop_group
 from test_controller_node import sample_set, wait_until
 
 REPO = Path(__file__).resolve().parent.parent
@@ -118,17 +118,7 @@ def _start(module, params, log, ros_args=(), env=None):
                             stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def _kill_group(proc):
-    try:
-        os.killpg(proc.pid, signal.SIGINT)
-        proc.wait(timeout=10)
-    except (ProcessLookupError, subprocess.TimeoutExpired):
-        pass
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except ProcessLookupError:
-        pass
-    proc.wait(timeout=10)
+_kill_group = stop_group
 
 
 _STALL_PROFILE = f"""<?xml version="1.0" encoding="UTF-8"?>

@@ -26,7 +26,7 @@ import sys
 from moto_sim_node.scenario import load_scenario
 import pytest
 
-from test_bag_helpers import executable_module, REPO, ros_env
+from test_bag_helpers import executable_module, param_args, REPO, ros_env
 
 TIMEOUT = 45.0
 PROBE = r"""
@@ -52,15 +52,6 @@ print(json.dumps(last), flush=True)
 def _ip(*args, check=True):
     return subprocess.run(['ip', *args], capture_output=True, text=True, check=check,
                           timeout=20)
-
-
-def _params(d):
-    out = []
-    for k, v in d.items():
-        v = ('true' if v else 'false') if isinstance(v, bool) else repr(v) \
-            if isinstance(v, float) else str(v)
-        out += ['-p', f'{k}:={v}']
-    return out
 
 
 def _env():
@@ -140,9 +131,9 @@ def test_plant_and_controller_on_two_hosts_close_the_loop(two_hosts, tmp_path):
     procs = []
     try:
         procs.append(_in_ns(b, [py, '-m', executable_module('controller_node'), '--ros-args',
-                                *_params(ctrl)], tmp_path / 'controller.log'))
+                                *param_args(ctrl)], tmp_path / 'controller.log'))
         procs.append(_in_ns(a, [py, '-m', executable_module('driver_emulator'), '--ros-args',
-                                *_params(emu)], tmp_path / 'emulator.log'))
+                                *param_args(emu)], tmp_path / 'emulator.log'))
         tx0 = _tx_bytes(a, va)
         probe = _in_ns(b, [py, '-c', PROBE, str(TIMEOUT)], None)
         procs.append(probe)

@@ -214,6 +214,8 @@ def main() -> int:
     ap.add_argument('--out', type=Path, default=REPO / 'runs' / 'bench_driver_emulator')
     ap.add_argument('--no-lockstep', action='store_true')
     ap.add_argument('--no-default', action='store_true', help='skip the default-timing run')
+    ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                    help='a driver_emulator parameter for every emulated run (float or int)')
     ap.add_argument('--sweep', action='store_true', help='latency sweep until a fall')
     ap.add_argument('--sweep-duration', type=float, default=30.0)
     ap.add_argument('--latencies', default='0.02,0.05,0.1,0.15,0.2,0.3',
@@ -222,6 +224,10 @@ def main() -> int:
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(100, 200)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     sc = load_scenario(a.scenario)
+    base = {}
+    for item in a.set:
+        name, _, value = item.partition('=')
+        base[name] = float(value) if '.' in value or 'e' in value else int(value)
     duration = a.duration or sc.duration
     results = {'scenario': sc.name, 'duration_s': duration}
     if not a.no_lockstep:
@@ -230,13 +236,13 @@ def main() -> int:
     mon = _Monitor()
     try:
         if not a.no_default:
-            results['emulated'] = emulated(sc, duration, a.out / 'emulated', {}, mon)
+            results['emulated'] = emulated(sc, duration, a.out / 'emulated', dict(base), mon)
             print(_line('driver_emulator (default timing)', results['emulated']), flush=True)
         if a.sweep:
             results['sweep'] = []
             for lat in (float(x) for x in a.latencies.split(',')):
-                over = {'sensor_latency': lat, 'sensor_jitter': lat / 2,
-                        'command_latency': lat, 'command_jitter': lat / 2}
+                over = dict(base, sensor_latency=lat, sensor_jitter=lat / 2,
+                            command_latency=lat, command_jitter=lat / 2)
                 r = emulated(sc, a.sweep_duration, a.out / f'sweep_{lat * 1e3:g}ms', over, mon)
                 results['sweep'].append(r)
                 print(_line(f'latency {lat * 1e3:g} ms + U(0, {lat * 500:g}) ms, both ways', r),

@@ -21,7 +21,7 @@ STAMP := $(VENV)/.moto-stamp
 PYTEST_TIMEOUT ?= 300
 PYTEST_ARGS ?=
 DEMO_ARGS ?=
-LINT_PATHS := $(wildcard moto_dynamics moto_control moto_sim_node test bench tools) setup.py
+LINT_PATHS := $(wildcard moto_dynamics moto_control moto_sim_node test bench tools launch) setup.py
 
 .PHONY: venv test demo bench lint constraints clean
 

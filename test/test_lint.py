@@ -12,7 +12,7 @@ import sys
 
 REPO = Path(__file__).resolve().parent.parent
 LINT_PATHS = [p for p in ('moto_dynamics', 'moto_control', 'moto_sim_node', 'test', 'bench',
-                          'tools', 'setup.py') if (REPO / p).exists()]
+                          'tools', 'launch', 'setup.py') if (REPO / p).exists()]
 
 
 def _run(tool):

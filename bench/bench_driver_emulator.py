@@ -190,6 +190,55 @@ def emulated(sc, duration, out: Path, overrides: dict, mon: _Monitor) -> dict:
     return res
 
 
+def offline_delays(sc, delays, duration) -> list:
+    """
+    Run the scenario offline (``run_closed_loop``) with a command delay of whole periods.
+
+    CPU-independent: the loop is sampled at 100 Hz exactly and the command of step k is
+    applied from step k + d (on top of the one-period hold every sampled loop has). Path
+    following from a straight start (``curvature0`` 0) only, the scenario numbers used as
+    SAE numbers (the ROS run mirrors twice).
+    """
+    import dataclasses
+    from moto_control.eic import EICConfig
+    from moto_control.offline import run_closed_loop
+    from moto_control.path_errors import cross_track, ERROR_WINDOW_START
+    from moto_control.reference_spec import build_reference
+    from moto_control.velocity_field import VelocityFieldGains
+    from moto_dynamics.lagrangian.model import initial_state
+    from moto_dynamics.params import load_params
+    from moto_dynamics.sensors import NoiseConfig
+    import numpy as np
+    import yaml
+    cp, spar = sc.controller_parameters, sc.sim_parameters
+    plant = load_params(spar['params_file'])
+    cfg = EICConfig.preset(cp.get('eic_preset', 'bike'), params=load_params(cp['params_file']))
+    vf = VelocityFieldGains(beta1=cp.get('beta1', 0.0025), beta2=cp.get('beta2', 100.0),
+                            length_scale=cp.get('length_scale', 10.0),
+                            jerk_feedforward=cp.get('jerk_feedforward', 1.0))
+    spec = yaml.safe_load(Path(cp['reference_file']).read_text())['reference']
+    path = build_reference(spec if isinstance(spec, dict) else {'type': spec})
+    noise = NoiseConfig(**{f.name: spar[f'noise_{f.name}'] for f in
+                           dataclasses.fields(NoiseConfig)})
+    x0 = initial_state(plant, v0=spar['v0'], X=spar['x0'], Y=spar['y0'], psi=-spar['yaw0'])
+    out = []
+    for d in delays:
+        log = run_closed_loop(plant, cfg, x0, duration, path=path, vf_gains=vf, noise=noise,
+                              seed=spar['seed'], command_delay=d, record_every=5)
+        t = log.col('t')
+        win = t >= ERROR_WINDOW_START
+        xy = np.column_stack([log.col('X'), log.col('Y')])[win]
+        ct = np.abs(cross_track(path, xy)) if len(xy) else np.zeros(0)
+        out.append({'delay_s': d * 0.01, 'fell': bool(log.fallen), 't_end': float(log.t_end),
+                    'cross_track_error_max_m': float(ct.max()) if len(ct) else None,
+                    'cross_track_error_rms_m': float(np.sqrt(np.mean(ct ** 2)))
+                    if len(ct) else None,
+                    'max_abs_roll_rad': float(np.abs(log.col('phi')).max())})
+        print(f'offline, command delay {d * 10:3d} ms: fell={log.fallen} at {log.t_end:.1f} s,'
+              f' cross-track max {out[-1]["cross_track_error_max_m"]}', flush=True)
+    return out
+
+
 def _line(label, r) -> str:
     ct = r.get('cross_track_error_max_m')
     rms = r.get('cross_track_error_rms_m')
@@ -216,6 +265,10 @@ def main() -> int:
     ap.add_argument('--no-default', action='store_true', help='skip the default-timing run')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='a driver_emulator parameter for every emulated run (float or int)')
+    ap.add_argument('--offline-delays', default='',
+                    help='command delays [control periods, 10 ms] of an offline run each, '
+                         'e.g. 0,1,2,3,5,8 (CPU-independent)')
+    ap.add_argument('--no-emulated', action='store_true', help='only lockstep / offline')
     ap.add_argument('--sweep', action='store_true', help='latency sweep until a fall')
     ap.add_argument('--sweep-duration', type=float, default=30.0)
     ap.add_argument('--latencies', default='0.02,0.05,0.1,0.15,0.2,0.3',
@@ -233,6 +286,13 @@ def main() -> int:
     if not a.no_lockstep:
         results['lockstep'] = lockstep(a.scenario, duration, a.out / 'lockstep')
         print(_line('lockstep (sim_node, sync exact)', results['lockstep']), flush=True)
+    if a.offline_delays:
+        results['offline_delays'] = offline_delays(
+            sc, [int(x) for x in a.offline_delays.split(',')], duration)
+    if a.no_emulated:
+        a.out.mkdir(parents=True, exist_ok=True)
+        (a.out / 'bench.json').write_text(json.dumps(results, indent=2) + '\n')
+        return 0
     mon = _Monitor()
     try:
         if not a.no_default:

@@ -9,6 +9,7 @@ sensors are used. All coordinates SAE; scenario numbers given in ENU are used as
 unchanged (the curves come out mirrored, as the interface contract says).
 """
 
+from collections import deque
 from dataclasses import dataclass
 import math
 import time
@@ -72,7 +73,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
                     vf_gains: Optional[VelocityFieldGains] = None,
                     noise: Optional[NoiseConfig] = None, seed: int = 0,
                     est_cfg: Optional[EstimatorConfig] = None, dt: float = 0.01,
-                    record_every: int = 1) -> LoopLog:
+                    record_every: int = 1, command_delay: int = 0) -> LoopLog:
     """
     Run the closed loop for ``T`` [s]; stop early if the bike falls.
 
@@ -90,6 +91,10 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     :param est_cfg: estimator configuration (default: from ``noise`` levels)
     :param dt: control period [s]
     :param record_every: log every n-th step
+    :param command_delay: control periods between a command and the period it is applied in,
+        beyond the one-period hold of the sampled loop (a sensor-to-actuator latency of
+        ``command_delay * dt``); until the first command arrives the steering rate is 0 and
+        the wheel-speed commands are the wheels' initial spin rates [1]
     """
     if (reference is None) == (path is None):
         raise ValueError('give exactly one of reference (tracking) or path (path following)')
@@ -123,6 +128,8 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         est = estimator_init(est_cfg, z)
         est, xb = estimator_update(est_cfg, est, z)
     st = eic_init(cfg, xb)
+    pending = deque([(0.0, float(plant.x[S.omega_f]), float(plant.x[S.omega_r]))]
+                    * int(command_delay))
     tau = 0.0
     n = int(round(T / dt))
     rows, step_us = [], np.empty(n)
@@ -156,7 +163,8 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
                                                      if f))))
         # a passive front (nan command: none): the brake released, the wheel rolls freely
         om_f = out.omega_f if math.isfinite(out.omega_f) else plant_params.omega_max
-        plant.step((out.steer_rate, om_f, out.omega_r), dt)
+        pending.append((out.steer_rate, om_f, out.omega_r))
+        plant.step(pending.popleft(), dt)
         if path is not None:
             tau = tau_n
         if plant.fallen:

@@ -440,3 +440,18 @@ def test_closed_loop_pocket_bike_circle_with_passive_front():
     err = np.hypot(log.col('X') - log.col('ref_X'), log.col('Y') - log.col('ref_Y'))
     assert err[log.col('t') > 6.0].max() < 0.05
     assert np.abs(log.col('lam_s_f')).max() < 1e-3
+
+
+def test_command_delay_holds_the_first_commands_and_changes_the_loop():
+    """command_delay = 5: five periods of zero steer rate first; 0 is the undelayed loop."""
+    ref = Circle.tangent_at(0.0, 0.0, 0.0, radius=10.0, speed=4.0)
+    x0 = initial_state(POCKET, v0=4.0)
+    plain = run_closed_loop(POCKET, EICConfig(params=POCKET), x0, 1.0, reference=ref)
+    zero = run_closed_loop(POCKET, EICConfig(params=POCKET), x0, 1.0, reference=ref,
+                           command_delay=0)
+    late = run_closed_loop(POCKET, EICConfig(params=POCKET), x0, 1.0, reference=ref,
+                           command_delay=5)
+    np.testing.assert_array_equal(plain.col('steer'), zero.col('steer'))
+    assert np.all(late.col('steer')[:6] == late.col('steer')[0])    # held until the 6th
+    assert plain.col('steer')[2] != plain.col('steer')[0]
+    assert not late.fallen

@@ -11,6 +11,7 @@ unchanged (the curves come out mirrored, as the interface contract says).
 
 from dataclasses import dataclass
 import math
+import operator
 import time
 from typing import Optional
 
@@ -22,10 +23,10 @@ import numpy as np
 
 from .eic import BikeState, eic_init, eic_step, EICConfig, EICFlags
 from .estimator import estimator_init, estimator_update, EstimatorConfig
-from .estimator import reading_from_samples
+from .estimator import SensorReading
 from .velocity_field import VelocityFieldGains, vf_step
 
-__all__ = ['LoopLog', 'true_bike_state', 'run_closed_loop']
+__all__ = ['LoopLog', 'true_bike_state', 'sensor_reading', 'run_closed_loop']
 
 _COLS = ('t', 'X', 'Y', 'psi', 'phi', 'phi_dot', 'v_rx', 'v_ry', 'steer', 'phi_e', 'tau',
          'tau_dot', 'gamma_f', 'gamma_r', 'lam_s_f', 'lam_s_r', 'sat_flags', 'ref_X', 'ref_Y',
@@ -59,12 +60,74 @@ class LoopLog:
         return (self.col('flags').astype(np.int64) & bit) != 0
 
 
+# plain-int indices (an IntEnum index costs several times a plain int)
+_X, _Y, _PSI, _PHI, _PHI_DOT = int(S.X), int(S.Y), int(S.psi), int(S.phi), int(S.phi_dot)
+_V_RX, _V_RY, _STEER, _STEER_RATE = int(S.v_rx), int(S.v_ry), int(S.steer), int(S.steer_rate)
+_OMEGA_F, _OMEGA_R = int(S.omega_f), int(S.omega_r)
+_PSI_DOT = int(OUT.psi_dot)
+_GAMMA_F, _GAMMA_R = int(OUT.gamma_f), int(OUT.gamma_r)
+_LAM_S_F, _LAM_S_R = int(OUT.lam_s_f), int(OUT.lam_s_r)
+_FLAG_BITS = tuple(1 << i for i in range(len(EICFlags._fields)))
+#: standard normals of one sample set: IMU, odometry, encoders (SensorModel's fixed counts)
+_N_SAMPLES = SensorModel.N_IMU + SensorModel.N_ODOM + SensorModel.N_ENC
+
+
 def true_bike_state(x) -> BikeState:
     """Return the plant state as the controller's :class:`BikeState` (noise-free runs)."""
-    return BikeState(float(x[S.X]), float(x[S.Y]), float(x[S.psi]), float(x[S.phi]),
-                     float(x[S.phi_dot]), float(x[S.v_rx]), float(x[S.v_ry]),
-                     float(x[S.steer]), float(x[S.steer_rate]), float(x[S.omega_f]),
-                     float(x[S.omega_r]))
+    x = x.tolist()
+    return BikeState(x[_X], x[_Y], x[_PSI], x[_PHI], x[_PHI_DOT], x[_V_RX], x[_V_RY],
+                     x[_STEER], x[_STEER_RATE], x[_OMEGA_F], x[_OMEGA_R])
+
+
+def sensor_reading(sensors: SensorModel, x: np.ndarray, out: np.ndarray) -> SensorReading:
+    """
+    Return the estimator's SAE reading of one noisy IMU, odometry and encoder sample set.
+
+    The numbers of ``reading_from_samples(sensors.imu(x, out), sensors.odom(x, out),
+    sensors.encoders(x))`` (:mod:`moto_control.estimator`), bit for bit, from the same
+    noise draws (one ``standard_normal`` call for the three samples' 8 + 6 + 4, the stream
+    of three calls), without the message samples: the ROS sign flips of
+    :mod:`moto_dynamics.frames` and back are exact negations, written out here, and the
+    specific force (not fused by the estimator) is not computed, its noise still drawn.
+    test/test_offline_fast.py checks the identity.
+
+    :param sensors: the sensor model (its generator advances by one sample set)
+    :param x: plant state (SAE)
+    :param out: plant outputs at ``x``
+    """
+    n = sensors.noise
+    e = sensors.rng.standard_normal(_N_SAMPLES).tolist()
+    x = x.tolist()
+    phi = x[_PHI]
+    yaw_rate = -out[_PSI_DOT].item()                 # ROS yaw rate
+    # IMU (e[0:8]): roll, yaw, angular velocity in imu_link (ROS), specific force (unused)
+    w_av = n.angular_velocity
+    w_x = x[_PHI_DOT] + w_av * e[2]
+    w_y = -(yaw_rate * math.sin(phi) + w_av * e[3])
+    w_z = -(yaw_rate * math.cos(phi) + w_av * e[4])
+    # odometry (e[8:14]): ENU position, yaw, twist; encoders (e[14:18])
+    return SensorReading(
+        x[_X] + n.position * e[8], -(-x[_Y] + n.position * e[9]),
+        -(-x[_PSI] + n.yaw * e[10]), x[_V_RX] + n.velocity * e[11],
+        -(-x[_V_RY] + n.velocity * e[12]), -(yaw_rate + n.yaw_rate * e[13]),
+        phi + n.roll * e[0], -(-x[_PSI] + n.yaw * e[1]), w_x, w_y, w_z,
+        -(-x[_STEER] + n.steer * e[14]), -(-x[_STEER_RATE] + n.steer_rate * e[15]),
+        x[_OMEGA_F] + n.wheel_speed * e[16], x[_OMEGA_R] + n.wheel_speed * e[17])
+
+
+class _LastEvaluation:
+    """A trajectory whose last ``evaluate`` is kept: the log reads the point vf_step read."""
+
+    def __init__(self, traj):
+        self.traj = traj
+        self.t = None
+        self.value = None
+
+    def evaluate(self, t: float) -> np.ndarray:
+        if t != self.t:
+            self.value = self.traj.evaluate(t)
+            self.t = t
+        return self.value
 
 
 def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarray,
@@ -109,13 +172,14 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
 
     o = np.empty(len(OUT))
     dx = np.empty(len(S))
+    if path is not None:
+        path = _LastEvaluation(path)
 
     def measure():
         evaluate(plant.x, plant.u, plant.p, dx, o)     # outputs at the sample instant
         if sensors is None:
             return None, true_bike_state(plant.x)
-        return reading_from_samples(sensors.imu(plant.x, o), sensors.odom(plant.x, o),
-                                    sensors.encoders(plant.x)), None
+        return sensor_reading(sensors, plant.x, o), None
 
     z, xb = measure()
     est = None
@@ -126,13 +190,15 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     tau = 0.0
     n = int(round(T / dt))
     rows, step_us = [], np.empty(n)
-    wall0 = time.perf_counter()
+    omega_max = plant_params.omega_max
+    isfinite, perf_counter = math.isfinite, time.perf_counter
+    wall0 = perf_counter()
     k = 0
     for k in range(n):
         t = k * dt
         if k > 0:
             z, xb = measure()
-        t0 = time.perf_counter()
+        t0 = perf_counter()
         if k > 0 and z is not None:
             est, xb = estimator_update(est_cfg, est, z)
         tau_dot = 1.0
@@ -144,18 +210,19 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         else:
             ref = reference.evaluate(t)
         st, out = eic_step(cfg, st, xb, ref, dt)
-        step_us[k] = (time.perf_counter() - t0) * 1e6
+        step_us[k] = (perf_counter() - t0) * 1e6
         if k % record_every == 0:
-            x = plant.x
+            x = plant.x.tolist()
+            ol = o.tolist()
             refp = path.evaluate(tau)[0] if path is not None else ref[0]
-            rows.append((t, x[S.X], x[S.Y], x[S.psi], x[S.phi], x[S.phi_dot], x[S.v_rx],
-                         x[S.v_ry], x[S.steer], out.phi_e, tau, tau_dot, o[OUT.gamma_f],
-                         o[OUT.gamma_r], o[OUT.lam_s_f], o[OUT.lam_s_r],
-                         float(out.flags.front_saturated or out.flags.rear_saturated),
-                         refp[0], refp[1], float(sum(1 << i for i, f in enumerate(out.flags)
-                                                     if f))))
+            fl = out.flags
+            rows.append((t, x[_X], x[_Y], x[_PSI], x[_PHI], x[_PHI_DOT], x[_V_RX], x[_V_RY],
+                         x[_STEER], out.phi_e, tau, tau_dot, ol[_GAMMA_F], ol[_GAMMA_R],
+                         ol[_LAM_S_F], ol[_LAM_S_R],
+                         float(fl.front_saturated or fl.rear_saturated), refp[0], refp[1],
+                         float(sum(map(operator.mul, fl, _FLAG_BITS)))))
         # a passive front (nan command: none): the brake released, the wheel rolls freely
-        om_f = out.omega_f if math.isfinite(out.omega_f) else plant_params.omega_max
+        om_f = out.omega_f if isfinite(out.omega_f) else omega_max
         plant.step((out.steer_rate, om_f, out.omega_r), dt)
         if path is not None:
             tau = tau_n

@@ -945,10 +945,36 @@ class CurvatureSpeed(SpeedProfile):
         return tuple((a - lr + sh, b + lr + sh, a + sh, b + sh, lr, dw)
                      for a, b, lr, dw in self.bumps for sh in shifts)
 
+    @cached_property
+    def _active(self):
+        """
+        Return ``(breaks, active)``: the sorted ends of the bumps of :attr:`_flat`.
+
+        ``active[j]`` holds the bumps active on the open interval ``(breaks[j],
+        breaks[j + 1])``, in their :attr:`_flat` order (so that :meth:`at` sums the same
+        terms in the same order as a pass over all of them).
+        """
+        breaks = sorted({e for lo, hi, *_ in self._flat for e in (lo, hi)})
+        active = []
+        for j in range(len(breaks) - 1):
+            mid = 0.5 * (breaks[j] + breaks[j + 1])
+            active.append(tuple(f for f in self._flat if f[0] < mid < f[1]))
+        return breaks, tuple(active)
+
+    def _bumps_at(self, s: float) -> tuple:
+        """Return the bumps with ``lo < s < hi``, in :attr:`_flat` order."""
+        breaks, active = self._active
+        j = bisect.bisect_right(breaks, s) - 1
+        if j < 0 or s > breaks[-1]:
+            return ()
+        if s == breaks[j]:
+            return tuple(f for f in self._flat if f[0] < s < f[1])
+        return active[j]
+
     def at(self, s: float) -> Tuple[float, float, float, float]:
         """Return ``(v, v', v'', v''')`` at ``s`` [m]."""
         w, w1, w2, w3 = self.v_max ** 2, 0.0, 0.0, 0.0
-        for lo, hi, a, b, lr, dw in self._flat:
+        for lo, hi, a, b, lr, dw in self._bumps_at(s):
             if lo < s < hi:
                 if s < a:
                     S0, S1, S2, S3, _ = smoothstep7((s - lo) / lr)
@@ -1141,20 +1167,20 @@ class PathTrajectory(Trajectory):
     def evaluate(self, t: float) -> np.ndarray:
         """Return ``[pos, vel, acc, jerk, snap]`` (5, 2) at ``t`` [s]."""
         s = self.arc_length_at(t)
-        D = self.path.derivatives(s)
+        D0, D1, D2, D3, D4 = self.path.derivatives(s).tolist()
         v, v1, v2, v3 = self.speed.at(s % self.path.length if self.path.closed else s)
         s1 = v
         s2 = v1 * v
         s3 = v * (v2 * v + v1 * v1)
         s4 = v * (v3 * v * v + 4.0 * v * v1 * v2 + v1 ** 3)
-        out = np.empty((5, 2))
-        out[0] = D[0]
-        out[1] = D[1] * s1
-        out[2] = D[2] * s1 * s1 + D[1] * s2
-        out[3] = D[3] * s1 ** 3 + 3.0 * D[2] * s1 * s2 + D[1] * s3
-        out[4] = (D[4] * s1 ** 4 + 6.0 * D[3] * s1 * s1 * s2 + D[2] * (3.0 * s2 * s2
-                  + 4.0 * s1 * s3) + D[1] * s4)
-        return out
+        # per axis on floats: the operations of the row arithmetic, in its order (bit for bit)
+        s1_3, s1_4 = s1 ** 3, s1 ** 4
+        q = 3.0 * s2 * s2 + 4.0 * s1 * s3
+        return np.array([D0, [D1[0] * s1, D1[1] * s1],
+                         [D2[i] * s1 * s1 + D1[i] * s2 for i in (0, 1)],
+                         [D3[i] * s1_3 + 3.0 * D2[i] * s1 * s2 + D1[i] * s3 for i in (0, 1)],
+                         [D4[i] * s1_4 + 6.0 * D3[i] * s1 * s1 * s2 + D2[i] * q + D1[i] * s4
+                          for i in (0, 1)]])
 
 
 # ----------------------------------------------------------------------------------------

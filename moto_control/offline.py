@@ -115,6 +115,17 @@ def sensor_reading(sensors: SensorModel, x: np.ndarray, out: np.ndarray) -> Sens
         x[_OMEGA_F] + n.wheel_speed * e[16], x[_OMEGA_R] + n.wheel_speed * e[17])
 
 
+def _eic_step(compiled: Optional[bool]):
+    """Return the EIC step function: compiled (eic_jit) or the plain-Python reference."""
+    if compiled is False:
+        return eic_step
+    from . import eic_jit
+    usable = eic_jit.JIT_ENABLED and eic_jit.COMPATIBLE
+    if compiled and not eic_jit.COMPATIBLE:
+        raise ValueError('compiled=True: moto_control.eic_jit does not match EICConfig')
+    return eic_jit.eic_step_jit if (compiled or usable) else eic_step
+
+
 class _LastEvaluation:
     """A trajectory whose last ``evaluate`` is kept: the log reads the point vf_step read."""
 
@@ -135,7 +146,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
                     vf_gains: Optional[VelocityFieldGains] = None,
                     noise: Optional[NoiseConfig] = None, seed: int = 0,
                     est_cfg: Optional[EstimatorConfig] = None, dt: float = 0.01,
-                    record_every: int = 1) -> LoopLog:
+                    record_every: int = 1, compiled: Optional[bool] = None) -> LoopLog:
     """
     Run the closed loop for ``T`` [s]; stop early if the bike falls.
 
@@ -153,6 +164,10 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     :param est_cfg: estimator configuration (default: from ``noise`` levels)
     :param dt: control period [s]
     :param record_every: log every n-th step
+    :param compiled: the EIC step compiled (:func:`moto_control.eic_jit.eic_step_jit`, the
+        same commands to rounding) or the plain-Python reference
+        (:func:`moto_control.eic.eic_step`); None: compiled where numba is on
+        (``MOTO_NO_JIT`` unset) and :mod:`moto_control.eic_jit` knows the configuration
     """
     if (reference is None) == (path is None):
         raise ValueError('give exactly one of reference (tracking) or path (path following)')
@@ -161,6 +176,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
             raise ValueError('x0=None (start on the reference) needs a tracking reference')
         x0 = start_state(plant_params, reference.evaluate(0.0))
     vf = vf_gains or VelocityFieldGains()
+    step = _eic_step(compiled)
     plant = LagrangianPlant(plant_params, x0)
     sensors = None
     if noise is not None:
@@ -209,7 +225,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
             tau_dot = fp.lambda1
         else:
             ref = reference.evaluate(t)
-        st, out = eic_step(cfg, st, xb, ref, dt)
+        st, out = step(cfg, st, xb, ref, dt)
         step_us[k] = (perf_counter() - t0) * 1e6
         if k % record_every == 0:
             x = plant.x.tolist()

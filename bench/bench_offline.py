@@ -4,7 +4,8 @@ Offline closed-loop real-time factor (issue 11): plant, sensors, estimator and c
 :func:`offline_rtf` returns the real-time factor of one shipped scenario
 (``config/scenarios/NAME.yaml``) run through :func:`moto_control.offline.run_closed_loop`:
 simulated time over the loop's wall time (``LoopLog.wall``: the loop only, not the set-up),
-the median over ``repeats`` runs after one warm-up run (numba caches, trajectory caches).
+the median over ``repeats`` runs after one warm-up run (numba caches, trajectory caches),
+and the same over the process's CPU time (``time.process_time``) for a loaded machine.
 ``bench/bench_loop.py`` calls it for its "offline RTF" column.
 
 The scenario maps onto the offline loop as the nodes read it (:mod:`moto_sim_node.scenario`
@@ -31,6 +32,7 @@ import math
 import os
 import statistics
 import sys
+import time
 from typing import Dict, Optional
 
 from moto_control.eic import EICConfig, EICGains
@@ -89,8 +91,9 @@ def scenario_loop_kwargs(name: str, duration: Optional[float] = None) -> Dict:
     else:
         x0 = initial_state(plant, v0=sim['v0'], X=sim['x0'], Y=sim['y0'], psi=sim['yaw0'],
                            phi=sim['roll0'])
-    kw = dict(plant_params=plant, cfg=cfg, x0=x0, T=sc.duration if duration is None
-              else float(duration), noise=noise, seed=int(sim['seed']), est_cfg=est, dt=dt)
+    kw = {'plant_params': plant, 'cfg': cfg, 'x0': x0,
+          'T': sc.duration if duration is None else float(duration), 'noise': noise,
+          'seed': int(sim['seed']), 'est_cfg': est, 'dt': dt}
     if sc.mode == 'tracking':
         kw['reference'] = traj
     else:
@@ -117,20 +120,25 @@ def offline_rtf(name: str, repeats: int = 3, duration: Optional[float] = None) -
     :param repeats: timed runs (after one warm-up run of 1 s) [1]
     :param duration: simulated time [s] (None: the scenario's)
     :return: ``{'scenario', 'mode', 'bike', 'sim_time', 'rtf' (median), 'rtf_min',
-        'rtf_max', 'step_us' (median controller step), 'fallen', 'load'}``
+        'rtf_max', 'rtf_cpu' (median of sim time over the process's CPU time: less
+        sensitive to a loaded machine than the wall-clock RTF), 'step_us' (median
+        controller step), 'fallen', 'load' (1-minute load average at the end)}``
     """
     kw = scenario_loop_kwargs(name, duration)
-    run_closed_loop(**dict(kw, T=1.0))
-    rtfs, steps = [], []
+    run_closed_loop(**{**kw, 'T': 1.0})
+    rtfs, cpus, steps = [], [], []
     log = None
     for _ in range(max(1, int(repeats))):
+        c0 = time.process_time()
         log = run_closed_loop(**kw)
+        cpus.append(log.t_end / (time.process_time() - c0))
         rtfs.append(log.t_end / log.wall)
         steps.append(float(np.median(log.step_us)))
     sc = load_scenario(name)
     return {'scenario': sc.name, 'mode': sc.mode, 'bike': sc.plant_params,
             'sim_time': float(log.t_end), 'rtf': statistics.median(rtfs),
-            'rtf_min': min(rtfs), 'rtf_max': max(rtfs), 'step_us': statistics.median(steps),
+            'rtf_min': min(rtfs), 'rtf_max': max(rtfs), 'rtf_cpu': statistics.median(cpus),
+            'step_us': statistics.median(steps),
             'fallen': bool(log.fallen), 'load': os.getloadavg()[0]}
 
 
@@ -147,6 +155,7 @@ def main(argv=None) -> int:
         r = offline_rtf(n, a.repeats, a.duration)
         print(f"{r['scenario']:24s} {r['mode']:15s} {r['bike']:14s} {r['sim_time']:6.1f} s "
               f"RTF {r['rtf']:6.1f} (min {r['rtf_min']:.1f}, max {r['rtf_max']:.1f}), "
+              f"CPU RTF {r['rtf_cpu']:6.1f}, "
               f"controller step {r['step_us']:.0f} us, "
               f"{'fell' if r['fallen'] else 'up'}, load {r['load']:.2f}", flush=True)
     return 0

@@ -164,7 +164,8 @@ def _kf2(x, xd, K, z_angle, z_rate, dt, wrap=False):
 def estimator_update(cfg: EstimatorConfig, st: EstimatorState,
                      z: SensorReading) -> Tuple[EstimatorState, BikeState]:
     """Return ``(new_state, estimate)`` after one reading (a period ``cfg.dt`` later)."""
-    if not all(math.isfinite(v) for v in z):
+    # the sum is finite when every value is (the check per value only when it is not)
+    if not math.isfinite(sum(z)) and not all(math.isfinite(v) for v in z):
         raise ControllerError(f'non-finite sensor reading {z}')
     dt = cfg.dt
     K_roll, K_yaw, K_vel = cfg.gains

@@ -68,6 +68,10 @@ _PSI_DOT = int(OUT.psi_dot)
 _GAMMA_F, _GAMMA_R = int(OUT.gamma_f), int(OUT.gamma_r)
 _LAM_S_F, _LAM_S_R = int(OUT.lam_s_f), int(OUT.lam_s_r)
 _FLAG_BITS = tuple(1 << i for i in range(len(EICFlags._fields)))
+_FLAG_MASKS = {}        # EICFlags -> its bit mask (at most 2^10 entries)
+#: the state and output columns of the log, in _COLS order
+_LOG_STATE = [_X, _Y, _PSI, _PHI, _PHI_DOT, _V_RX, _V_RY, _STEER]
+_LOG_OUT = [_GAMMA_F, _GAMMA_R, _LAM_S_F, _LAM_S_R]
 #: standard normals of one sample set: IMU, odometry, encoders (SensorModel's fixed counts)
 _N_SAMPLES = SensorModel.N_IMU + SensorModel.N_ODOM + SensorModel.N_ENC
 
@@ -205,7 +209,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     st = eic_init(cfg, xb)
     tau = 0.0
     n = int(round(T / dt))
-    rows, step_us = [], np.empty(n)
+    rows, xs, outs, step_us = [], [], [], np.empty(n)
     omega_max = plant_params.omega_max
     isfinite, perf_counter = math.isfinite, time.perf_counter
     wall0 = perf_counter()
@@ -228,15 +232,16 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         st, out = step(cfg, st, xb, ref, dt)
         step_us[k] = (perf_counter() - t0) * 1e6
         if k % record_every == 0:
-            x = plant.x.tolist()
-            ol = o.tolist()
             refp = path.evaluate(tau)[0] if path is not None else ref[0]
             fl = out.flags
-            rows.append((t, x[_X], x[_Y], x[_PSI], x[_PHI], x[_PHI_DOT], x[_V_RX], x[_V_RY],
-                         x[_STEER], out.phi_e, tau, tau_dot, ol[_GAMMA_F], ol[_GAMMA_R],
-                         ol[_LAM_S_F], ol[_LAM_S_R],
+            mask = _FLAG_MASKS.get(fl)
+            if mask is None:
+                mask = _FLAG_MASKS[fl] = float(sum(map(operator.mul, fl, _FLAG_BITS)))
+            xs.append(plant.x.copy())
+            outs.append(o[_LOG_OUT])
+            rows.append((t, out.phi_e, tau, tau_dot,
                          float(fl.front_saturated or fl.rear_saturated), refp[0], refp[1],
-                         float(sum(map(operator.mul, fl, _FLAG_BITS)))))
+                         mask))
         # a passive front (nan command: none): the brake released, the wheel rolls freely
         om_f = out.omega_f if isfinite(out.omega_f) else omega_max
         plant.step((out.steer_rate, om_f, out.omega_r), dt)
@@ -245,4 +250,14 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         if plant.fallen:
             break
     wall = time.perf_counter() - wall0
-    return LoopLog(_COLS, np.array(rows), bool(plant.fallen), plant.t, step_us[:k + 1], wall)
+    return LoopLog(_COLS, _log_table(rows, xs, outs), bool(plant.fallen), plant.t,
+                   step_us[:k + 1], wall)
+
+
+def _log_table(rows, xs, outs) -> np.ndarray:
+    """Return the (n, len(_COLS)) log from the per-sample scalars, states and outputs."""
+    if not rows:
+        return np.array([])
+    r, x, o = np.array(rows), np.array(xs)[:, _LOG_STATE], np.array(outs)
+    # _COLS: t, 8 states, phi_e, tau, tau_dot, 4 outputs, sat_flags, ref_X, ref_Y, flags
+    return np.column_stack([r[:, :1], x, r[:, 1:4], o, r[:, 4:]])

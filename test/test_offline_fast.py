@@ -211,8 +211,8 @@ def test_path_trajectory_evaluate_bit_for_bit(traj):
     """PathTrajectory.evaluate on floats = the former row arithmetic, at 400 times."""
     T = traj.lap_time
     for t in np.linspace(0.0, T if math.isfinite(traj.period) else T - 1e-6, 400):
-        np.testing.assert_array_equal(traj.evaluate(float(t)), _path_evaluate_before(traj,
-                                                                                    float(t)))
+        t = float(t)
+        np.testing.assert_array_equal(traj.evaluate(t), _path_evaluate_before(traj, t))
 
 
 def test_curvature_speed_at_bit_for_bit():

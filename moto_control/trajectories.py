@@ -382,6 +382,10 @@ class ArcLengthPath(abc.ABC):
     def derivatives(self, s: float) -> np.ndarray:
         """Return ``[P, P_s, P_ss, P_sss, P_ssss]`` (5, 2) at arc length ``s`` [m]."""
 
+    def derivative_rows(self, s: float) -> list:
+        """Return :meth:`derivatives` as five ``[x, y]`` lists of floats."""
+        return self.derivatives(s).tolist()
+
     def curvature(self, s: float) -> float:
         """Return the signed curvature [1/m] at ``s`` (> 0 turning from +X to +Y)."""
         D = self.derivatives(s)
@@ -484,18 +488,28 @@ class SegmentPath(ArcLengthPath):
         ``P_s = T``, ``P_ss = k N``, ``P_sss = k' N - k^2 T``,
         ``P_ssss = (k'' - k^3) N - 3 k k' T`` with ``T = (cos th, sin th)``, ``N = (-sin, cos)``.
         """
-        th, k, k1, k2 = self.heading_curvature(s)
-        x, y = self.position(s)
+        return np.array(self.derivative_rows(s))
+
+    def derivative_rows(self, s: float) -> list:
+        """Return :meth:`derivatives` as five ``[x, y]`` lists of floats (one lookup of s)."""
+        s = self._wrap(s)
+        k = max(0, min(bisect.bisect_right(self.node_s, s) - 1, len(self.node_s) - 2))
+        piece = self.pieces[self.node_piece[k]]
+        th, kap, k1, k2 = _seg_kappa(piece, s)
+        # position (X, Y): as :meth:`position`
+        a = self.node_s[k]
+        x, y = self.node_xy[k]
+        h = s - a
+        if h > 0.0:
+            for xg, wg in _GL4:
+                thg = _seg_kappa(piece, a + 0.5 * h * (xg + 1.0))[0]
+                x += 0.5 * h * wg * math.cos(thg)
+                y += 0.5 * h * wg * math.sin(thg)
         c, sn = math.cos(th), math.sin(th)
-        out = np.empty((5, 2))
-        out[0] = x, y
-        out[1] = c, sn
-        out[2] = -k * sn, k * c
-        a, b = k1, -k * k                 # P_sss = a N + b T
-        out[3] = -a * sn + b * c, a * c + b * sn
-        a, b = k2 - k ** 3, -3.0 * k * k1
-        out[4] = -a * sn + b * c, a * c + b * sn
-        return out
+        a3, b3 = k1, -kap * kap                 # P_sss = a N + b T
+        a4, b4 = k2 - kap ** 3, -3.0 * kap * k1
+        return [[x, y], [c, sn], [-kap * sn, kap * c], [-a3 * sn + b3 * c, a3 * c + b3 * sn],
+                [-a4 * sn + b4 * c, a4 * c + b4 * sn]]
 
     def curvature(self, s: float) -> float:
         """Return the signed curvature [1/m] at ``s`` (exact)."""
@@ -1167,7 +1181,7 @@ class PathTrajectory(Trajectory):
     def evaluate(self, t: float) -> np.ndarray:
         """Return ``[pos, vel, acc, jerk, snap]`` (5, 2) at ``t`` [s]."""
         s = self.arc_length_at(t)
-        D0, D1, D2, D3, D4 = self.path.derivatives(s).tolist()
+        D0, D1, D2, D3, D4 = self.path.derivative_rows(s)
         v, v1, v2, v3 = self.speed.at(s % self.path.length if self.path.closed else s)
         s1 = v
         s2 = v1 * v

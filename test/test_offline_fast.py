@@ -223,3 +223,29 @@ def test_curvature_speed_at_bit_for_bit():
     ss += [e for f in sp._flat for e in (f[0], f[1], f[2], f[3])]
     for s in ss:
         assert sp.at(float(s)) == _speed_at_before(sp, float(s))
+
+
+def _segment_derivatives_before(path, s):
+    """Return ``SegmentPath.derivatives`` as it was (heading_curvature, position, rows)."""
+    th, k, k1, k2 = path.heading_curvature(s)
+    x, y = path.position(s)
+    c, sn = math.cos(th), math.sin(th)
+    out = np.empty((5, 2))
+    out[0] = x, y
+    out[1] = c, sn
+    out[2] = -k * sn, k * c
+    a, b = k1, -k * k
+    out[3] = -a * sn + b * c, a * c + b * sn
+    a, b = k2 - k ** 3, -3.0 * k * k1
+    out[4] = -a * sn + b * c, a * c + b * sn
+    return out
+
+
+@pytest.mark.parametrize('make', [general_track, figure_eight, stadium])
+def test_segment_path_derivatives_bit_for_bit(make):
+    """SegmentPath.derivatives (one lookup, float rows) = the former two-lookup version."""
+    path = make().path
+    for s in np.linspace(-0.25 * path.length, 1.25 * path.length, 2001):
+        s = float(s)
+        np.testing.assert_array_equal(path.derivatives(s), _segment_derivatives_before(path, s))
+        assert path.derivative_rows(s) == path.derivatives(s).tolist()

@@ -907,6 +907,10 @@ class SpeedProfile(abc.ABC):
     def at(self, s: float) -> Tuple[float, float, float, float]:
         """Return ``(v, dv/ds, d2v/ds2, d3v/ds3)`` at ``s`` [m] (units m/s, 1/s, ...)."""
 
+    def speed(self, s: float) -> float:
+        """Return ``v`` at ``s`` [m/s]: ``at(s)[0]`` (a profile may compute it alone)."""
+        return self.at(s)[0]
+
 
 @dataclass(frozen=True)
 class ConstantSpeed(SpeedProfile):
@@ -984,6 +988,27 @@ class CurvatureSpeed(SpeedProfile):
         if s == breaks[j]:
             return tuple(f for f in self._flat if f[0] < s < f[1])
         return active[j]
+
+    def speed(self, s: float) -> float:
+        """Return ``v`` at ``s`` [m/s]: ``at(s)[0]`` by the same operations, v alone."""
+        w = self.v_max ** 2
+        for lo, hi, a, b, lr, dw in self._bumps_at(s):
+            if lo < s < hi:
+                if s < a:
+                    u = (s - lo) / lr
+                elif s <= b:
+                    w -= dw * 1.0
+                    continue
+                else:
+                    u = (hi - s) / lr
+                if u <= 0.0:                 # S of smoothstep7, as it computes it
+                    w -= dw * 0.0
+                elif u >= 1.0:
+                    w -= dw * 1.0
+                else:
+                    u2 = u * u
+                    w -= dw * (u2 * u2 * (35.0 - 84.0 * u + 70.0 * u2 - 20.0 * u2 * u))
+        return math.sqrt(w)
 
     def at(self, s: float) -> Tuple[float, float, float, float]:
         """Return ``(v, v', v'', v''')`` at ``s`` [m]."""
@@ -1166,13 +1191,13 @@ class PathTrajectory(Trajectory):
         vg, ag = self._v_grid, self._a_grid
         s = (H0 * a + H1 * h * vg[k] + H2 * h * h * ag[k] + (1.0 - H0) * sg[k + 1]
              + H4 * h * vg[k + 1] + H5 * h * h * ag[k + 1])
-        at = self.speed.at
+        speed = self.speed.speed
         for _ in range(3):
             q = 0.0
             d = s - a
             for xg, wg in _GL4:
-                q += 0.5 * d * wg / at(a + 0.5 * d * (xg + 1.0))[0]
-            step = (tg[k] + q - t) * at(s)[0]
+                q += 0.5 * d * wg / speed(a + 0.5 * d * (xg + 1.0))
+            step = (tg[k] + q - t) * speed(s)
             s -= step
             if abs(step) < 1e-11:
                 break

@@ -249,3 +249,17 @@ def test_segment_path_derivatives_bit_for_bit(make):
         s = float(s)
         np.testing.assert_array_equal(path.derivatives(s), _segment_derivatives_before(path, s))
         assert path.derivative_rows(s) == path.derivatives(s).tolist()
+
+
+def test_speed_equals_at_v_bit_for_bit():
+    """SpeedProfile.speed(s) = at(s)[0] for every profile (the lean CurvatureSpeed one too)."""
+    from moto_control.trajectories import ConstantSpeed, SinusoidalSpeed
+    profiles = [general_track().speed, figure_eight().speed, ConstantSpeed(4.0),
+                SinusoidalSpeed(6.0, 2.5, 40.0, 0.3),
+                waypoint_trajectory([(0, 0), (60, 0), (120, 40), (160, 120), (80, 180),
+                                     (-40, 120), (-60, 40)], v_max=8.0).speed]
+    for sp in profiles:
+        ss = list(np.linspace(-200.0, 2000.0, 4001))
+        ss += [e for f in getattr(sp, '_flat', ()) for e in f[:4]]
+        for s in ss:
+            assert sp.speed(float(s)) == sp.at(float(s))[0]

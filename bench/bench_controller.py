@@ -102,6 +102,16 @@ def micro_step():
             eic_step(cfg, st, x, ref, 0.01)
         best = min(best, (time.perf_counter() - t0) / n * 1e6)
     print(f'EIC step alone (plain Python + numba plant model calls): {best:.1f} us (best of 5)')
+    from moto_control.eic_jit import eic_step_jit
+    eic_step_jit(cfg, st, x, ref, 0.01)
+    best = math.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            eic_step_jit(cfg, st, x, ref, 0.01)
+        best = min(best, (time.perf_counter() - t0) / n * 1e6)
+    print(f'EIC step alone, compiled (moto_control.eic_jit, the offline default): {best:.1f} us '
+          '(best of 5)')
 
 
 def beta2_sweep():

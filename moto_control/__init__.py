@@ -14,6 +14,8 @@ z down), SI.
 - :mod:`moto_control.velocity_field`: velocity-field path following (eqs. 65-67) and the
   special trajectory of Sec. 5.3.2.
 - :mod:`moto_control.estimator`: sensor-only state estimation (IMU, odometry, encoders).
+- :mod:`moto_control.eic_jit`: the EIC step compiled with numba (the offline loop's default;
+  :mod:`moto_control.eic` stays the reference it is tested against).
 - :mod:`moto_control.offline`: the closed loop without ROS (tests and benchmarks).
 - :mod:`moto_control.reference_spec`: references from plain mappings (scenario files).
 - :mod:`moto_control.path_errors`: cross-track error against a reference's path.

@@ -880,6 +880,8 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     """
     p = cfg.pt
     g = cfg.gains
+    if type(ref) is np.ndarray:
+        ref = ref.tolist()              # float arithmetic (the same numbers as on the array)
     l, xi = p[_P_l], p[_P_xi]
     if not math.isfinite(sum(x[:9])):
         raise ControllerError(f'non-finite bike state {x}')

@@ -93,25 +93,18 @@ def micro_step():
     x = BikeState(1.0, 2.0, 0.3, 0.1, 0.05, 8.0, 0.02, 0.03, 0.01, 26.0, 26.5)
     st = eic_init(cfg, x)
     ref = eq68().evaluate(3.0)
-    eic_step(cfg, st, x, ref, 0.01)
-    n = 3000
-    best = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            eic_step(cfg, st, x, ref, 0.01)
-        best = min(best, (time.perf_counter() - t0) / n * 1e6)
-    print(f'EIC step alone (plain Python + numba plant model calls): {best:.1f} us (best of 5)')
     from moto_control.eic_jit import eic_step_jit
-    eic_step_jit(cfg, st, x, ref, 0.01)
-    best = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            eic_step_jit(cfg, st, x, ref, 0.01)
-        best = min(best, (time.perf_counter() - t0) / n * 1e6)
-    print(f'EIC step alone, compiled (moto_control.eic_jit, the offline default): {best:.1f} us '
-          '(best of 5)')
+    for name, step in (('plain Python + numba plant model calls', eic_step),
+                       ('compiled (moto_control.eic_jit, the offline default)', eic_step_jit)):
+        step(cfg, st, x, ref, 0.01)
+        n = 3000
+        best = math.inf
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                step(cfg, st, x, ref, 0.01)
+            best = min(best, (time.perf_counter() - t0) / n * 1e6)
+        print(f'EIC step alone ({name}): {best:.1f} us (best of 5)')
 
 
 def beta2_sweep():

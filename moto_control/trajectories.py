@@ -470,7 +470,10 @@ class SegmentPath(ArcLengthPath):
         """
         s = self._wrap(s)
         k = max(0, min(bisect.bisect_right(self.node_s, s) - 1, len(self.node_s) - 2))
-        piece = self.pieces[self.node_piece[k]]
+        return self._position_from_node(k, self.pieces[self.node_piece[k]], s)
+
+    def _position_from_node(self, k: int, piece, s: float) -> Tuple[float, float]:
+        """Return ``(X, Y)`` at the wrapped ``s``, integrated from node ``k`` in ``piece``."""
         a = self.node_s[k]
         x, y = self.node_xy[k]
         h = s - a
@@ -496,15 +499,7 @@ class SegmentPath(ArcLengthPath):
         k = max(0, min(bisect.bisect_right(self.node_s, s) - 1, len(self.node_s) - 2))
         piece = self.pieces[self.node_piece[k]]
         th, kap, k1, k2 = _seg_kappa(piece, s)
-        # position (X, Y): as :meth:`position`
-        a = self.node_s[k]
-        x, y = self.node_xy[k]
-        h = s - a
-        if h > 0.0:
-            for xg, wg in _GL4:
-                thg = _seg_kappa(piece, a + 0.5 * h * (xg + 1.0))[0]
-                x += 0.5 * h * wg * math.cos(thg)
-                y += 0.5 * h * wg * math.sin(thg)
+        x, y = self._position_from_node(k, piece, s)
         c, sn = math.cos(th), math.sin(th)
         a3, b3 = k1, -kap * kap                 # P_sss = a N + b T
         a4, b4 = k2 - kap ** 3, -3.0 * kap * k1

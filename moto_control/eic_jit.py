@@ -392,12 +392,13 @@ def _config(c):
 
 
 @njit
-def _step_packed(c, g, p, st, x, ref, dt):
-    """Run :func:`_step` on arrays (numba dispatches arrays fast, named tuples slowly)."""
+def _step_packed(c, g, p, ref, dt, A_X, A_Y, phi_e, sigma_c, omega_sigma, X, Y, psi, phi,
+                 phi_dot, v_rx, v_ry, steer, steer_rate, omega_f, omega_r):
+    """Run :func:`_step` on arrays and floats (numba dispatches those fast, tuples slowly)."""
     return _step(_config(c), GainsTuple(g[0], g[1], g[2], g[3], g[4], g[5]), p,
-                 EICState(st[0], st[1], st[2], st[3], st[4]),
-                 BikeState(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10]),
-                 ref, dt)
+                 EICState(A_X, A_Y, phi_e, sigma_c, omega_sigma),
+                 BikeState(X, Y, psi, phi, phi_dot, v_rx, v_ry, steer, steer_rate, omega_f,
+                           omega_r), ref, dt)
 
 
 def pack_config(cfg: EICConfig):
@@ -447,6 +448,5 @@ def eic_step_jit(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     c, g, p = _packed(cfg)
     if type(ref) is not np.ndarray or ref.dtype != np.float64:
         ref = np.asarray(ref, dtype=np.float64)
-    state, out, flags = _step_packed(c, g, p, np.array(st, dtype=np.float64),
-                                     np.array(x, dtype=np.float64), ref, float(dt))
+    state, out, flags = _step_packed(c, g, p, ref, float(dt), *map(float, st), *map(float, x))
     return EICState(*state), EICOutput(*out, EICFlags(*flags))

@@ -224,7 +224,7 @@ def vf_step(path, gains: VelocityFieldGains, tau: float, X: float, Y: float, dt:
         P = P.copy()
         P[2] = mu * (dmu * P[1] + mu * P[2])
         P[1] = mu * P[1]
-    P = P.tolist()                  # float arithmetic below (the same numbers as on the array)
+    P = np.asarray(P).tolist()      # float arithmetic below (the same numbers as on the array)
     fp = field(X, Y, P, gains)
     A_x = A_y = 0.0
     if gains.feedforward:

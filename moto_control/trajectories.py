@@ -382,6 +382,10 @@ class ArcLengthPath(abc.ABC):
     def derivatives(self, s: float) -> np.ndarray:
         """Return ``[P, P_s, P_ss, P_sss, P_ssss]`` (5, 2) at arc length ``s`` [m]."""
 
+    def derivative_rows(self, s: float) -> list:
+        """Return :meth:`derivatives` as five ``[x, y]`` lists of floats."""
+        return self.derivatives(s).tolist()
+
     def curvature(self, s: float) -> float:
         """Return the signed curvature [1/m] at ``s`` (> 0 turning from +X to +Y)."""
         D = self.derivatives(s)
@@ -466,7 +470,10 @@ class SegmentPath(ArcLengthPath):
         """
         s = self._wrap(s)
         k = max(0, min(bisect.bisect_right(self.node_s, s) - 1, len(self.node_s) - 2))
-        piece = self.pieces[self.node_piece[k]]
+        return self._position_from_node(k, self.pieces[self.node_piece[k]], s)
+
+    def _position_from_node(self, k: int, piece, s: float) -> Tuple[float, float]:
+        """Return ``(X, Y)`` at the wrapped ``s``, integrated from node ``k`` in ``piece``."""
         a = self.node_s[k]
         x, y = self.node_xy[k]
         h = s - a
@@ -484,18 +491,20 @@ class SegmentPath(ArcLengthPath):
         ``P_s = T``, ``P_ss = k N``, ``P_sss = k' N - k^2 T``,
         ``P_ssss = (k'' - k^3) N - 3 k k' T`` with ``T = (cos th, sin th)``, ``N = (-sin, cos)``.
         """
-        th, k, k1, k2 = self.heading_curvature(s)
-        x, y = self.position(s)
+        return np.array(self.derivative_rows(s))
+
+    def derivative_rows(self, s: float) -> list:
+        """Return :meth:`derivatives` as five ``[x, y]`` lists of floats (one lookup of s)."""
+        s = self._wrap(s)
+        k = max(0, min(bisect.bisect_right(self.node_s, s) - 1, len(self.node_s) - 2))
+        piece = self.pieces[self.node_piece[k]]
+        th, kap, k1, k2 = _seg_kappa(piece, s)
+        x, y = self._position_from_node(k, piece, s)
         c, sn = math.cos(th), math.sin(th)
-        out = np.empty((5, 2))
-        out[0] = x, y
-        out[1] = c, sn
-        out[2] = -k * sn, k * c
-        a, b = k1, -k * k                 # P_sss = a N + b T
-        out[3] = -a * sn + b * c, a * c + b * sn
-        a, b = k2 - k ** 3, -3.0 * k * k1
-        out[4] = -a * sn + b * c, a * c + b * sn
-        return out
+        a3, b3 = k1, -kap * kap                 # P_sss = a N + b T
+        a4, b4 = k2 - kap ** 3, -3.0 * kap * k1
+        return [[x, y], [c, sn], [-kap * sn, kap * c], [-a3 * sn + b3 * c, a3 * c + b3 * sn],
+                [-a4 * sn + b4 * c, a4 * c + b4 * sn]]
 
     def curvature(self, s: float) -> float:
         """Return the signed curvature [1/m] at ``s`` (exact)."""
@@ -893,6 +902,10 @@ class SpeedProfile(abc.ABC):
     def at(self, s: float) -> Tuple[float, float, float, float]:
         """Return ``(v, dv/ds, d2v/ds2, d3v/ds3)`` at ``s`` [m] (units m/s, 1/s, ...)."""
 
+    def speed(self, s: float) -> float:
+        """Return ``v`` at ``s`` [m/s]: ``at(s)[0]`` (a profile may compute it alone)."""
+        return self.at(s)[0]
+
 
 @dataclass(frozen=True)
 class ConstantSpeed(SpeedProfile):
@@ -945,10 +958,57 @@ class CurvatureSpeed(SpeedProfile):
         return tuple((a - lr + sh, b + lr + sh, a + sh, b + sh, lr, dw)
                      for a, b, lr, dw in self.bumps for sh in shifts)
 
+    @cached_property
+    def _active(self):
+        """
+        Return ``(breaks, active)``: the sorted ends of the bumps of :attr:`_flat`.
+
+        ``active[j]`` holds the bumps active on the open interval ``(breaks[j],
+        breaks[j + 1])``, in their :attr:`_flat` order (so that :meth:`at` sums the same
+        terms in the same order as a pass over all of them).
+        """
+        breaks = sorted({e for lo, hi, *_ in self._flat for e in (lo, hi)})
+        active = []
+        for j in range(len(breaks) - 1):
+            mid = 0.5 * (breaks[j] + breaks[j + 1])
+            active.append(tuple(f for f in self._flat if f[0] < mid < f[1]))
+        return breaks, tuple(active)
+
+    def _bumps_at(self, s: float) -> tuple:
+        """Return the bumps with ``lo < s < hi``, in :attr:`_flat` order."""
+        breaks, active = self._active
+        j = bisect.bisect_right(breaks, s) - 1
+        if j < 0 or s > breaks[-1]:
+            return ()
+        if s == breaks[j]:
+            return tuple(f for f in self._flat if f[0] < s < f[1])
+        return active[j]
+
+    def speed(self, s: float) -> float:
+        """Return ``v`` at ``s`` [m/s]: ``at(s)[0]`` by the same operations, v alone."""
+        w = self.v_max ** 2
+        for lo, hi, a, b, lr, dw in self._bumps_at(s):
+            if lo < s < hi:
+                if s < a:
+                    u = (s - lo) / lr
+                elif s <= b:
+                    w -= dw * 1.0
+                    continue
+                else:
+                    u = (hi - s) / lr
+                if u <= 0.0:                 # S of smoothstep7, as it computes it
+                    w -= dw * 0.0
+                elif u >= 1.0:
+                    w -= dw * 1.0
+                else:
+                    u2 = u * u
+                    w -= dw * (u2 * u2 * (35.0 - 84.0 * u + 70.0 * u2 - 20.0 * u2 * u))
+        return math.sqrt(w)
+
     def at(self, s: float) -> Tuple[float, float, float, float]:
         """Return ``(v, v', v'', v''')`` at ``s`` [m]."""
         w, w1, w2, w3 = self.v_max ** 2, 0.0, 0.0, 0.0
-        for lo, hi, a, b, lr, dw in self._flat:
+        for lo, hi, a, b, lr, dw in self._bumps_at(s):
             if lo < s < hi:
                 if s < a:
                     S0, S1, S2, S3, _ = smoothstep7((s - lo) / lr)
@@ -1126,13 +1186,13 @@ class PathTrajectory(Trajectory):
         vg, ag = self._v_grid, self._a_grid
         s = (H0 * a + H1 * h * vg[k] + H2 * h * h * ag[k] + (1.0 - H0) * sg[k + 1]
              + H4 * h * vg[k + 1] + H5 * h * h * ag[k + 1])
-        at = self.speed.at
+        speed = self.speed.speed
         for _ in range(3):
             q = 0.0
             d = s - a
             for xg, wg in _GL4:
-                q += 0.5 * d * wg / at(a + 0.5 * d * (xg + 1.0))[0]
-            step = (tg[k] + q - t) * at(s)[0]
+                q += 0.5 * d * wg / speed(a + 0.5 * d * (xg + 1.0))
+            step = (tg[k] + q - t) * speed(s)
             s -= step
             if abs(step) < 1e-11:
                 break
@@ -1141,20 +1201,20 @@ class PathTrajectory(Trajectory):
     def evaluate(self, t: float) -> np.ndarray:
         """Return ``[pos, vel, acc, jerk, snap]`` (5, 2) at ``t`` [s]."""
         s = self.arc_length_at(t)
-        D = self.path.derivatives(s)
+        D0, D1, D2, D3, D4 = self.path.derivative_rows(s)
         v, v1, v2, v3 = self.speed.at(s % self.path.length if self.path.closed else s)
         s1 = v
         s2 = v1 * v
         s3 = v * (v2 * v + v1 * v1)
         s4 = v * (v3 * v * v + 4.0 * v * v1 * v2 + v1 ** 3)
-        out = np.empty((5, 2))
-        out[0] = D[0]
-        out[1] = D[1] * s1
-        out[2] = D[2] * s1 * s1 + D[1] * s2
-        out[3] = D[3] * s1 ** 3 + 3.0 * D[2] * s1 * s2 + D[1] * s3
-        out[4] = (D[4] * s1 ** 4 + 6.0 * D[3] * s1 * s1 * s2 + D[2] * (3.0 * s2 * s2
-                  + 4.0 * s1 * s3) + D[1] * s4)
-        return out
+        # per axis on floats: the operations of the row arithmetic, in its order (bit for bit)
+        s1_3, s1_4 = s1 ** 3, s1 ** 4
+        q = 3.0 * s2 * s2 + 4.0 * s1 * s3
+        return np.array([D0, [D1[0] * s1, D1[1] * s1],
+                         [D2[i] * s1 * s1 + D1[i] * s2 for i in (0, 1)],
+                         [D3[i] * s1_3 + 3.0 * D2[i] * s1 * s2 + D1[i] * s3 for i in (0, 1)],
+                         [D4[i] * s1_4 + 6.0 * D3[i] * s1 * s1 * s2 + D2[i] * q + D1[i] * s4
+                          for i in (0, 1)]])
 
 
 # ----------------------------------------------------------------------------------------

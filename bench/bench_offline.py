@@ -13,9 +13,9 @@ validates it and gives the controller's parameter overrides): plant and controll
 sets, ``eic_preset`` and gain overrides (:mod:`moto_sim_node.parameters` defaults, 0 = from
 the preset), the velocity field's gains, the estimator's noise levels, the sim's noise
 levels and seed. The start is ``start:`` (upright) or, for ``from_reference``, the plant's
-steady turn on the reference (:func:`moto_dynamics.steady_turn.start_state`). The scenario's
-ENU numbers are used as SAE numbers unchanged (the offline convention: the curves come out
-mirrored), as :mod:`moto_control.offline` says.
+steady turn on the reference (:func:`moto_dynamics.lagrangian.steady_turn.start_state`).
+The scenario's ENU numbers are used as SAE numbers unchanged (the offline convention: the
+curves come out mirrored), as :mod:`moto_control.offline` says.
 
 :data:`CASES` are the four issue-11 cases: tracking and path following on ``pocket_bike``
 and ``table1_racing``. Run::
@@ -40,10 +40,10 @@ from moto_control.estimator import EstimatorConfig
 from moto_control.offline import run_closed_loop
 from moto_control.reference_spec import build_reference
 from moto_control.velocity_field import VelocityFieldGains
-from moto_dynamics.lagrangian import initial_state
+from moto_dynamics.lagrangian.model import initial_state
+from moto_dynamics.lagrangian.steady_turn import start_state
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig
-from moto_dynamics.steady_turn import start_state
 from moto_sim_node.parameters import CONTROLLER_PARAMETERS
 from moto_sim_node.scenario import load_scenario
 import numpy as np

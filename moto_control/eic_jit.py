@@ -34,10 +34,10 @@ import math
 import types
 
 from moto_dynamics._jit import JIT_ENABLED, njit
-from moto_dynamics.lagrangian import eom_matrices
-from moto_dynamics.lagrangian import tyre_forces as plant_tyre_forces
+from moto_dynamics.lagrangian.model import eom_matrices
+from moto_dynamics.lagrangian.model import tyre_forces as plant_tyre_forces
+from moto_dynamics.lagrangian.tyre import coupled_longitudinal
 from moto_dynamics.params import P
-from moto_dynamics.tyre import coupled_longitudinal
 import numpy as np
 
 from . import eic as _eic

@@ -22,10 +22,10 @@ from moto_control.trajectories import (
     Circle, double_lane_change, eq68, figure_eight, general_track, Lissajous, slalom, stadium,
     waypoint_trajectory)
 from moto_control.velocity_field import VelocityFieldGains, vf_step
-from moto_dynamics.lagrangian import evaluate, initial_state, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.model import evaluate, initial_state, LagrangianPlant, OUT, S
+from moto_dynamics.lagrangian.steady_turn import start_state
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig, SensorModel
-from moto_dynamics.steady_turn import start_state
 import numpy as np
 import pytest
 

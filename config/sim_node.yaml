@@ -33,6 +33,7 @@
     noise_wheel_speed: 0.0        # [rad/s] /joint_states wheel velocities
     seed: 0                       # noise seed [1]
     command_timeout: 0.5          # [s] sim time without a good command before the failsafe
+    command_max_age: 0.1          # [s] realtime: a command stamped further back is late, not applied
     failsafe_brake_decel: 1.0     # [m/s^2] failsafe braking (steering held)
     start_time: 0.0               # [s] sim time of sample 0
     lockstep_wall_timeout: 2.0    # [s] wall; then the pending sample is re-published once

@@ -46,6 +46,7 @@ with a message naming the parameter (exit code 1).
 
 import dataclasses
 from dataclasses import dataclass
+import functools
 import gc
 import math
 from pathlib import Path as FsPath
@@ -60,6 +61,7 @@ from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import EnvelopeError, MotoControlError
 from moto_control.estimator import (estimator_init, estimator_update, EstimatorConfig,
                                     SensorReading)
+from moto_control.reengage import acquire
 from moto_control.reference_spec import build_reference, parse_reference_text
 from moto_control.trajectories import check_reference, ReferenceLimits
 from moto_control.velocity_field import VelocityFieldGains, vf_step
@@ -69,11 +71,13 @@ from moto_dynamics.params import load_params
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from .errors import EnvelopeRefusal, StartupError
+from .liveness import PlantStreams
 from .node_main import refuse_undeclared, run_node
 from .parameters import CONTROLLER_PARAMETERS
 from .publish_guard import PublishGuard
@@ -374,7 +378,9 @@ class ControllerNode(Node):
         self._period_flags = [0] * len(LIMIT_FLAGS)
         self._counts = {'steps': 0, 'safe_commands': 0, 'bad_samples': 0,
                         'implausible_samples': 0, 'controller_errors': 0, 'limited_steps': 0,
-                        'ignored_stamps': 0, 'commands_not_published': 0}
+                        'ignored_stamps': 0, 'commands_not_published': 0,
+                        'reengagements': 0, 'epochs': 0, 'silent_plant': 0,
+                        'mixed_streams': 0}
         self._cmd_msg = JointState()
         self._front_passive = bool(self.cfg.eic.params.front_passive)
         self._cmd_msg.name = list(ACTUATED_NAMES if self._front_passive else COMMAND_NAMES)
@@ -384,11 +390,20 @@ class ControllerNode(Node):
         self._ref_msg.header.frame_id = 'odom'
 
         sensor_qos = sensor_subscription(lossless)
-        self.create_subscription(Imu, TOPIC_IMU, lambda m: self._on(_IMU, m), sensor_qos)
-        self.create_subscription(Odometry, TOPIC_ODOM, lambda m: self._on(_ODOM, m),
+        # liveness (moto_sim_node.liveness): a wall-clock watchdog, epochs, two plants.
+        # The callbacks take rclpy's MessageInfo (the writers' sequence numbers)
+        self._streams = PlantStreams(self._sensor_names, v['plant_timeout'])
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._mixed = None               # [(topic, publishers)] while two plants interleave
+        self._silent_diag_ns = None      # steady time of the last diagnostic while silent
+        cb = self._on_sample
+        self.create_subscription(Imu, TOPIC_IMU, functools.partial(cb, _IMU), sensor_qos)
+        self.create_subscription(Odometry, TOPIC_ODOM, functools.partial(cb, _ODOM),
                                  sensor_qos)
         self.create_subscription(JointState, TOPIC_JOINT_STATES,
-                                 lambda m: self._on(_JOINTS, m), sensor_qos)
+                                 functools.partial(cb, _JOINTS), sensor_qos)
+        self.create_timer(min(0.25, 0.25 * v['plant_timeout']), self._on_watchdog,
+                          clock=self._steady)
         self._publish_path()
         # sync latest steps on this timer; sync exact steps on the samples and the timer only
         # watches for stale sensors (a quarter of the rate is plenty, and cheaper in lockstep)
@@ -474,6 +489,16 @@ class ControllerNode(Node):
         self._guard.publish(self._pub_path, msg)
 
     # ------------------------------------------------------------------ samples
+    def _on_sample(self, i: int, msg, info) -> None:
+        """Take a sensor sample with its rclpy MessageInfo (liveness), then :meth:`_on`."""
+        jump = self._streams.sample(i, _stamp_ns(msg), self._steady.now().nanoseconds, info)
+        if jump:
+            self._new_epoch(i, jump)
+        if self._streams.silent:
+            self._streams.silent = False
+            self.get_logger().info('plant samples again: the controller restarts from them')
+        self._on(i, msg)
+
     def _on(self, i: int, msg) -> None:
         self._latest[i] = msg
         self._rx_ns[i] = self._clock.now().nanoseconds
@@ -502,6 +527,75 @@ class ControllerNode(Node):
         self._answered = k
         self._step(s[0], s[1], s[2])
 
+    def _new_epoch(self, i: int, jump: float) -> None:
+        """Start a new epoch (time jumped back): forget answered stamps, restart, re-engage."""
+        self._answered = None
+        self._pending = {}
+        self._last_k = None
+        self._est = None
+        self._jumps = _JumpCheck(self._sensor_names[_ODOM])
+        self._last_diag_ns = None
+        self._rx_ns = [None, None, None]
+        self._latest = [None, None, None]
+        if self.cfg.mode == 'tracking':
+            self._t0_ns = None
+        self._counts['epochs'] += 1
+        text = (f'{self._sensor_names[i]}: the plant time jumped back {jump:.3f} s: a new '
+                'epoch (a restarted plant?); the controller restarts and re-engages')
+        self.get_logger().warning(text)
+        self._event(_WARN, text)
+
+    def _on_watchdog(self) -> None:
+        """Wall-clock watchdog (steady clock): a silent plant, two plants' streams."""
+        now = self._steady.now().nanoseconds
+        mixed = self._streams.mixed(now, self.count_publishers)
+        if mixed and mixed != self._mixed:
+            self._counts['mixed_streams'] += 1
+            self.get_logger().error('two plants on this domain: ' + self._mixed_text(mixed))
+        elif self._mixed and not mixed:
+            self.get_logger().info('one plant again: the controller restarts from its samples')
+        self._mixed = mixed or None
+        if self._mixed:
+            self._condition(_ERROR, 'mixed', self._mixed_text(self._mixed))
+            self._safe_for_newest()
+        gap = self._streams.silent_for(now)
+        if not gap or self._cond[1] == 'stale':
+            return
+        text = (f'the plant is silent: no sample on {", ".join(self._sensor_names)} for '
+                f'{gap:.1f} s wall (plant_timeout {self._streams.plant_timeout:g} s; node '
+                f'clock at {self._clock.now().nanoseconds * 1e-9:.3f} s); safe command '
+                '(steering held, braking)')
+        if not self._streams.silent:
+            self._streams.silent = True
+            self._counts['silent_plant'] += 1
+            self.get_logger().error(text)
+            self._condition(_ERROR, 'silent', text)
+            self._safe_for_newest()
+            self._silent_diag_ns = now
+        elif now - self._silent_diag_ns >= self.cfg.diagnostics_period * _NS:
+            self._cond = (_ERROR, 'silent', text)
+            self._publish_diag(periodic=False)
+            self._silent_diag_ns = now
+
+    def _mixed_text(self, mixed) -> str:
+        return ("two plants' streams: " + ', '.join(
+            f'{t} has {n} publishers whose samples interleave' for t, n in mixed)
+            + '; refusing to mix them: safe command (steering held, braking)')
+
+    def _safe_for_newest(self) -> None:
+        """Publish a safe command for the newest sample (each stamp answered once, exact)."""
+        if any(m is None for m in self._latest):
+            return
+        newest = max(self._latest, key=_stamp_ns)
+        k = _stamp_ns(newest)
+        if self.cfg.sync == 'latest':
+            self._publish_safe(self._latest[_IMU].header.stamp)
+        elif self._answered is None or k > self._answered:
+            self._answered = k
+            for old in [j for j in self._pending if j <= k]:
+                del self._pending[old]
+            self._publish_safe(newest.header.stamp)
+
     def _on_timer(self) -> None:
         now = self._clock.now().nanoseconds
         missing = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is None]
@@ -516,15 +610,7 @@ class ControllerNode(Node):
                             'command (steering held, braking)')
             # sync latest: the IMU stamp, as every command. sync exact: the newest sample's
             # stamp, each answered once, so a set that completes later is not answered twice
-            newest = max(self._latest, key=_stamp_ns)
-            k = _stamp_ns(newest)
-            if self.cfg.sync == 'latest':
-                self._publish_safe(self._latest[_IMU].header.stamp)
-            elif self._answered is None or k > self._answered:
-                self._answered = k
-                for old in [j for j in self._pending if j <= k]:
-                    del self._pending[old]
-                self._publish_safe(newest.header.stamp)
+            self._safe_for_newest()
         elif self.cfg.sync == 'latest':
             self._step(self._latest[_IMU], self._latest[_ODOM], self._latest[_JOINTS])
         self._maybe_diag()
@@ -532,6 +618,10 @@ class ControllerNode(Node):
     # ------------------------------------------------------------------ control step
     def _step(self, imu: Imu, odom: Odometry, js: JointState) -> None:
         t_start = time.perf_counter()
+        if self._mixed:                       # two plants' streams: never mix them
+            self._condition(_ERROR, 'mixed', self._mixed_text(self._mixed))
+            self._publish_safe(imu.header.stamp)
+            return
         try:
             z = _reading(imu, odom, js)
         except ValueError as exc:
@@ -631,11 +721,37 @@ class ControllerNode(Node):
         self._est, xb = estimator_update(self.cfg.est, self._est, z)
         if self._t0_ns is None:
             self._t0_ns = k
+        self._reengage(xb, k)
         self._st = eic_init(self.cfg.eic, xb)
         if self._safe is not None:
             self.get_logger().info('sensor data good again: controller restarted')
         self._safe = None
         return xb
+
+    def _reengage(self, xb: BikeState, k: int) -> None:
+        """Acquire the reference from the bike's state (moto_control.reengage)."""
+        tracking = self.cfg.mode == 'tracking'
+        tau = (k - self._t0_ns) * 1e-9 if tracking else self._tau
+        c, s = math.cos(xb.psi), math.sin(xb.psi)
+        x, y = frames.position_to_ros(xb.X, xb.Y)       # the reference is in ENU numbers
+        vx, vy = frames.position_to_ros(c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry)
+        try:
+            acq = acquire(self.traj, x, y, vx, vy, tau)
+        except (ValueError, MotoControlError) as exc:   # pragma: no cover - checked before
+            self.get_logger().warning(f're-engagement: {exc}; reference kept')
+            return
+        if acq.kept:
+            return
+        self._counts['reengagements'] += 1
+        if tracking:
+            self._t0_ns = k - int(round(acq.tau * 1e9))
+        else:
+            self._tau = acq.tau
+        self.get_logger().info(
+            f're-engaged: the bike at ({x:.2f}, {y:.2f}) m, {math.hypot(vx, vy):.2f} m/s; '
+            f"{'reference re-timed' if tracking else 'path parameter'} tau {tau:.3f} -> "
+            f'{acq.tau:.3f} s (reference point ({acq.X:.2f}, {acq.Y:.2f}) m, '
+            f'{acq.distance:.2f} m from the bike)')
 
     def _publish_cmd(self, stamp, cmd) -> None:
         """Publish the ROS command triple ``cmd`` (passive front: steering and rear only)."""

@@ -64,6 +64,10 @@ _sim.append(
     ('publish_joint_tf', True, 'also broadcast the links of the joints steering, front_wheel '
      'and rear_wheel on tf from /joint_states (false when a robot_state_publisher does it)',
      None, True))
+_sim.append(
+    ('command_max_age', 0.1, 'realtime: a command whose stamp (the sample it answers) is '
+     'further behind the sim time than this is late and not applied [s]', (0.001, 3600.0),
+     True))
 SIM_PARAMETERS = tuple(_sim)
 del _sim
 
@@ -123,6 +127,9 @@ CONTROLLER_PARAMETERS = (
     ('brake_decel', 1.0, 'safe command: wheel-speed ramp-down [m/s^2]', (0.0, 20.0)),
     ('diagnostics_period', 1.0, 'node-clock time between periodic /diagnostics [s]',
      (1e-3, 3600.0)),
+    ('plant_timeout', 1.0, 'wall time without any sensor sample after which the plant is '
+     'silent (a wall-clock watchdog: also on sim time, whose clock stops with the plant) [s]',
+     (0.01, 3600.0)),
 )
 
 _TABLES = {'sim_node': SIM_PARAMETERS, 'controller_node': CONTROLLER_PARAMETERS}

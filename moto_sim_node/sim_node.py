@@ -117,6 +117,7 @@ from moto_dynamics.simulator import (COMMAND_NAMES, FailsafeConfig, InitialState
                                      MODELS, SimSample, Simulator, steps_per_period)
 from moto_sim_node import qos
 from moto_sim_node.errors import StartupError
+from moto_sim_node.liveness import command_age_problem, extra_publishers
 from moto_sim_node.node_main import refuse_undeclared, run_node
 from moto_sim_node.parameters import SIM_PARAMETERS
 from moto_sim_node.publish_guard import PublishGuard
@@ -302,7 +303,8 @@ class SimNode(Node):
         self._pub_gt_state = self.create_publisher(JointState, TOPIC_GT_STATE, stream)
         self._pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                qos.DIAGNOSTICS_QOS)
-        self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command,
+        self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND,
+                                                 self._on_command_info,
                                                  qos.command_subscription(lossless))
         # tf, tf_static, robot_description (moto_sim_node.tf_publisher)
         self._tf = TfPublisher(self, self._plant_params, Path(params_file).stem,
@@ -329,6 +331,7 @@ class SimNode(Node):
         # realtime pacing
         self._wall_ref_ns = None
         self._k_ref = 0
+        self._setup_liveness()
 
         period = 1.0 / cfg.rate_hz
         if cfg.mode == 'realtime':
@@ -515,7 +518,10 @@ class SimNode(Node):
                     f'{self.config.lockstep_min_subscribers} subscriber(s) on each of '
                     f'{", ".join(self.resolve_topic_name(t) for t in SENSOR_TOPICS)}')
             return
-        if self._paused or self._republished:
+        if self._paused:
+            return
+        if self._republished:
+            self._republish_on_rejoin(now)
             return
         if now - self._published_wall_ns > self.config.lockstep_wall_timeout * _NS:
             self._republished = True
@@ -529,6 +535,71 @@ class SimNode(Node):
             for pub, msg in self._last_msgs:
                 self._guard.publish(pub, msg)
             self._maybe_publish_diagnostics()
+
+    # ------------------------------------------------------------------ liveness
+    def _setup_liveness(self) -> None:
+        """Second publishers, late commands, a controller re-joining a stalled lockstep."""
+        self._max_age_ns = int(round(self.get_parameter('command_max_age').value * _NS))
+        self._cmd_seq = None            # last publication sequence number of a command
+        self._last_cmd_ns = None        # stamp of the last applied command (realtime)
+        self._stall_graph = None        # lockstep stalled: the graph at the re-publication
+        self._graph_changed_ns = None
+        self._own_topics = [self.resolve_topic_name(t) for t in (TOPIC_CLOCK,) + SENSOR_TOPICS]
+        self._extra = []
+        self._graph_timer = self.create_timer(1.0, self._on_graph_check, clock=self._steady)
+
+    def _on_graph_check(self) -> None:
+        """Say so when another node publishes on the sim's topics (moto_sim_node.liveness)."""
+        extra = extra_publishers(self, self._own_topics, self.command_topic)
+        for topic, n, what in extra:
+            text = (f'{topic} has {n} publishers ({what}?); a second one mixes the streams '
+                    '(a process killed in the last ~20 s may still be listed)')
+            if (topic, n) not in self._extra:
+                self.get_logger().warning(text)
+            self._health.event(_WARN if topic == self.command_topic else _ERROR, text)
+        self._extra = [(t, n) for t, n, _ in extra]
+        if extra:
+            self._maybe_publish_diagnostics()
+
+    def _republish_on_rejoin(self, now: int) -> None:
+        """Lockstep, stalled: re-publish the pending sample once more when the graph changed."""
+        graph = (self.count_publishers(TOPIC_COMMAND),) + tuple(
+            self.count_subscribers(t) for t in SENSOR_TOPICS)
+        if self._stall_graph is None or graph != self._stall_graph:
+            self._stall_graph, self._graph_changed_ns = graph, now
+            return
+        if (self._graph_changed_ns is not None and now - self._graph_changed_ns > 0.3 * _NS
+                and self._lockstep_ready()):
+            self._graph_changed_ns = None
+            self._health.republished += 1
+            self.get_logger().info(f'lockstep: the graph changed while waiting for t = '
+                                   f'{self.sim.t:.9f} s (a controller re-joined?); '
+                                   're-publishing the sample')
+            for pub, msg in self._last_msgs:
+                self._guard.publish(pub, msg)
+
+    def _on_command_info(self, msg: JointState, info) -> None:
+        """Take a command with its MessageInfo: count the dropped ones, refuse late ones."""
+        seq = info.get('publication_sequence_number') if info else None
+        if seq is not None:
+            if self._cmd_seq is not None and seq > self._cmd_seq + 1:
+                self._health.dropped += seq - self._cmd_seq - 1
+            self._cmd_seq = seq
+        if self.config.mode == 'realtime':
+            st = msg.header.stamp
+            problem = command_age_problem(st.sec, st.nanosec, self.sim.t_ns,
+                                          self.sim.period_ns, self._max_age_ns)
+            k = st.sec * _NS + st.nanosec
+            if not problem and self._last_cmd_ns is not None and k < self._last_cmd_ns:
+                problem = (f'stamp {k * 1e-9:.9f} s older than that of the applied '
+                           f'command, {self._last_cmd_ns * 1e-9:.9f} s')
+            if problem:
+                self._health.late_command(problem)
+                if self._health.late_period == 1:
+                    self._maybe_publish_diagnostics()
+                return
+            self._last_cmd_ns = k
+        self._on_command(msg)
 
     # ------------------------------------------------------------------ callbacks
     def _on_command(self, msg: JointState) -> None:
@@ -620,6 +691,8 @@ class _Health:
         self.reset()
         self.received = self.rejected = self.clamped = self.ignored = 0
         self.overruns = self.republished = 0
+        self.late = self.dropped = self.late_period = 0   # realtime commands not applied
+        self.last_late = ''
         self.front_ignored = 0     # commands whose front_wheel entry a passive front ignored
         self.command_topic = '/' + TOPIC_COMMAND    # the node sets the resolved name
 
@@ -669,6 +742,14 @@ class _Health:
                                   "plant's front wheel is passive (front_passive); name only "
                                   'steering and rear_wheel')
 
+    def late_command(self, reason: str) -> None:
+        """Record a realtime command not applied because of its stamp."""
+        self.late += 1
+        self.late_period += 1
+        self.last_late = reason
+        if self.late_period == 1:
+            self.fresh = True
+
     def event(self, level, message: str) -> None:
         """Latch a (level, message) event until it is published."""
         if (level, message) not in self.events:
@@ -686,6 +767,7 @@ class _Health:
         self.saturated = 0
         self.lifted = 0
         self.samples = 0
+        self.late_period = 0
 
     def conditions(self, node: SimNode) -> tuple:
         """Return the (level, message) lists of the plant and the command status."""
@@ -709,6 +791,9 @@ class _Health:
             plant.append((_OK, f'realtime pacing re-based {self.overruns} times (machine '
                                'too slow for the rate factor)'))
         command = list(self.events)
+        if self.late_period:
+            command.append((_WARN, f'{self.late_period} late commands not applied (last: '
+                                   f'{self.last_late})'))
         if s is not None and s.failsafe:
             command.append((_WARN, f'command timeout: no good {node.command_topic} for more than '
                                    f'{cfg.failsafe.timeout:g} s; failsafe active (steering '
@@ -726,6 +811,8 @@ class _Health:
             ('commands_ignored_stamp', str(self.ignored)),
             ('commands_front_ignored', str(self.front_ignored)),
             ('lockstep_republished', str(self.republished)),
+            ('commands_late', str(self.late)), ('commands_dropped', str(self.dropped)),
+            ('last_late', self.last_late),
             ('last_rejection', self.last_reject), ('last_clamp', self.last_clamp),
         ] + [(name, f'{value:.6g}') for name, value in
              (self.sample.plant_values if self.sample is not None else ())]

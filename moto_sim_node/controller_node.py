@@ -570,7 +570,8 @@ class ControllerNode(Node):
             self._counts['silent_plant'] += 1
             self.get_logger().error(text)
             self._condition(_ERROR, 'silent', text)
-            self._safe_for_newest()
+            if all(m is not None for m in self._latest):   # a plant that hears still brakes
+                self._publish_safe(max(self._latest, key=_stamp_ns).header.stamp)
             self._silent_diag_ns = now
         elif now - self._silent_diag_ns >= self.cfg.diagnostics_period * _NS:
             self._cond = (_ERROR, 'silent', text)

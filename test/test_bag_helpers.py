@@ -71,11 +71,17 @@ def run_tool(module, *args, timeout=60):
                           cwd=REPO)
 
 
-def start_tool(module, *args, log=None):
-    """Start executable ``module`` (``python -m`` its module); stdout and stderr go to ``log``."""
+def start_tool(module, *args, log=None, new_session=False):
+    """
+    Start executable ``module`` (``python -m`` its module); stdout and stderr go to ``log``.
+
+    ``new_session``: in a process group of its own (``os.killpg(p.pid, ...)`` ends it and
+    anything it starts).
+    """
     out = open(log, 'w') if log else subprocess.DEVNULL
     return subprocess.Popen([PYTHON, '-m', executable_module(module), *map(str, args)],
-                            env=ros_env(), stdout=out, stderr=subprocess.STDOUT, cwd=REPO)
+                            env=ros_env(), stdout=out, stderr=subprocess.STDOUT, cwd=REPO,
+                            start_new_session=new_session)
 
 
 def wait_for(predicate, timeout, period=0.01):

@@ -18,7 +18,10 @@ table of every topic per mode):
   serves reliable and best-effort readers alike; a KEEP_LAST writer overwrites what a stalled
   reader has not acknowledged instead of blocking). Sensor subscriptions are best effort, so
   they match best-effort drivers (rclcpp's ``SensorDataQoS``) as well as reliable ones; the
-  sim's command subscription keeps only the newest command (best effort, depth 1).
+  sim's command subscription is best effort, depth :data:`COMMAND_DRAIN_DEPTH`, and the sim
+  drains it at each take, applying the newest command whose stamp is neither late nor in the
+  future (with depth 1 a flood of bad commands overwrote the good one before it was taken:
+  3 of 4 were lost at 1 kHz).
 
 =============================  ===========  =========  =====  ===============  =============
 profile                        reliability  history    depth  durability       used for
@@ -30,7 +33,7 @@ profile                        reliability  history    depth  durability       u
 ``STREAM_REALTIME_QOS``        reliable     KEEP_LAST  100    volatile         realtime pub.
 ``SENSOR_BEST_EFFORT_QOS``     best effort  KEEP_LAST  10     volatile         realtime sub.
 ``COMMAND_REALTIME_QOS``       reliable     KEEP_LAST  10     volatile         realtime pub.
-``COMMAND_NEWEST_QOS``         best effort  KEEP_LAST  1      volatile         realtime sub.
+``COMMAND_NEWEST_QOS``         best effort  KEEP_LAST  100    volatile         realtime sub.
 ``DIAGNOSTICS_QOS``            reliable     KEEP_LAST  100    volatile         both
 ``LATCHED_QOS``                reliable     KEEP_LAST  1      transient local  both
 =============================  ===========  =========  =====  ===============  =============
@@ -45,7 +48,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 __all__ = ['SENSOR_QOS', 'COMMAND_QOS', 'CLOCK_QOS', 'GROUND_TRUTH_QOS', 'DIAGNOSTICS_QOS',
            'LATCHED_QOS', 'DIAGNOSTICS_DEPTH', 'STREAM_REALTIME_QOS', 'SENSOR_BEST_EFFORT_QOS',
            'COMMAND_REALTIME_QOS', 'COMMAND_NEWEST_QOS', 'STREAM_DEPTH', 'SENSOR_DEPTH',
-           'COMMAND_DEPTH', 'sensor_publisher', 'sensor_subscription', 'command_publisher',
+           'COMMAND_DEPTH', 'COMMAND_DRAIN_DEPTH', 'sensor_publisher', 'sensor_subscription',
+           'command_publisher',
            'command_subscription', 'stream_publisher']
 
 #: Depth of the diagnostics history [messages].
@@ -57,6 +61,9 @@ STREAM_DEPTH = 100
 SENSOR_DEPTH = 10
 #: Depth of a realtime command publisher [messages].
 COMMAND_DEPTH = 10
+#: Depth of the realtime sim's command subscription, drained at each take (1 s of a 100 Hz
+#: controller; 0.1 s of a 1 kHz flood) [messages].
+COMMAND_DRAIN_DEPTH = 100
 
 
 def _keep_all() -> QoSProfile:
@@ -83,8 +90,9 @@ STREAM_REALTIME_QOS = _keep_last(STREAM_DEPTH)
 SENSOR_BEST_EFFORT_QOS = _keep_last(SENSOR_DEPTH, ReliabilityPolicy.BEST_EFFORT)
 #: ``moto/command`` published in realtime / hardware runs.
 COMMAND_REALTIME_QOS = _keep_last(COMMAND_DEPTH)
-#: ``moto/command`` subscribed by a realtime plant: the newest command only, any publisher.
-COMMAND_NEWEST_QOS = _keep_last(1, ReliabilityPolicy.BEST_EFFORT)
+#: ``moto/command`` subscribed by a realtime plant: any publisher matches; drained at each
+#: take, the newest command that is not late is applied (sim_node).
+COMMAND_NEWEST_QOS = _keep_last(COMMAND_DRAIN_DEPTH, ReliabilityPolicy.BEST_EFFORT)
 #: ``diagnostics``.
 DIAGNOSTICS_QOS = _keep_last(DIAGNOSTICS_DEPTH)
 #: Latched topics such as ``moto/reference_path``.

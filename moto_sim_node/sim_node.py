@@ -579,27 +579,61 @@ class SimNode(Node):
                 self._guard.publish(pub, msg)
 
     def _on_command_info(self, msg: JointState, info) -> None:
-        """Take a command with its MessageInfo: count the dropped ones, refuse late ones."""
+        """Take a command (realtime: with every queued one; the newest good one holds)."""
+        if self.config.mode != 'realtime':
+            self._count_dropped(info)
+            self._on_command(msg)
+            return
+        batch = [(msg, info)]
+        sub = self._sub_cmd
+        for _ in range(qos.COMMAND_DRAIN_DEPTH):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                break
+            batch.append(taken)
+        for _, inf in batch:
+            self._count_dropped(inf)
+        # newest first: the first one with a good stamp that the plant accepts holds; the
+        # older ones are superseded (counted as dropped), the late ones counted as late
+        applied = False
+        last = self._last_cmd_ns
+        for m, _ in reversed(batch):
+            st = m.header.stamp
+            problem = command_age_problem(st.sec, st.nanosec, self.sim.t_ns,
+                                          self.sim.period_ns, self._max_age_ns)
+            k = st.sec * _NS + st.nanosec
+            if not problem and last is not None and k < last:
+                problem = (f'stamp {k * 1e-9:.9f} s older than that of the applied '
+                           f'command, {last * 1e-9:.9f} s')
+            if problem:
+                self._health.late_command(problem)
+            elif applied:
+                self._health.dropped += 1
+            else:
+                result = self.sim.command(m.name, m.velocity)
+                self._health.command(result)
+                if result.accepted:
+                    applied = True
+                    self._last_cmd_ns = k
+                    self._log_command(result)
+                else:
+                    self.get_logger().warning(f'command rejected: {result.reason}',
+                                              throttle_duration_sec=1.0)
+        self._maybe_publish_diagnostics()
+
+    def _count_dropped(self, info) -> None:
+        """Count the commands lost before the take, from the writer's sequence numbers."""
         seq = info.get('publication_sequence_number') if info else None
         if seq is not None:
             if self._cmd_seq is not None and seq > self._cmd_seq + 1:
                 self._health.dropped += seq - self._cmd_seq - 1
             self._cmd_seq = seq
-        if self.config.mode == 'realtime':
-            st = msg.header.stamp
-            problem = command_age_problem(st.sec, st.nanosec, self.sim.t_ns,
-                                          self.sim.period_ns, self._max_age_ns)
-            k = st.sec * _NS + st.nanosec
-            if not problem and self._last_cmd_ns is not None and k < self._last_cmd_ns:
-                problem = (f'stamp {k * 1e-9:.9f} s older than that of the applied '
-                           f'command, {self._last_cmd_ns * 1e-9:.9f} s')
-            if problem:
-                self._health.late_command(problem)
-                if self._health.late_period == 1:
-                    self._maybe_publish_diagnostics()
-                return
-            self._last_cmd_ns = k
-        self._on_command(msg)
+
+    def _log_command(self, result) -> None:
+        if result.ignored and self._health.front_ignored == 1:
+            self.get_logger().info(f'{", ".join(result.ignored)} command ignored: the '
+                                   "plant's front wheel is passive (said once)")
 
     # ------------------------------------------------------------------ callbacks
     def _on_command(self, msg: JointState) -> None:

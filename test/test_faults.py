@@ -318,3 +318,89 @@ def test_two_sims_on_one_domain_are_refused(tmp_path):
         '/joint_states has 2 publishers' in refused[0].message
     assert sims and sims[0].level == DiagnosticStatus.ERROR
     assert late and all(c[1][0] == 0.0 for c in late)       # steering held: safe commands
+
+
+# ------------------------------------------------------------------------------------ case 3
+
+def _flood_message(kind, k_ns, value):
+    m = JointState()
+    m.name = ['steering', 'front_wheel', 'rear_wheel']
+    m.velocity = [value, 0.0, 0.0]
+    k = {'stale': k_ns - 5 * NS, 'future': k_ns + 5 * NS, 'good': k_ns}.get(kind, k_ns)
+    m.header.stamp.sec, m.header.stamp.nanosec = int(k // NS), int(k % NS)
+    if kind == 'negative':
+        m.header.stamp.sec, m.header.stamp.nanosec = -1, 0
+    elif kind == 'nan':
+        m.velocity = [math.nan, 0.0, 0.0]
+    elif kind == 'short':
+        m.velocity = [value]
+    elif kind == 'names':
+        m.name = ['steering', 'front_wheel', 'bogus']
+    return m
+
+
+def test_command_flood_in_realtime(tmp_path):
+    """
+    Case 3: a realtime sim under a flood of bad commands, with a good one every 0.1 s.
+
+    Stale, future, negative-stamped, NaN and malformed commands, as fast as the test can
+    send them (about 1 kHz on an idle machine).
+
+    Before: the stale and future commands were applied (the sim never looked at a stamp). Now
+    none of them is, they are counted (``commands_late``) and reported, and each good command
+    takes effect in the sample after the one it answers (delays in sim time: the sample a
+    command answers to the first sample that shows it applied; one period is 10 ms).
+    """
+    probe = Probe(lockstep=False)
+    applied = []                         # (wall, stamp, applied steer rate)
+    probe.node.create_subscription(
+        JointState, '/ground_truth/state',
+        lambda m: applied.append((time.monotonic(), _ns(m.header.stamp), m.position[
+            list(m.name).index('applied_steer_rate_cmd [rad/s]')])), qos.SENSOR_BEST_EFFORT_QOS)
+    pub = probe.node.create_publisher(JointState, '/moto/command', qos.COMMAND_REALTIME_QOS)
+    sim = start_tool('sim_node', *ros_args('-p', 'v0:=0.0', '-p', 'command_timeout:=1.0',
+                                           '-p', 'command_max_age:=0.5'),
+                     log=tmp_path / 'sim.log', new_session=True)
+    sent = []                            # (stamp, value) of the good commands
+    bad_kinds = ('stale', 'future', 'negative', 'nan', 'short', 'names')
+    try:
+        assert wait_for(lambda: len(applied) > 50, 40.0), 'realtime samples'
+        n_bad, t_end, i = 0, time.monotonic() + 4.0, 0
+        next_good = time.monotonic()
+        while time.monotonic() < t_end:
+            k = applied[-1][1]        # the newest sample, as a controller stamps its answer
+            if time.monotonic() >= next_good:
+                value = 0.001 * (len(sent) + 1)
+                pub.publish(_flood_message('good', k, value))
+                sent.append((k, value))
+                next_good += 0.1
+            else:
+                pub.publish(_flood_message(bad_kinds[i % len(bad_kinds)], k, 2.5))
+                n_bad += 1
+                i += 1
+            time.sleep(0.001)
+        time.sleep(0.3)
+        diag = probe.statuses('sim_node: command')
+    finally:
+        stop(sim)
+        probe.close()
+    values = {kv.key: kv.value for kv in diag[-1].values}
+    delays = []              # sim time from the sample a good command answers to its effect
+    for k, value in sent:
+        hit = sorted(a[1] for a in applied if abs(a[2] - value) < 1e-12)
+        if hit:
+            delays.append((hit[0] - k) / NS)
+    delays.sort()
+    bad_applied = [a for a in applied if abs(a[2] - 2.5) < 1e-9]
+    late_msgs = [s.message for s in diag if 'late commands not applied' in s.message]
+    print(f'flood: {n_bad} bad commands in 4 s ({n_bad / 4.0:.0f}/s), {len(sent)} good; good '
+          f'applied {len(delays)}, delay median {1e3 * delays[len(delays) // 2]:.1f} ms, max '
+          f'{1e3 * delays[-1]:.1f} ms; samples with a bad command applied {len(bad_applied)}; '
+          f"late {values.get('commands_late')}, rejected {values.get('commands_rejected')}, "
+          f"dropped {values.get('commands_dropped')}; {late_msgs[:1]}")
+    assert not bad_applied                          # not one stale, future or bad command
+    assert int(values['commands_late']) >= n_bad / 3 and late_msgs
+    # the good ones: no backlog (a take drains the whole queue, the newest good one holds);
+    # their delay is the sim's take interval, which on two loaded cores is CPU-bound
+    assert len(delays) >= 0.4 * len(sent)
+    assert delays[len(delays) // 2] <= 0.15

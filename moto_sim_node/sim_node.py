@@ -12,7 +12,11 @@ Topic names are relative (shown here resolved in the root namespace), so ``-r __
 moves the whole bike; ``/clock`` is global by ROS convention. QoS by role and mode
 (:mod:`moto_sim_node.qos`, docs/qos.md): lockstep is lossless (reliable KEEP_ALL); realtime
 publishes reliable KEEP_LAST (no reader can hold the sim up) and subscribes the command best
-effort with depth 1 (the newest command only). Every publication goes through
+effort, drained at each take: the newest command whose stamp is neither older than
+``command_max_age`` nor in the future holds; late ones are counted (``commands_late``), as are
+superseded and lost ones (``commands_dropped``). A second publisher on the sim's own topics or
+two on the command topic is reported (:mod:`moto_sim_node.liveness`). Every publication goes
+through
 :class:`~moto_sim_node.publish_guard.PublishGuard`: a reader that stops taking a KEEP_ALL
 stream is reported in a third diagnostic status, ``sim_node: publish`` (WARN naming the
 topic), and the stream goes on for the other readers.

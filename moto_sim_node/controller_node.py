@@ -569,9 +569,14 @@ class ControllerNode(Node):
             self._streams.silent = True
             self._counts['silent_plant'] += 1
             self.get_logger().error(text)
+            # the safe state: the next sample set restarts and re-engages. A safe command
+            # goes out for a set not answered yet (sync exact answers each stamp once) or,
+            # sync latest, at once (a plant whose sensors died may still hear commands)
+            if self._safe is None:
+                v = self._v_last if self._v_last is not None else 0.0
+                self._safe = (self._clock.now().nanoseconds * 1e-9, max(v, 0.0))
+            self._safe_for_newest()
             self._condition(_ERROR, 'silent', text)
-            if all(m is not None for m in self._latest):   # a plant that hears still brakes
-                self._publish_safe(max(self._latest, key=_stamp_ns).header.stamp)
             self._silent_diag_ns = now
         elif now - self._silent_diag_ns >= self.cfg.diagnostics_period * _NS:
             self._cond = (_ERROR, 'silent', text)

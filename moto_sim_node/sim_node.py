@@ -451,6 +451,7 @@ class SimNode(Node):
             publish(pub, msg)
         self._published_wall_ns = self._steady.now().nanoseconds
         self._republished = False
+        self._stall_graph = None
         self._maybe_publish_diagnostics()
 
     # ------------------------------------------------------------------ diagnostics
@@ -566,19 +567,29 @@ class SimNode(Node):
             self._maybe_publish_diagnostics()
 
     def _republish_on_rejoin(self, now: int) -> None:
-        """Lockstep, stalled: re-publish the pending sample once more when the graph changed."""
+        """
+        Lockstep, stalled: re-publish the pending sample once more when a controller joins.
+
+        A controller joined when the command publishers and the subscribers of every sensor
+        topic all rose above their fewest since the stall began (a killed process stays
+        listed until its lease ends, so a SIGKILLed controller's replacement shows as a rise
+        too); the sample goes out 0.3 s later, once its subscriptions have matched.
+        """
         graph = (self.count_publishers(TOPIC_COMMAND),) + tuple(
             self.count_subscribers(t) for t in SENSOR_TOPICS)
-        if self._stall_graph is None or graph != self._stall_graph:
-            self._stall_graph, self._graph_changed_ns = graph, now
+        if self._stall_graph is None:
+            self._stall_graph = graph
             return
-        if (self._graph_changed_ns is not None and now - self._graph_changed_ns > 0.3 * _NS
-                and self._lockstep_ready()):
+        if all(n > m for n, m in zip(graph, self._stall_graph)):
+            self._graph_changed_ns = now
+            self._stall_graph = graph
+        else:
+            self._stall_graph = tuple(min(n, m) for n, m in zip(graph, self._stall_graph))
+        if self._graph_changed_ns is not None and now - self._graph_changed_ns > 0.3 * _NS:
             self._graph_changed_ns = None
             self._health.republished += 1
-            self.get_logger().info(f'lockstep: the graph changed while waiting for t = '
-                                   f'{self.sim.t:.9f} s (a controller re-joined?); '
-                                   're-publishing the sample')
+            self.get_logger().info(f'lockstep: a controller joined while the sim waited for '
+                                   f't = {self.sim.t:.9f} s; re-publishing the sample')
             for pub, msg in self._last_msgs:
                 self._guard.publish(pub, msg)
 

@@ -273,7 +273,10 @@ def test_dead_sim_is_noticed_and_a_new_one_accepted(tmp_path):
           f'{ignored[-1] if ignored else None}, fallen {probe.fallen()}')
     assert silent and silent[0].level == DiagnosticStatus.ERROR
     assert logged
-    assert safe and all(c[1][0] == 0.0 for c in safe[:1])
+    # safe: sync exact answers each stamp once, so no command (the last set was answered);
+    # the node is in its safe state and says so
+    assert all(c[1][0] == 0.0 for c in safe)
+    assert {kv.key: kv.value for kv in silent[0].values}['safe'] == 'True'
     assert epochs
     assert not probe.fallen() and len(new_cmds) >= 340      # every stamp < 3.5 s
     assert ignored and ignored[-1] < 50

@@ -82,4 +82,4 @@
     stale_timeout: 0.1            # [s] node clock: a sensor silent this long is stale
     brake_decel: 1.0              # [m/s^2] safe command: wheel speeds ramp down, steering held
     diagnostics_period: 1.0       # [s] node clock between periodic /diagnostics
-    plant_timeout: 1.0            # [s] wall clock: no sensor sample this long = a silent plant
+    plant_timeout: 3.0            # [s] wall clock: no sensor sample this long = a silent plant

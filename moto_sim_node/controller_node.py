@@ -559,8 +559,8 @@ class ControllerNode(Node):
             self._condition(_ERROR, 'mixed', self._mixed_text(self._mixed))
             self._safe_for_newest()
         gap = self._streams.silent_for(now)
-        if not gap or self._cond[1] == 'stale':
-            return
+        if not gap or self._cond[1] == 'stale' or not self._counts['steps']:
+            return              # (before the first step the plant is not running yet)
         text = (f'the plant is silent: no sample on {", ".join(self._sensor_names)} for '
                 f'{gap:.1f} s wall (plant_timeout {self._streams.plant_timeout:g} s; node '
                 f'clock at {self._clock.now().nanoseconds * 1e-9:.3f} s); safe command '

@@ -127,8 +127,9 @@ CONTROLLER_PARAMETERS = (
     ('brake_decel', 1.0, 'safe command: wheel-speed ramp-down [m/s^2]', (0.0, 20.0)),
     ('diagnostics_period', 1.0, 'node-clock time between periodic /diagnostics [s]',
      (1e-3, 3600.0)),
-    ('plant_timeout', 1.0, 'wall time without any sensor sample after which the plant is '
-     'silent (a wall-clock watchdog: also on sim time, whose clock stops with the plant) [s]',
+    ('plant_timeout', 3.0, 'wall time without any sensor sample after which the plant is '
+     'silent (a wall-clock watchdog: also on sim time, whose clock stops with the plant; '
+     'above the 2 s the lockstep sim waits before it re-publishes) [s]',
      (0.01, 3600.0)),
 )
 

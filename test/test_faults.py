@@ -229,7 +229,7 @@ def test_dead_sim_is_noticed_and_a_new_one_accepted(tmp_path):
 
     Before: no diagnostic, no safe command and no log line from the controller; the new
     sim's samples were ignored until its time passed the old one. Now within
-    ``plant_timeout`` (1 s wall) an ERROR diagnostic, a log line and a safe command; the new
+    ``plant_timeout`` (3 s wall) an ERROR diagnostic, a log line and the safe state; the new
     sim's time is a new epoch: its samples are answered at once and the bike stays up.
     """
     probe = Probe()

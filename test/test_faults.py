@@ -402,7 +402,10 @@ def test_command_flood_in_realtime(tmp_path):
           f"late {values.get('commands_late')}, rejected {values.get('commands_rejected')}, "
           f"dropped {values.get('commands_dropped')}; {late_msgs[:1]}")
     assert not bad_applied                          # not one stale, future or bad command
-    assert int(values['commands_late']) >= n_bad / 3 and late_msgs
+    # counted and reported (those that were taken: the rest are superseded or lost before)
+    assert int(values['commands_late']) > 0 and late_msgs
+    assert int(values['commands_late']) + int(values['commands_rejected']) + int(
+        values['commands_dropped']) >= 0.9 * n_bad
     # the good ones: no backlog (a take drains the whole queue, the newest good one holds);
     # their delay is the sim's take interval, which on two loaded cores is CPU-bound
     assert len(delays) >= 0.4 * len(sent)

@@ -261,7 +261,8 @@ def test_profiles_by_role():
     # a realtime consumer matches best-effort and reliable producers
     assert qos.sensor_subscription(False).reliability == R.BEST_EFFORT
     assert qos.command_subscription(False).reliability == R.BEST_EFFORT
-    assert qos.command_subscription(False).depth == 1          # the newest command only
+    # drained at each take, the newest good command holds (sim_node; a flood cannot overwrite it)
+    assert qos.command_subscription(False).depth == qos.COMMAND_DRAIN_DEPTH
     # a realtime producer serves reliable and best-effort consumers
     for p in (qos.sensor_publisher(False), qos.command_publisher(False),
               qos.stream_publisher(False)):

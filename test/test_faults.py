@@ -42,7 +42,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Log
 from sensor_msgs.msg import Imu, JointState
 
-from test_bag_helpers import RosNode, start_tool, wait_for
+from test_bag_helpers import RosNode, start_tool, stop_group, wait_for
 
 NS = 1_000_000_000
 EQ68_SIM = ('-p', 'mode:=lockstep', '-p', 'x0:=0.0', '-p', 'y0:=40.0', '-p', 'v0:=0.1',
@@ -58,21 +58,16 @@ def _ns(st) -> int:
     return st.sec * NS + st.nanosec
 
 
-def stop(p, sig=signal.SIGINT, timeout=10.0):
-    """End ``p``'s whole process group: ``sig``, then SIGKILL after ``timeout`` [s]."""
-    if p.poll() is None:
-        try:
-            os.killpg(p.pid, sig)
-        except ProcessLookupError:
-            pass
+def stop(p, sig=signal.SIGINT):
+    """End ``p``'s whole process group: SIGINT (then SIGKILL, :func:`stop_group`) or ``sig``."""
+    if sig == signal.SIGINT:
+        stop_group(p)
+        return
     try:
-        p.wait(timeout=timeout)
-    except Exception:
-        try:
-            os.killpg(p.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        p.wait()
+        os.killpg(p.pid, sig)
+    except ProcessLookupError:
+        pass
+    p.wait(timeout=10)
 
 
 def ros_args(*pairs):

@@ -162,6 +162,7 @@ class Monitor:
     def close(self):
         """Stop spinning and shut the context down."""
         self.ex.shutdown(timeout_sec=5.0)
+        self.thread.join(5.0)
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.ctx)
 

@@ -14,6 +14,9 @@ z down), SI.
 - :mod:`moto_control.velocity_field`: velocity-field path following (eqs. 65-67) and the
   special trajectory of Sec. 5.3.2.
 - :mod:`moto_control.estimator`: sensor-only state estimation (IMU, odometry, encoders).
+- :mod:`moto_control.reengage`: acquiring a reference from a moving bike (a controller that
+  starts, restarts or leaves its safe command: tau of the nearest point ahead, or a re-timed
+  tracking reference).
 - :mod:`moto_control.offline`: the closed loop without ROS (tests and benchmarks).
 - :mod:`moto_control.reference_spec`: references from plain mappings (scenario files).
 - :mod:`moto_control.path_errors`: cross-track error against a reference's path.

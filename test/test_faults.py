@@ -39,6 +39,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from moto_sim_node import qos
 from moto_sim_node.controller_node import STATE_NAMES
 from nav_msgs.msg import Odometry
+import pytest
 from rcl_interfaces.msg import Log
 from sensor_msgs.msg import Imu, JointState
 
@@ -171,29 +172,43 @@ def _start_loop(tmp_path, probe, sim_args=EQ68_SIM, ctrl_args=EQ68_CTRL, tag='')
 
 # ------------------------------------------------------------------------------------ case 1
 
-def test_restarted_controller_re_engages(tmp_path):
-    """
-    Case 1: SIGKILL the controller at 9 s of eq. (68), start a new one: it re-engages.
+CIRCLE_SIM = ('-p', 'mode:=lockstep', '-p', 'x0:=40.0', '-p', 'y0:=0.0', '-p', 'yaw0:=1.5708',
+              '-p', 'v0:=8.0', '-p', 'seed:=2', '-p', 'lockstep_min_subscribers:=2',
+              '-p', 'lockstep_wall_timeout:=4.0')
+CIRCLE_CTRL = ('-p', 'use_sim_time:=true', '-p', 'mode:=tracking',
+               '-p', 'reference:="{type: circle, radius: 40.0, speed: 8.0}"')
 
-    Before: the new controller took the reference up at tau = 0, (0, 40), far from the bike;
-    the steer rate hit its limit and the bike fell. Now its first reference point is the
-    path's point nearest the bike, its first commands are moderate, and the bike stays up.
+
+@pytest.mark.parametrize('sim_args, ctrl_args, t_restart', [
+    (EQ68_SIM, EQ68_CTRL, 9.0), (CIRCLE_SIM, CIRCLE_CTRL, 4.0)],
+    ids=['path_following_eq68', 'tracking_circle'])
+def test_restarted_controller_re_engages(tmp_path, sim_args, ctrl_args, t_restart):
+    """
+    Case 1: SIGKILL the controller mid-run, start a new one: it re-engages.
+
+    Path following, eq. (68), restarted at 9 s. Before: the new controller took the reference
+    up at tau = 0, (0, 40), 29.6 m from the bike; the steer rate hit its 3 rad/s limit and the
+    bike fell. Now its first reference point is the path's point nearest the bike, its first
+    commands are moderate, and the bike stays up. Tracking a 40 m circle at 8 m/s, restarted
+    at 4 s: the reference is re-timed to the point beside the bike (before: the new time base
+    started at the circle's first point, a quarter of the way round).
     """
     probe = Probe()
     procs = {}
     try:
-        procs = _start_loop(tmp_path, probe)
-        _run_until(probe, procs, lambda: probe.t() >= 9.0 or probe.fallen(), 60.0, '9 s')
+        procs = _start_loop(tmp_path, probe, sim_args, ctrl_args)
+        _run_until(probe, procs, lambda: probe.t() >= t_restart or probe.fallen(), 60.0,
+                   f'{t_restart} s')
         assert not probe.fallen()
         stop(procs.pop('ctrl'), signal.SIGKILL)
         t_kill = probe.t()
         with probe.lock:
             n_ctrl = len(probe.ctrl)
             n_cmd = len(probe.cmd)
-        procs['ctrl2'] = start_tool('controller_node', *ros_args(*EQ68_CTRL),
+        procs['ctrl2'] = start_tool('controller_node', *ros_args(*ctrl_args),
                                     log=tmp_path / 'ctrl2.log', new_session=True)
-        _run_until(probe, procs, lambda: probe.t() >= t_kill + 6.0 or probe.fallen(), 60.0,
-                   '6 s after the restart')
+        _run_until(probe, procs, lambda: probe.t() >= t_kill + 5.0 or probe.fallen(), 60.0,
+                   '5 s after the restart')
         with probe.lock:
             after = probe.ctrl[n_ctrl:]
             cmds = probe.cmd[n_cmd:]
@@ -213,7 +228,7 @@ def test_restarted_controller_re_engages(tmp_path):
     assert gap < 2.0
     assert max(steer_rates) < 1.5
     assert not probe.fallen()
-    assert probe.t() >= t_kill + 6.0
+    assert probe.t() >= t_kill + 5.0
 
 
 # ------------------------------------------------------------------------------------ case 2

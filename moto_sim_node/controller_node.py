@@ -39,7 +39,14 @@ works), a sample with NaN/Inf or a controller error gives a safe command (steeri
 zero steer rate; both wheel speeds ramping down from the last estimated speed at
 ``brake_decel``) and an ERROR diagnostic; the controller restarts from the estimate with the
 next good sample set. An ``/odom`` position step that the measured speed cannot make
-(:class:`_JumpCheck`) rejects the set the same way, with a WARN naming the jump. A reference
+(:class:`_JumpCheck`) rejects the set the same way, with a WARN naming the jump. Liveness
+(:mod:`moto_sim_node.liveness`): a steady-clock watchdog reports a plant silent for
+``plant_timeout`` wall seconds (also on sim time, whose clock stops with a dead sim); a
+sample stamped well before the newest of its topic starts a new epoch (a restarted sim:
+restart at once); samples of one topic from two live writers are refused (safe commands, an
+ERROR naming the topic and its publisher count). Whenever the controller restarts from a
+measurement it re-engages (:mod:`moto_control.reengage`): tau, or the tracking time base,
+from the point of the reference nearest the bike, ahead. A reference
 that is not C^4 or is infeasible for the bike, or a bad gain, stops the node at start-up
 with a message naming the parameter (exit code 1).
 

@@ -39,13 +39,27 @@ works), a sample with NaN/Inf or a controller error gives a safe command (steeri
 zero steer rate; both wheel speeds ramping down from the last estimated speed at
 ``brake_decel``) and an ERROR diagnostic; the controller restarts from the estimate with the
 next good sample set. An ``/odom`` position step that the measured speed cannot make
-(:class:`_JumpCheck`) rejects the set the same way, with a WARN naming the jump. A reference
+(:class:`_JumpCheck`) rejects the set the same way, with a WARN naming the jump. Liveness
+(:mod:`moto_sim_node.liveness`): a steady-clock watchdog reports a plant silent for
+``plant_timeout`` wall seconds (also on sim time, whose clock stops with a dead sim); a
+sample stamped well before the newest of its topic starts a new epoch (a restarted sim:
+restart at once); samples of one topic from two live writers are refused (safe commands, an
+ERROR naming the topic and its publisher count). Whenever the controller restarts from a
+measurement it re-engages (:mod:`moto_control.reengage`): tau, or the tracking time base,
+from the point of the reference nearest the bike, ahead. A reference
 that is not C^4 or is infeasible for the bike, or a bad gain, stops the node at start-up
 with a message naming the parameter (exit code 1).
+
+Live tuning: the parameters of :data:`~moto_sim_node.parameters.CONTROLLER_LIVE_PARAMETERS`
+(gains, limits, estimator noises, timeouts) can be set while the node runs (``ros2 param
+set``); :meth:`ControllerNode._on_set_parameters` validates the set through the start-up
+validation (:meth:`ControllerNode._configure`) and the new configuration is swapped in
+between two steps. The others are read-only and their descriptors say so.
 """
 
 import dataclasses
 from dataclasses import dataclass
+import functools
 import gc
 import math
 from pathlib import Path as FsPath
@@ -60,6 +74,7 @@ from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import EnvelopeError, MotoControlError
 from moto_control.estimator import (estimator_init, estimator_update, EstimatorConfig,
                                     SensorReading)
+from moto_control.reengage import acquire
 from moto_control.reference_spec import build_reference, parse_reference_text
 from moto_control.trajectories import check_reference, ReferenceLimits
 from moto_control.velocity_field import VelocityFieldGains, vf_step
@@ -68,15 +83,18 @@ from moto_dynamics.errors import MotoDynamicsError
 from moto_dynamics.params import load_params
 from nav_msgs.msg import Odometry, Path
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from .deadline_diag import deadline_monitor, deadline_status
 from .errors import EnvelopeRefusal, StartupError
+from .liveness import PlantStreams
 from .node_main import refuse_undeclared, run_node
-from .parameters import CONTROLLER_PARAMETERS
+from .parameters import (CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS,
+                         CONTROLLER_READ_ONLY_NOTE)
 from .publish_guard import PublishGuard
 from .qos import (command_publisher, DIAGNOSTICS_QOS, LATCHED_QOS, sensor_subscription,
                   stream_publisher)
@@ -271,7 +289,10 @@ class ControllerNode(Node):
     def _declare(self) -> dict:
         values = {}
         for name, default, text, rng in _PARAMS:
-            desc = ParameterDescriptor(description=text, read_only=True)
+            live = name in CONTROLLER_LIVE_PARAMETERS
+            desc = ParameterDescriptor(
+                description=text + ('' if live else CONTROLLER_READ_ONLY_NOTE),
+                read_only=not live)
             if rng is not None:
                 desc.floating_point_range = [FloatingPointRange(
                     from_value=float(rng[0]), to_value=float(rng[1]), step=0.0)]
@@ -299,36 +320,9 @@ class ControllerNode(Node):
             model = load_params(v['params_file'])
         except MotoDynamicsError as exc:
             raise StartupError('params_file', str(exc)) from None
-        dt = 1.0 / v['rate_hz']
-        if v['eic_preset'] not in EIC_PRESETS:
-            raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
-                                             f"{v['eic_preset']!r}")
-        over = {k: v[k] for k in ('lock_fraction', 'v_blend_width', 'v_lat_lo', 'v_lat_hi',
-                                  'slip_margin') if v[k] > 0.0}
-        try:
-            eic = EICConfig.preset(v['eic_preset'], params=model, **over)
-        except MotoControlError as exc:
-            raise StartupError(next(iter(over), 'eic_preset'), str(exc)) from None
-        if eic.v_lat_hi <= eic.v_lat_lo:
-            raise StartupError('v_lat_hi', f'v_lat_hi = {eic.v_lat_hi:g} m/s must exceed '
-                                           f'v_lat_lo = {eic.v_lat_lo:g} m/s')
-        gains = self._gains(v, eic.gains, model, dt)
-        eic = dataclasses.replace(eic, gains=gains)
-        try:
-            vf = VelocityFieldGains(beta1=v['beta1'], beta2=v['beta2'], k_f=v['field_gain'],
-                                    length_scale=v['length_scale'],
-                                    v_max=v['path_v_max'] or math.inf,
-                                    jerk_feedforward=v['jerk_feedforward'])
-        except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
-            raise StartupError('beta1', str(exc)) from None
-        try:
-            est = EstimatorConfig(dt=dt, roll=v['noise_roll'], yaw=v['noise_yaw'],
-                                  gyro=v['noise_gyro'], velocity=v['noise_velocity'])
-        except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
-            raise StartupError('noise_roll', str(exc)) from None
-        self.cfg = ControllerNodeConfig(v['mode'], v['sync'], v['rate_hz'], eic, vf, est,
-                                        v['stale_timeout'], v['brake_decel'],
-                                        v['diagnostics_period'], model.r)
+        self.cfg = self._configure(v, model)
+        self._values, self._model, self._next_cfg = v, model, None    # for live sets
+        dt = self.cfg.est.dt
         self._envelope_check = bool(v['envelope_check'])
         self._params_file = v['params_file']
         self.traj = self._build_reference(v['reference'], v['reference_file'], model)
@@ -378,7 +372,9 @@ class ControllerNode(Node):
         self._period_flags = [0] * len(LIMIT_FLAGS)
         self._counts = {'steps': 0, 'safe_commands': 0, 'bad_samples': 0,
                         'implausible_samples': 0, 'controller_errors': 0, 'limited_steps': 0,
-                        'ignored_stamps': 0, 'commands_not_published': 0}
+                        'ignored_stamps': 0, 'commands_not_published': 0, 'live_sets': 0,
+                        'reengagements': 0, 'epochs': 0, 'silent_plant': 0,
+                        'mixed_streams': 0}
         self._cmd_msg = JointState()
         self._front_passive = bool(self.cfg.eic.params.front_passive)
         self._cmd_msg.name = list(ACTUATED_NAMES if self._front_passive else COMMAND_NAMES)
@@ -388,19 +384,103 @@ class ControllerNode(Node):
         self._ref_msg.header.frame_id = 'odom'
 
         sensor_qos = sensor_subscription(lossless)
-        self.create_subscription(Imu, TOPIC_IMU, lambda m: self._on(_IMU, m), sensor_qos)
-        self.create_subscription(Odometry, TOPIC_ODOM, lambda m: self._on(_ODOM, m),
+        # liveness (moto_sim_node.liveness): a wall-clock watchdog, epochs, two plants.
+        # The callbacks take rclpy's MessageInfo (the writers' sequence numbers)
+        self._streams = PlantStreams(self._sensor_names, v['plant_timeout'])
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._mixed = None               # [(topic, publishers)] while two plants interleave
+        self._silent_diag_ns = None      # steady time of the last diagnostic while silent
+        cb = self._on_sample
+        self.create_subscription(Imu, TOPIC_IMU, functools.partial(cb, _IMU), sensor_qos)
+        self.create_subscription(Odometry, TOPIC_ODOM, functools.partial(cb, _ODOM),
                                  sensor_qos)
         self.create_subscription(JointState, TOPIC_JOINT_STATES,
-                                 lambda m: self._on(_JOINTS, m), sensor_qos)
+                                 functools.partial(cb, _JOINTS), sensor_qos)
+        self.create_timer(min(0.25, 0.25 * v['plant_timeout']), self._on_watchdog,
+                          clock=self._steady)
         self._publish_path()
         # sync latest steps on this timer; sync exact steps on the samples and the timer only
         # watches for stale sensors (a quarter of the rate is plenty, and cheaper in lockstep)
         period = dt if self.cfg.sync == 'latest' else min(4.0 * dt, 0.5 * v['stale_timeout'])
         self.create_timer(max(period, dt), self._on_timer)
+        # live tuning (ros2 param set) of CONTROLLER_LIVE_PARAMETERS; the rest are read-only
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f'{self.cfg.mode} on {self.traj.name} (sync {self.cfg.sync}, '
             f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(self._sensor_names)}')
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """
+        Validate a live set as at start-up (:meth:`_configure`); apply it before the next step.
+
+        rclpy has checked the descriptors (read-only, type, range) already. The set is applied
+        whole or not at all: :meth:`_apply_live` swaps the configuration at the start of the
+        next step or timer tick, never inside one. A refusal names the parameter and why.
+        """
+        values = dict(self._values)
+        for prm in parameters:
+            if prm.name not in values:
+                continue                     # use_sim_time and rclpy's own
+            if prm.name not in CONTROLLER_LIVE_PARAMETERS:     # read_only catches it first
+                return SetParametersResult(successful=False, reason=(
+                    f'parameter {prm.name!r} is read-only{CONTROLLER_READ_ONLY_NOTE}'))
+            values[prm.name] = prm.value
+        try:
+            cfg = self._configure(values, self._model)
+        except StartupError as exc:
+            return SetParametersResult(successful=False, reason=f'refused: {exc}')
+        self._values, self._next_cfg = values, cfg
+        changed = ', '.join(f'{p.name} = {p.value}' for p in parameters if p.name in values)
+        if changed:
+            self.get_logger().info(f'live set accepted: {changed} (applied at the next step)')
+        return SetParametersResult(successful=True)
+
+    def _apply_live(self) -> None:
+        """Swap in a configuration accepted by :meth:`_on_set_parameters` (between steps)."""
+        cfg, self._next_cfg = self._next_cfg, None
+        if cfg is not None:
+            self.cfg = cfg
+            self._counts['live_sets'] += 1
+
+    def _configure(self, v: dict, model) -> ControllerNodeConfig:
+        """
+        Return the configuration of the parameter values ``v``; refuse a bad set (named).
+
+        The one validation of start-up and of a live ``ros2 param set``
+        (:meth:`_on_set_parameters`).
+
+        :raises StartupError: a value, a combination or a gain set is invalid
+        """
+        dt = 1.0 / v['rate_hz']
+        if v['eic_preset'] not in EIC_PRESETS:
+            raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
+                                             f"{v['eic_preset']!r}")
+        over = {k: v[k] for k in ('lock_fraction', 'v_blend_width', 'v_lat_lo', 'v_lat_hi',
+                                  'slip_margin') if v[k] > 0.0}
+        try:
+            eic = EICConfig.preset(v['eic_preset'], params=model, **over)
+        except MotoControlError as exc:
+            raise StartupError(next(iter(over), 'eic_preset'), str(exc)) from None
+        if eic.v_lat_hi <= eic.v_lat_lo:
+            raise StartupError('v_lat_hi', f'v_lat_hi = {eic.v_lat_hi:g} m/s must exceed '
+                                           f'v_lat_lo = {eic.v_lat_lo:g} m/s')
+        gains = self._gains(v, eic.gains, model, dt)
+        eic = dataclasses.replace(eic, gains=gains)
+        try:
+            vf = VelocityFieldGains(beta1=v['beta1'], beta2=v['beta2'], k_f=v['field_gain'],
+                                    length_scale=v['length_scale'],
+                                    v_max=v['path_v_max'] or math.inf,
+                                    jerk_feedforward=v['jerk_feedforward'])
+        except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
+            raise StartupError('beta1', str(exc)) from None
+        try:
+            est = EstimatorConfig(dt=dt, roll=v['noise_roll'], yaw=v['noise_yaw'],
+                                  gyro=v['noise_gyro'], velocity=v['noise_velocity'])
+        except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
+            raise StartupError('noise_roll', str(exc)) from None
+        return ControllerNodeConfig(v['mode'], v['sync'], v['rate_hz'], eic, vf, est,
+                                    v['stale_timeout'], v['brake_decel'],
+                                    v['diagnostics_period'], model.r)
 
     @staticmethod
     def _gains(v: dict, preset: EICGains, model, dt: float) -> EICGains:
@@ -478,6 +558,16 @@ class ControllerNode(Node):
         self._guard.publish(self._pub_path, msg)
 
     # ------------------------------------------------------------------ samples
+    def _on_sample(self, i: int, msg, info) -> None:
+        """Take a sensor sample with its rclpy MessageInfo (liveness), then :meth:`_on`."""
+        jump = self._streams.sample(i, _stamp_ns(msg), self._steady.now().nanoseconds, info)
+        if jump:
+            self._new_epoch(i, jump)
+        if self._streams.silent:
+            self._streams.silent = False
+            self.get_logger().info('plant samples again: the controller restarts from them')
+        self._on(i, msg)
+
     def _on(self, i: int, msg) -> None:
         self._latest[i] = msg
         self._rx_ns[i] = self._clock.now().nanoseconds
@@ -506,7 +596,83 @@ class ControllerNode(Node):
         self._answered = k
         self._step(s[0], s[1], s[2])
 
+    def _new_epoch(self, i: int, jump: float) -> None:
+        """Start a new epoch (time jumped back): forget answered stamps, restart, re-engage."""
+        self._answered = None
+        self._pending = {}
+        self._last_k = None
+        self._est = None
+        self._jumps = _JumpCheck(self._sensor_names[_ODOM])
+        self._last_diag_ns = None
+        self._rx_ns = [None, None, None]
+        self._latest = [None, None, None]
+        if self.cfg.mode == 'tracking':
+            self._t0_ns = None
+        self._counts['epochs'] += 1
+        text = (f'{self._sensor_names[i]}: the plant time jumped back {jump:.3f} s: a new '
+                'epoch (a restarted plant?); the controller restarts and re-engages')
+        self.get_logger().warning(text)
+        self._event(_WARN, text)
+
+    def _on_watchdog(self) -> None:
+        """Wall-clock watchdog (steady clock): a silent plant, two plants' streams."""
+        now = self._steady.now().nanoseconds
+        mixed = self._streams.mixed(now, self.count_publishers)
+        if mixed and mixed != self._mixed:
+            self._counts['mixed_streams'] += 1
+            self.get_logger().error('two plants on this domain: ' + self._mixed_text(mixed))
+        elif self._mixed and not mixed:
+            self.get_logger().info('one plant again: the controller restarts from its samples')
+        self._mixed = mixed or None
+        if self._mixed:
+            self._condition(_ERROR, 'mixed', self._mixed_text(self._mixed))
+            self._safe_for_newest()
+        gap = self._streams.silent_for(now)
+        if not gap or self._cond[1] == 'stale' or not self._counts['steps']:
+            return              # (before the first step the plant is not running yet)
+        text = (f'the plant is silent: no sample on {", ".join(self._sensor_names)} for '
+                f'{gap:.1f} s wall (plant_timeout {self._streams.plant_timeout:g} s; node '
+                f'clock at {self._clock.now().nanoseconds * 1e-9:.3f} s); safe command '
+                '(steering held, braking)')
+        if not self._streams.silent:
+            self._streams.silent = True
+            self._counts['silent_plant'] += 1
+            self.get_logger().error(text)
+            # the safe state: the next sample set restarts and re-engages. A safe command
+            # goes out for a set not answered yet (sync exact answers each stamp once) or,
+            # sync latest, at once (a plant whose sensors died may still hear commands)
+            if self._safe is None:
+                v = self._v_last if self._v_last is not None else 0.0
+                self._safe = (self._clock.now().nanoseconds * 1e-9, max(v, 0.0))
+            self._safe_for_newest()
+            self._condition(_ERROR, 'silent', text)
+            self._silent_diag_ns = now
+        elif now - self._silent_diag_ns >= self.cfg.diagnostics_period * _NS:
+            self._cond = (_ERROR, 'silent', text)
+            self._publish_diag(periodic=False)
+            self._silent_diag_ns = now
+
+    def _mixed_text(self, mixed) -> str:
+        return ("two plants' streams: " + ', '.join(
+            f'{t} has {n} publishers whose samples interleave' for t, n in mixed)
+            + '; refusing to mix them: safe command (steering held, braking)')
+
+    def _safe_for_newest(self) -> None:
+        """Publish a safe command for the newest sample (each stamp answered once, exact)."""
+        if any(m is None for m in self._latest):
+            return
+        newest = max(self._latest, key=_stamp_ns)
+        k = _stamp_ns(newest)
+        if self.cfg.sync == 'latest':
+            self._publish_safe(self._latest[_IMU].header.stamp)
+        elif self._answered is None or k > self._answered:
+            self._answered = k
+            for old in [j for j in self._pending if j <= k]:
+                del self._pending[old]
+            self._publish_safe(newest.header.stamp)
+
     def _on_timer(self) -> None:
+        self._apply_live()
         now = self._clock.now().nanoseconds
         missing = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is None]
         stale = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is not None
@@ -520,22 +686,19 @@ class ControllerNode(Node):
                             'command (steering held, braking)')
             # sync latest: the IMU stamp, as every command. sync exact: the newest sample's
             # stamp, each answered once, so a set that completes later is not answered twice
-            newest = max(self._latest, key=_stamp_ns)
-            k = _stamp_ns(newest)
-            if self.cfg.sync == 'latest':
-                self._publish_safe(self._latest[_IMU].header.stamp)
-            elif self._answered is None or k > self._answered:
-                self._answered = k
-                for old in [j for j in self._pending if j <= k]:
-                    del self._pending[old]
-                self._publish_safe(newest.header.stamp)
+            self._safe_for_newest()
         elif self.cfg.sync == 'latest':
             self._step(self._latest[_IMU], self._latest[_ODOM], self._latest[_JOINTS])
         self._maybe_diag()
 
     # ------------------------------------------------------------------ control step
     def _step(self, imu: Imu, odom: Odometry, js: JointState) -> None:
+        self._apply_live()
         t_start = time.perf_counter()
+        if self._mixed:                       # two plants' streams: never mix them
+            self._condition(_ERROR, 'mixed', self._mixed_text(self._mixed))
+            self._publish_safe(imu.header.stamp)
+            return
         try:
             z = _reading(imu, odom, js)
         except ValueError as exc:
@@ -641,11 +804,37 @@ class ControllerNode(Node):
         self._est, xb = estimator_update(self.cfg.est, self._est, z)
         if self._t0_ns is None:
             self._t0_ns = k
+        self._reengage(xb, k)
         self._st = eic_init(self.cfg.eic, xb)
         if self._safe is not None:
             self.get_logger().info('sensor data good again: controller restarted')
         self._safe = None
         return xb
+
+    def _reengage(self, xb: BikeState, k: int) -> None:
+        """Acquire the reference from the bike's state (moto_control.reengage)."""
+        tracking = self.cfg.mode == 'tracking'
+        tau = (k - self._t0_ns) * 1e-9 if tracking else self._tau
+        c, s = math.cos(xb.psi), math.sin(xb.psi)
+        x, y = frames.position_to_ros(xb.X, xb.Y)       # the reference is in ENU numbers
+        vx, vy = frames.position_to_ros(c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry)
+        try:
+            acq = acquire(self.traj, x, y, vx, vy, tau)
+        except (ValueError, MotoControlError) as exc:   # pragma: no cover - checked before
+            self.get_logger().warning(f're-engagement: {exc}; reference kept')
+            return
+        if acq.kept:
+            return
+        self._counts['reengagements'] += 1
+        if tracking:
+            self._t0_ns = k - int(round(acq.tau * 1e9))
+        else:
+            self._tau = acq.tau
+        self.get_logger().info(
+            f're-engaged: the bike at ({x:.2f}, {y:.2f}) m, {math.hypot(vx, vy):.2f} m/s; '
+            f"{'reference re-timed' if tracking else 'path parameter'} tau {tau:.3f} -> "
+            f'{acq.tau:.3f} s (reference point ({acq.X:.2f}, {acq.Y:.2f}) m, '
+            f'{acq.distance:.2f} m from the bike)')
 
     def _publish_cmd(self, stamp, cmd) -> None:
         """Publish the ROS command triple ``cmd`` (passive front: steering and rear only)."""

@@ -12,7 +12,11 @@ Topic names are relative (shown here resolved in the root namespace), so ``-r __
 moves the whole bike; ``/clock`` is global by ROS convention. QoS by role and mode
 (:mod:`moto_sim_node.qos`, docs/qos.md): lockstep is lossless (reliable KEEP_ALL); realtime
 publishes reliable KEEP_LAST (no reader can hold the sim up) and subscribes the command best
-effort with depth 1 (the newest command only). Every publication goes through
+effort, drained at each take: the newest command whose stamp is neither older than
+``command_max_age`` nor in the future holds; late ones are counted (``commands_late``), as are
+superseded and lost ones (``commands_dropped``). A second publisher on the sim's own topics or
+two on the command topic is reported (:mod:`moto_sim_node.liveness`). Every publication goes
+through
 :class:`~moto_sim_node.publish_guard.PublishGuard`: a reader that stops taking a KEEP_ALL
 stream is reported in a third diagnostic status, ``sim_node: publish`` (WARN naming the
 topic), and the stream goes on for the other readers.
@@ -119,6 +123,7 @@ from moto_dynamics.simulator import (COMMAND_NAMES, FailsafeConfig, InitialState
 from moto_sim_node import qos
 from moto_sim_node.deadline_diag import deadline_monitor, deadline_status
 from moto_sim_node.errors import StartupError
+from moto_sim_node.liveness import command_age_problem, extra_publishers
 from moto_sim_node.node_main import refuse_undeclared, run_node
 from moto_sim_node.parameters import SIM_PARAMETERS
 from moto_sim_node.publish_guard import PublishGuard
@@ -304,7 +309,8 @@ class SimNode(Node):
         self._pub_gt_state = self.create_publisher(JointState, TOPIC_GT_STATE, stream)
         self._pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                qos.DIAGNOSTICS_QOS)
-        self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND, self._on_command,
+        self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND,
+                                                 self._on_command_info,
                                                  qos.command_subscription(lossless))
         # tf, tf_static, robot_description (moto_sim_node.tf_publisher)
         self._tf = TfPublisher(self, self._plant_params, Path(params_file).stem,
@@ -335,6 +341,7 @@ class SimNode(Node):
         # realtime pacing
         self._wall_ref_ns = None
         self._k_ref = 0
+        self._setup_liveness()
 
         period = 1.0 / cfg.rate_hz
         if cfg.mode == 'realtime':
@@ -452,6 +459,7 @@ class SimNode(Node):
             publish(pub, msg)
         self._published_wall_ns = self._steady.now().nanoseconds
         self._republished = False
+        self._stall_graph = None
         self._maybe_publish_diagnostics()
 
     # ------------------------------------------------------------------ diagnostics
@@ -532,7 +540,10 @@ class SimNode(Node):
                     f'{self.config.lockstep_min_subscribers} subscriber(s) on each of '
                     f'{", ".join(self.resolve_topic_name(t) for t in SENSOR_TOPICS)}')
             return
-        if self._paused or self._republished:
+        if self._paused:
+            return
+        if self._republished:
+            self._republish_on_rejoin(now)
             return
         if now - self._published_wall_ns > self.config.lockstep_wall_timeout * _NS:
             self._republished = True
@@ -546,6 +557,115 @@ class SimNode(Node):
             for pub, msg in self._last_msgs:
                 self._guard.publish(pub, msg)
             self._maybe_publish_diagnostics()
+
+    # ------------------------------------------------------------------ liveness
+    def _setup_liveness(self) -> None:
+        """Second publishers, late commands, a controller re-joining a stalled lockstep."""
+        self._max_age_ns = int(round(self.get_parameter('command_max_age').value * _NS))
+        self._cmd_seq = None            # last publication sequence number of a command
+        self._last_cmd_ns = None        # stamp of the last applied command (realtime)
+        self._stall_graph = None        # lockstep stalled: the graph at the re-publication
+        self._graph_changed_ns = None
+        self._own_topics = [self.resolve_topic_name(t) for t in (TOPIC_CLOCK,) + SENSOR_TOPICS]
+        self._extra = []
+        self._graph_timer = self.create_timer(1.0, self._on_graph_check, clock=self._steady)
+
+    def _on_graph_check(self) -> None:
+        """Say so when another node publishes on the sim's topics (moto_sim_node.liveness)."""
+        extra = extra_publishers(self, self._own_topics, self.command_topic)
+        for topic, n, what in extra:
+            text = (f'{topic} has {n} publishers ({what}?); a second one mixes the streams '
+                    '(a process killed in the last ~20 s may still be listed)')
+            if (topic, n) not in self._extra:
+                self.get_logger().warning(text)
+            self._health.event(_WARN if topic == self.command_topic else _ERROR, text)
+        self._extra = [(t, n) for t, n, _ in extra]
+        if extra:
+            self._maybe_publish_diagnostics()
+
+    def _republish_on_rejoin(self, now: int) -> None:
+        """
+        Lockstep, stalled: re-publish the pending sample once more when a controller joins.
+
+        A controller joined when the command publishers and the subscribers of every sensor
+        topic all rose above their fewest since the stall began (a killed process stays
+        listed until its lease ends, so a SIGKILLed controller's replacement shows as a rise
+        too); the sample goes out 0.3 s later, once its subscriptions have matched.
+        """
+        graph = (self.count_publishers(TOPIC_COMMAND),) + tuple(
+            self.count_subscribers(t) for t in SENSOR_TOPICS)
+        if self._stall_graph is None:
+            self._stall_graph = graph
+            return
+        if all(n > m for n, m in zip(graph, self._stall_graph)):
+            self._graph_changed_ns = now
+            self._stall_graph = graph
+        else:
+            self._stall_graph = tuple(min(n, m) for n, m in zip(graph, self._stall_graph))
+        if self._graph_changed_ns is not None and now - self._graph_changed_ns > 0.3 * _NS:
+            self._graph_changed_ns = None
+            self._health.republished += 1
+            self.get_logger().info(f'lockstep: a controller joined while the sim waited for '
+                                   f't = {self.sim.t:.9f} s; re-publishing the sample')
+            for pub, msg in self._last_msgs:
+                self._guard.publish(pub, msg)
+
+    def _on_command_info(self, msg: JointState, info) -> None:
+        """Take a command (realtime: with every queued one; the newest good one holds)."""
+        if self.config.mode != 'realtime':
+            self._count_dropped(info)
+            self._on_command(msg)
+            return
+        batch = [(msg, info)]
+        sub = self._sub_cmd
+        for _ in range(qos.COMMAND_DRAIN_DEPTH):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                break
+            batch.append(taken)
+        for _, inf in batch:
+            self._count_dropped(inf)
+        # newest first: the first one with a good stamp that the plant accepts holds; the
+        # older ones are superseded (counted as dropped), the late ones counted as late
+        applied = False
+        last = self._last_cmd_ns
+        for m, _ in reversed(batch):
+            st = m.header.stamp
+            problem = command_age_problem(st.sec, st.nanosec, self.sim.t_ns,
+                                          self.sim.period_ns, self._max_age_ns)
+            k = st.sec * _NS + st.nanosec
+            if not problem and last is not None and k < last:
+                problem = (f'stamp {k * 1e-9:.9f} s older than that of the applied '
+                           f'command, {last * 1e-9:.9f} s')
+            if problem:
+                self._health.late_command(problem)
+            elif applied:
+                self._health.dropped += 1
+            else:
+                result = self.sim.command(m.name, m.velocity)
+                self._health.command(result)
+                if result.accepted:
+                    applied = True
+                    self._last_cmd_ns = k
+                    self._log_command(result)
+                else:
+                    self.get_logger().warning(f'command rejected: {result.reason}',
+                                              throttle_duration_sec=1.0)
+        self._maybe_publish_diagnostics()
+
+    def _count_dropped(self, info) -> None:
+        """Count the commands lost before the take, from the writer's sequence numbers."""
+        seq = info.get('publication_sequence_number') if info else None
+        if seq is not None:
+            if self._cmd_seq is not None and seq > self._cmd_seq + 1:
+                self._health.dropped += seq - self._cmd_seq - 1
+            self._cmd_seq = seq
+
+    def _log_command(self, result) -> None:
+        if result.ignored and self._health.front_ignored == 1:
+            self.get_logger().info(f'{", ".join(result.ignored)} command ignored: the '
+                                   "plant's front wheel is passive (said once)")
 
     # ------------------------------------------------------------------ callbacks
     def _on_command(self, msg: JointState) -> None:
@@ -639,6 +759,8 @@ class _Health:
         self.reset()
         self.received = self.rejected = self.clamped = self.ignored = 0
         self.overruns = self.republished = 0
+        self.late = self.dropped = self.late_period = 0   # realtime commands not applied
+        self.last_late = ''
         self.front_ignored = 0     # commands whose front_wheel entry a passive front ignored
         self.command_topic = '/' + TOPIC_COMMAND    # the node sets the resolved name
 
@@ -688,6 +810,14 @@ class _Health:
                                   "plant's front wheel is passive (front_passive); name only "
                                   'steering and rear_wheel')
 
+    def late_command(self, reason: str) -> None:
+        """Record a realtime command not applied because of its stamp."""
+        self.late += 1
+        self.late_period += 1
+        self.last_late = reason
+        if self.late_period == 1:
+            self.fresh = True
+
     def event(self, level, message: str) -> None:
         """Latch a (level, message) event until it is published."""
         if (level, message) not in self.events:
@@ -705,6 +835,7 @@ class _Health:
         self.saturated = 0
         self.lifted = 0
         self.samples = 0
+        self.late_period = 0
 
     def conditions(self, node: SimNode) -> tuple:
         """Return the (level, message) lists of the plant and the command status."""
@@ -728,6 +859,9 @@ class _Health:
             plant.append((_OK, f'realtime pacing re-based {self.overruns} times (machine '
                                'too slow for the rate factor)'))
         command = list(self.events)
+        if self.late_period:
+            command.append((_WARN, f'{self.late_period} late commands not applied (last: '
+                                   f'{self.last_late})'))
         if s is not None and s.failsafe:
             command.append((_WARN, f'command timeout: no good {node.command_topic} for more than '
                                    f'{cfg.failsafe.timeout:g} s; failsafe active (steering '
@@ -745,6 +879,8 @@ class _Health:
             ('commands_ignored_stamp', str(self.ignored)),
             ('commands_front_ignored', str(self.front_ignored)),
             ('lockstep_republished', str(self.republished)),
+            ('commands_late', str(self.late)), ('commands_dropped', str(self.dropped)),
+            ('last_late', self.last_late),
             ('last_rejection', self.last_reject), ('last_clamp', self.last_clamp),
         ] + [(name, f'{value:.6g}') for name, value in
              (self.sample.plant_values if self.sample is not None else ())]

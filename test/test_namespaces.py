@@ -125,7 +125,9 @@ def test_two_bikes_in_one_graph_without_cross_talk(tmp_path):
         stamps = [t for t, *_ in gt[ns]]
         assert stamps[-1] >= DURATION * NS, ns
         # lockstep: each own sample answered once with its own stamp, nothing else arrives
-        assert cmd[ns] == stamps[:len(cmd[ns])] and len(cmd[ns]) >= len(stamps) - 1, ns
+        # (the loops run on while the watcher reads: the newest samples' commands may still
+        # be on their way to the watcher, whose two readers are not ordered with each other)
+        assert cmd[ns] == stamps[:len(cmd[ns])] and len(cmd[ns]) >= len(stamps) - 3, ns
     for log in tmp_path.glob('*_ctrl.log'):       # never a stale sensor, never a safe command
         text = log.read_text()
         assert 'restarted' not in text and 'stale' not in text, (log.name, text[-2000:])

@@ -71,6 +71,11 @@
     # it turns velocity noise into jerk (+0.05 m): that scenario sets 0
     path_v_max: 0.0               # [m/s] cap of the path speed |P'| tau'; 0: off
     jerk_feedforward: 1.0         # [1] gain in [0, 1]; 0: X_d''' = X_d'''' = 0 as printed
+    # jerk_source path (the default): X_d''', X_d'''' are the path's own jerk and snap (its
+    # curvature rate; velocity_field.path_jerk_snap); turning: the field acceleration turning
+    # with V (uniform circular motion, no curvature rate: 0.51 m instead of 0.26 m on a
+    # pocket-bike slalom). The agile eq. (69) scenario keeps turning (docs/errata.md)
+    jerk_source: path
 
     # --- estimator design noise (1 sigma): the paper's Sec. 5.4 levels; match the sensors'
     noise_roll: 0.005235987755982988    # [rad] 0.3 deg, IMU roll

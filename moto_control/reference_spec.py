@@ -39,10 +39,13 @@ Every problem raises :class:`~moto_control.errors.TrajectoryError` naming the fi
 import math
 from typing import Any, Mapping
 
+from moto_dynamics import frames
+import numpy as np
+
 from . import trajectories as tr
 from .errors import TrajectoryError
 
-__all__ = ['build_reference', 'parse_reference_text', 'REFERENCE_TYPES']
+__all__ = ['build_reference', 'parse_reference_text', 'REFERENCE_TYPES', 'SaeReference']
 
 REFERENCE_TYPES = ('eq68', 'eq69', 'lissajous', 'circle', 'straights_arcs', 'waypoints',
                    'slalom', 'double_lane_change', 'general_track', 'eight_r25')
@@ -188,3 +191,43 @@ def parse_reference_text(text: str) -> Mapping[str, Any]:
     if not isinstance(value, Mapping):
         raise TrajectoryError(f'reference: expected a type name or a mapping, got {value!r}')
     return value
+
+
+class SaeReference(tr.Trajectory):
+    """
+    A reference written in ENU ``odom`` numbers, seen in the controller's SAE axes.
+
+    Every derivative row goes through :func:`moto_dynamics.frames.planar_derivatives_from_ros`
+    (X kept, Y mirrored), as ``controller_node`` converts the scenario's reference: the
+    offline loop then runs the same SAE curve, start and noise draws as the ROS processes.
+    Period, end and span are the wrapped reference's own.
+    """
+
+    def __init__(self, traj: tr.Trajectory):
+        """Wrap ``traj`` (ENU)."""
+        self.enu = traj
+        self.name = f'{getattr(traj, "name", "reference")} (SAE)'
+
+    @property
+    def period(self) -> float:
+        """Return the wrapped reference's period [s]."""
+        return self.enu.period
+
+    @property
+    def t_end(self) -> float:
+        """Return the wrapped reference's end [s]."""
+        return self.enu.t_end
+
+    @property
+    def span(self) -> float:
+        """Return the wrapped reference's span [s]."""
+        return self.enu.span
+
+    def evaluate(self, t: float) -> np.ndarray:
+        """Return the (5, 2) SAE derivatives at ``t`` [s]."""
+        return frames.planar_derivatives_from_ros(self.enu.evaluate(t))
+
+    def evaluate_many(self, ts) -> np.ndarray:
+        """Return the (n, 5, 2) SAE derivatives at each of ``ts`` [s]."""
+        return np.array([frames.planar_derivatives_from_ros(d)
+                         for d in self.enu.evaluate_many(ts)])

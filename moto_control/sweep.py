@@ -16,6 +16,12 @@ scenario ``reference:`` mapping), ``scenarios/*.yaml`` (each case as a demo scen
 radius, coloured by the largest cross-track error, falls marked x, with the envelope's
 smallest radius) and ``error_hist.png``.
 
+Frames: a case's ``spec`` is in ENU ``odom`` numbers, as a scenario's ``reference:``;
+:func:`run_case` runs it in the controller's SAE axes
+(:class:`~moto_control.reference_spec.SaeReference`, through :mod:`moto_dynamics.frames`), as
+``controller_node`` does, so that the offline loop and the ROS run see the same curve, start
+and noise draws (the errors are measured against the SAE curve).
+
 Case fields: ``bike`` (parameter set), ``kind``, ``mode`` (``'tracking'`` or
 ``'path_following'``), ``entry`` (``'straight'``: upright at the reference's start point,
 heading and speed; ``'steady'``: in the steady turn there, from
@@ -51,7 +57,7 @@ from .eic import EICConfig
 from .offline import run_closed_loop
 from .path_errors import cross_track, ERROR_WINDOW_START, finite_max_abs, rms
 from .random_refs import G, MODES, path_samples
-from .reference_spec import build_reference
+from .reference_spec import build_reference, SaeReference
 from .velocity_field import VelocityFieldGains
 
 __all__ = ['PERTURBABLE', 'WALL_FIELDS', 'controller_for', 'plant_params', 'plot_sweep',
@@ -191,8 +197,11 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     if mode not in MODES:
         raise ValueError(f'mode must be one of {MODES}, got {mode!r}')
     plant, nominal = plant_params(case)
-    traj = build_reference(case['spec'])
-    _, v, kappa = path_samples(traj, 1000)
+    # the spec is in ENU numbers (as a scenario's); the loop runs it in SAE axes, as the ROS
+    # controller does (moto_dynamics.frames): the same curve, start and noise draws
+    enu = build_reference(case['spec'])
+    traj = SaeReference(enu)
+    _, v, kappa = path_samples(enu, 1000)
     row.update(ref_v_min=float(v.min()), ref_v_max=float(v.max()),
                ref_R_min=float(1.0 / kappa.max()) if kappa.max() > 0.0 else math.inf,
                ref_v_at_R_min=float(v[np.argmax(kappa)]),
@@ -201,8 +210,8 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     row['entry_used'] = entry_used
     row['steady_fallback'] = case.get('entry') == 'steady' and entry_used != 'steady'
     T = float(case.get('duration', 30.0))
-    if not math.isfinite(traj.period):
-        T = min(T, traj.t_end - 0.05)        # an open reference ends
+    if not math.isfinite(enu.period):
+        T = min(T, enu.t_end - 0.05)        # an open reference ends
     row['T_run'] = T
     cfg, vf = controller_for(nominal, case)
     kw = {'reference': traj} if mode == 'tracking' else {'path': traj, 'vf_gains': vf}

@@ -39,8 +39,11 @@ import numpy as np
 
 from .errors import GainError
 
-__all__ = ['VelocityFieldGains', 'FieldPoint', 'potential', 'field', 'field_rate',
-           'special_trajectory', 'speed_cap', 'top_speed_cap', 'vf_step']
+__all__ = ['JERK_SOURCES', 'VelocityFieldGains', 'FieldPoint', 'potential', 'field', 'field_rate',
+           'special_trajectory', 'speed_cap', 'top_speed_cap', 'path_jerk_snap', 'vf_step']
+
+#: Sources of the special trajectory's jerk and snap (``VelocityFieldGains.jerk_source``).
+JERK_SOURCES = ('path', 'turning')
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,7 @@ class VelocityFieldGains:
     a_lat_max: float = math.inf  #: cap of the path's lateral acceleration (inf: off) [m/s^2]
     v_max: float = math.inf  #: cap of the path speed |P'| tau' (inf: off) [m/s]
     jerk_feedforward: float = 0.0  #: gain of X_d''', X_d'''' of the turning dV/dt [1]
+    jerk_source: str = 'path'  #: X_d''', X_d'''' from the 'path' (path_jerk_snap) or 'turning'
 
     def __post_init__(self):
         """Validate the gains."""
@@ -79,6 +83,8 @@ class VelocityFieldGains:
                 and 0.0 <= self.jerk_feedforward <= 1.0):
             raise GainError('need beta1 > 0, beta2 >= 0, k_f >= 0, length_scale > 0, '
                             'a_lat_max > 0, v_max > 0 and 0 <= jerk_feedforward <= 1')
+        if self.jerk_source not in JERK_SOURCES:
+            raise GainError(f"jerk_source must be 'turning' or 'path', got {self.jerk_source!r}")
 
 
 class FieldPoint(NamedTuple):
@@ -198,6 +204,57 @@ def top_speed_cap(D, v_max: float, n: int = 8):
     return mu, -mu * q / ((1.0 + q) * sp) * dsp
 
 
+def _retimed(path, tau: float, gains: VelocityFieldGains):
+    """
+    Return ``(Q, mu, dmu)``: the path's derivatives at tau re-timed by the progression caps.
+
+    ``Q' = mu P'``, ``Q'' = mu (mu' P' + mu P'')`` (rows 0-2; rows 3-4 are the path's own),
+    ``tau' = mu lambda1``; without caps ``Q = P``, ``mu = 1``.
+    """
+    P = path.evaluate(tau)
+    mu, dmu = 1.0, 0.0
+    if math.isfinite(gains.a_lat_max):
+        mu, dmu = speed_cap(path, tau, gains.a_lat_max)
+    if math.isfinite(gains.v_max):
+        mv, dmv = top_speed_cap(P, gains.v_max)
+        mu, dmu = mu * mv, dmu * mv + mu * dmv
+    if mu != 1.0 or dmu != 0.0:
+        P = P.copy()
+        P[2] = mu * (dmu * P[1] + mu * P[2])
+        P[1] = mu * P[1]
+    return P, mu, dmu
+
+
+def path_jerk_snap(path, tau: float, gains: VelocityFieldGains, Q=None, h: float = 1e-2):
+    """
+    Return ``(J, S)``: jerk and snap of the reference point moving along the path.
+
+    The third and fourth time derivatives of the path point at ``tau' = 1``: without a
+    progression cap the path's own rows 3-4 of ``path.evaluate`` (the jerk of its curvature
+    and curvature rate, ``v^3 kappa' n - v^3 kappa^2 t`` at constant speed, whose normal
+    part the turning approximation of :func:`special_trajectory`, uniform circular motion,
+    leaves out). With a cap (``a_lat_max`` or ``v_max``) the path is re-timed by
+    ``mu(tau)``: ``Q''' = mu dQ''/dtau``, ``Q'''' = mu^2 d^2Q''/dtau^2 + mu mu' dQ''/dtau``
+    by central differences of the re-timed ``Q''`` (step ``h`` in tau).
+
+    :param path: the path (a ``Trajectory`` in tau)
+    :param gains: field gains (the caps)
+    :param tau: path parameter [s]
+    :param Q: the derivatives at tau, if already evaluated (used without caps)
+    :param h: difference step [s]
+    """
+    if not (math.isfinite(gains.a_lat_max) or math.isfinite(gains.v_max)):
+        if Q is None:
+            Q = path.evaluate(tau)
+        return Q[3], Q[4]
+    Qm = _retimed(path, tau - h, gains)[0]
+    Q0, mu, dmu = _retimed(path, tau, gains)
+    Qp = _retimed(path, tau + h, gains)[0]
+    d1 = (Qp[2] - Qm[2]) / (2.0 * h)
+    d2 = (Qp[2] - 2.0 * Q0[2] + Qm[2]) / (h * h)
+    return mu * d1, mu * mu * d2 + mu * dmu * d1
+
+
 def vf_step(path, gains: VelocityFieldGains, tau: float, X: float, Y: float, dt: float,
             X_dot: float = 0.0, Y_dot: float = 0.0):
     """
@@ -212,22 +269,18 @@ def vf_step(path, gains: VelocityFieldGains, tau: float, X: float, Y: float, dt:
     :param X_dot: bike X velocity (for ``feedforward`` only) [m/s]
     :param Y_dot: bike Y velocity (for ``feedforward`` only) [m/s]
     """
-    P = path.evaluate(tau)
-    mu, dmu = 1.0, 0.0
-    if math.isfinite(gains.a_lat_max):
-        mu, dmu = speed_cap(path, tau, gains.a_lat_max)
-    if math.isfinite(gains.v_max):
-        mv, dmv = top_speed_cap(P, gains.v_max)
-        mu, dmu = mu * mv, dmu * mv + mu * dmv
-    if mu != 1.0 or dmu != 0.0:
-        # the path re-timed by mu: Q' = mu P', Q'' = mu (mu' P' + mu P''), tau' = mu lambda1
-        P = P.copy()
-        P[2] = mu * (dmu * P[1] + mu * P[2])
-        P[1] = mu * P[1]
+    P, mu, _ = _retimed(path, tau, gains)
     fp = field(X, Y, P, gains)
     A_x = A_y = 0.0
     if gains.feedforward:
         A_x, A_y = field_rate(fp, P, X_dot, Y_dot, gains)
-    ref = special_trajectory(X, Y, fp.V_x, fp.V_y, A_x, A_y,
-                             gains.jerk_feedforward if gains.feedforward else 0.0)
+    k_j = gains.jerk_feedforward if gains.feedforward else 0.0
+    if gains.jerk_source == 'path' and k_j > 0.0:
+        ref = special_trajectory(X, Y, fp.V_x, fp.V_y, A_x, A_y)
+        J, Sn = path_jerk_snap(path, tau, gains, P)
+        m3, m4 = k_j * fp.lambda1 ** 3, k_j * fp.lambda1 ** 4
+        ref[3] = (m3 * J[0], m3 * J[1])
+        ref[4] = (m4 * Sn[0], m4 * Sn[1])
+    else:
+        ref = special_trajectory(X, Y, fp.V_x, fp.V_y, A_x, A_y, k_j)
     return tau + dt * fp.lambda1 * mu, ref, fp

@@ -62,7 +62,7 @@ from moto_control.estimator import (estimator_init, estimator_update, EstimatorC
                                     SensorReading)
 from moto_control.reference_spec import build_reference, parse_reference_text
 from moto_control.trajectories import check_reference, ReferenceLimits
-from moto_control.velocity_field import VelocityFieldGains, vf_step
+from moto_control.velocity_field import JERK_SOURCES, VelocityFieldGains, vf_step
 from moto_dynamics import frames
 from moto_dynamics.errors import MotoDynamicsError
 from moto_dynamics.params import load_params
@@ -296,6 +296,9 @@ class ControllerNode(Node):
         except MotoDynamicsError as exc:
             raise StartupError('params_file', str(exc)) from None
         dt = 1.0 / v['rate_hz']
+        if v['jerk_source'] not in JERK_SOURCES:
+            raise StartupError('jerk_source', f'must be one of {list(JERK_SOURCES)}, got '
+                                              f"{v['jerk_source']!r}")
         if v['eic_preset'] not in EIC_PRESETS:
             raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
                                              f"{v['eic_preset']!r}")
@@ -314,7 +317,8 @@ class ControllerNode(Node):
             vf = VelocityFieldGains(beta1=v['beta1'], beta2=v['beta2'], k_f=v['field_gain'],
                                     length_scale=v['length_scale'],
                                     v_max=v['path_v_max'] or math.inf,
-                                    jerk_feedforward=v['jerk_feedforward'])
+                                    jerk_feedforward=v['jerk_feedforward'],
+                                    jerk_source=v['jerk_source'])
         except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
             raise StartupError('beta1', str(exc)) from None
         try:

@@ -99,6 +99,8 @@ CONTROLLER_PARAMETERS = (
      'top_speed_cap)', (0.0, 1e3)),
     ('jerk_feedforward', 1.0, "gain of the turning field's jerk and snap in the special "
      'trajectory [1]; 0: as printed (velocity_field.special_trajectory)', (0.0, 1.0)),
+    ('jerk_source', 'path', "source of that jerk and snap: path (the path's own jerk and snap, "
+     'velocity_field.path_jerk_snap) or turning (the field acceleration turning with V)', None),
     ('eic_preset', 'bike', 'EIC option set (moto_control.eic.EIC_PRESETS): bike (derived from '
      'params_file), paper (the eq. 68 tuning of Table 1) or agile (paper with the eq. 69 '
      'options)', None),

@@ -52,6 +52,7 @@ from moto_control.eic import EIC_PRESETS
 from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import MotoControlError
 from moto_control.reference_spec import build_reference
+from moto_control.velocity_field import JERK_SOURCES
 from moto_dynamics import frames
 from moto_dynamics.errors import MotoDynamicsError
 from moto_dynamics.lagrangian import S
@@ -67,7 +68,8 @@ __all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_
 _TOP = {'name', 'description', 'plant', 'controller', 'reference', 'start', 'duration',
         'noise', 'seed'}
 _GAINS = {'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'beta1', 'beta2', 'field_gain',
-          'length_scale', 'path_v_max', 'jerk_feedforward', 'eic_preset', 'lock_fraction',
+          'length_scale', 'path_v_max', 'jerk_feedforward', 'jerk_source', 'eic_preset',
+          'lock_fraction',
           'v_blend_width', 'v_lat_lo', 'v_lat_hi', 'slip_margin', 'envelope_check'}
 
 
@@ -261,6 +263,11 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
             if not isinstance(v, str) or v not in EIC_PRESETS:
                 raise ScenarioError(f'{src}: controller.gains.eic_preset: expected one of '
                                     f'{sorted(EIC_PRESETS)}, got {v!r}')
+            controller[k] = v
+        elif k == 'jerk_source':
+            if v not in JERK_SOURCES:
+                raise ScenarioError(f'{src}: controller.gains.jerk_source: expected one of '
+                                    f'{list(JERK_SOURCES)}, got {v!r}')
             controller[k] = v
         elif k == 'envelope_check':
             if not isinstance(v, bool):

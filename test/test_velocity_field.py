@@ -191,7 +191,8 @@ def test_eq69_agile_path_following_stays_up_for_a_full_loop():
     from moto_control.trajectories import eq69
     from moto_dynamics.sensors import NoiseConfig
     path = eq69()
-    vf = VelocityFieldGains(beta1=0.00825, beta2=80.0, v_max=5.0, jerk_feedforward=1.0)
+    vf = VelocityFieldGains(beta1=0.00825, beta2=80.0, v_max=5.0, jerk_feedforward=1.0,
+                            jerk_source='turning')
     p = load_params('table1_racing')
     x0 = initial_state(p, v0=0.1, X=0.0, Y=15.0)
     log = run_closed_loop(p, EICConfig.preset('agile', params=p), x0, 23.0, path=path,

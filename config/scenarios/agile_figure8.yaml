@@ -10,7 +10,8 @@ description: "eq. (69) agile path following from (0, 15) at 0.1 m/s, beta2 = 80"
 plant: {model: lagrangian, params: table1_racing}
 controller:
   mode: path_following
-  gains: {beta1: 0.00825, beta2: 80.0, path_v_max: 5.0, jerk_feedforward: 1.0, eic_preset: agile}
+  gains: {beta1: 0.00825, beta2: 80.0, path_v_max: 5.0, jerk_feedforward: 1.0, jerk_source: turning,
+          eic_preset: agile}
 reference: {type: eq69}
 start: {x: 0.0, y: 15.0, yaw: 0.0, v: 0.1, roll: 0.0}
 duration: 30.0

@@ -17,7 +17,16 @@ The envelope is ``moto_control.envelope.load_envelope(bike)`` (the parameter fil
 ``_envelope`` block; ``python -m moto_control.envelope`` prints it). The controller is the
 node's default (``moto_control.sweep.controller_for``: ``eic_preset`` bike).
 
-Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]``.
+Multibody sets (``--multibody``: after the two bikes; ``--multibody-only``: those alone): the
+same kind of suite drawn in the envelope of the matched Lagrangian set that the controller runs
+on (``moto_control.sweep.MULTIBODY_MODELS``: ``nehaoua_2013`` on ``nehaoua_2013_eic``,
+``pocket_bike_multibody`` on ``pocket_bike``), each case run on the multibody plant through
+the simulator core (case ``plant: multibody``, ``moto_control.sim_loop``; upright straight
+entries). The multibody plant integrates at 1 kHz with its inner loops and runs about 5-15x
+slower than real time on this machine: use a small N there.
+
+Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]
+[--multibody | --multibody-only]``.
 """
 
 import json
@@ -28,7 +37,7 @@ import time
 
 from moto_control.envelope import load_envelope
 from moto_control.random_refs import random_suite
-from moto_control.sweep import plot_sweep, run_sweep, summarise
+from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_sweep, summarise
 import numpy as np
 import yaml
 
@@ -38,29 +47,36 @@ OUT = Path('runs/bench_envelope')
 
 def main(argv):
     """Run the suite per bike and print the summary."""
+    flags = [a for a in argv if a.startswith('--')]
+    argv = [a for a in argv if not a.startswith('--')]
     n = int(argv[0]) if argv else 50
     duration = float(argv[1]) if len(argv) > 1 else 30.0
+    runs = [] if '--multibody-only' in flags else [(bike, bike, None) for bike in BIKES]
+    if flags and set(flags) & {'--multibody', '--multibody-only'}:
+        runs += [(mb, bike, mb) for mb, bike in MULTIBODY_MODELS.items()]
     results = {}
-    for bike in BIKES:
+    for label, bike, multibody in runs:
         env = load_envelope(bike)
-        print(f'{bike}: envelope: v {env.v_min:.2f}-{env.v_max:.2f} m/s, lean limit '
+        print(f'{label}: envelope ({bike}): v {env.v_min:.2f}-{env.v_max:.2f} m/s, lean limit '
               f'{math.degrees(env.phi_limit(env.v_min)):.1f}-'
               f'{math.degrees(env.phi_limit(env.v_max)):.1f} deg', flush=True)
         t0 = time.perf_counter()
         cases = random_suite(env, n, seed=0, duration=duration, bike=bike)
+        if multibody:
+            cases = [dict(c, plant='multibody', plant_params=multibody) for c in cases]
         t_draw = time.perf_counter() - t0
         t0 = time.perf_counter()
         df = run_sweep(cases, n_workers=2, progress=False)
         t_run = time.perf_counter() - t0
-        out = OUT / bike
+        out = OUT / label
         out.mkdir(parents=True, exist_ok=True)
         df.to_csv(out / 'table.csv', index=False)
         with open(out / 'cases.yaml', 'w') as fh:
             yaml.safe_dump(cases, fh, sort_keys=False)
         plot_sweep(df, env, out)
         s = summarise(df)[bike]
-        results[bike] = s
-        print(f'{bike}: {s["cases"]} cases of {duration:g} s (drawn in {t_draw:.1f} s, run in '
+        results[label] = s
+        print(f'{label}: {s["cases"]} cases of {duration:g} s (drawn in {t_draw:.1f} s, run in '
               f'{t_run:.1f} s on 2 workers; median case {np.median(df["wall_time"]):.1f} s)')
         print(f'  fraction up {s["fraction_up"]:.2f}, errors {s["errors"]}; max cross-track '
               f'error of the cases up: p95 {s["cross_track_p95"]:.3f} m, max '

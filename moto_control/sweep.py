@@ -48,6 +48,7 @@ import sys
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
+from moto_dynamics import frames
 from moto_dynamics.lagrangian import initial_state, S
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig
@@ -60,9 +61,16 @@ from .random_refs import G, MODES, path_samples
 from .reference_spec import build_reference, SaeReference
 from .velocity_field import VelocityFieldGains
 
-__all__ = ['PERTURBABLE', 'WALL_FIELDS', 'controller_for', 'plant_params', 'plot_sweep',
+__all__ = ['MULTIBODY_MODELS', 'PERTURBABLE', 'PLANTS', 'WALL_FIELDS', 'controller_for',
+           'plant_params', 'plot_sweep',
            'run_case', 'run_sweep', 'scenario_for', 'start_state', 'summarise', 'main']
 
+#: Plant models of a case (``plant``): the Lagrangian plant of the controller's own set
+#: (perturbed), or a multibody set through the simulator core (:mod:`moto_control.sim_loop`).
+PLANTS = ('lagrangian', 'multibody')
+#: The multibody sets and the Lagrangian set each one's controller runs on (its matched
+#: model, as scenario figure8_multibody does): a case's ``bike`` when ``plant_params`` is one.
+MULTIBODY_MODELS = {'nehaoua_2013': 'nehaoua_2013_eic', 'pocket_bike_multibody': 'pocket_bike'}
 #: Plant parameters a case may scale by a factor (``perturb``).
 PERTURBABLE = ('m', 'k_gamma', 'k_phi', 'k_lambda', 'h', 'I_x')
 #: Row fields that vary from run to run of the same case.
@@ -206,7 +214,17 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
                ref_R_min=float(1.0 / kappa.max()) if kappa.max() > 0.0 else math.inf,
                ref_v_at_R_min=float(v[np.argmax(kappa)]),
                ref_lean_max=float(np.arctan(np.max(v * v * kappa) / G)))
-    x0, entry_used = start_state(plant, traj, case.get('entry', 'straight'))
+    plant_model = case.get('plant', 'lagrangian')
+    if plant_model not in PLANTS:
+        raise ValueError(f'plant must be one of {PLANTS}, got {plant_model!r}')
+    row['plant'] = plant_model
+    entry = case.get('entry', 'straight')
+    if plant_model == 'multibody':
+        if case.get('perturb'):
+            raise ValueError('perturb: the multibody plant takes no perturbation')
+        entry = 'straight'                 # the multibody plant starts upright and straight
+        row['plant_params'] = case['plant_params']
+    x0, entry_used = start_state(plant, traj, entry)
     row['entry_used'] = entry_used
     row['steady_fallback'] = case.get('entry') == 'steady' and entry_used != 'steady'
     T = float(case.get('duration', 30.0))
@@ -215,8 +233,11 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     row['T_run'] = T
     cfg, vf = controller_for(nominal, case)
     kw = {'reference': traj} if mode == 'tracking' else {'path': traj, 'vf_gains': vf}
-    log = run_closed_loop(plant, cfg, x0, T, noise=NoiseConfig(), seed=int(case['seed']),
-                          **kw)
+    if plant_model == 'multibody':
+        log = _multibody_loop(case, x0, cfg, T, kw)
+    else:
+        log = run_closed_loop(plant, cfg, x0, T, noise=NoiseConfig(), seed=int(case['seed']),
+                              **kw)
     t = log.col('t')
     xy = np.column_stack([log.col('X'), log.col('Y')])
     transient = float(case.get('transient', ERROR_WINDOW_START))
@@ -236,6 +257,18 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
         max_abs_steer=nan_if_none(finite_max_abs(log.col('steer'))),
         loop_wall_time=float(log.wall), wall_time=time.perf_counter() - wall0)
     return row
+
+
+def _multibody_loop(case, x0, cfg, T, kw):
+    """Run the case on its multibody plant (``plant_params``) through the simulator core."""
+    from moto_dynamics.simulator import InitialState, make_plant, Simulator
+    from .sim_loop import run_sim_loop
+    x, y = frames.position_to_ros(float(x0[S.X]), float(x0[S.Y]))
+    start = InitialState(x=x, y=y, yaw=frames.yaw_to_ros(float(x0[S.psi])),
+                         v0=float(x0[S.v_rx]))
+    sim = Simulator(make_plant('multibody', case['plant_params']), start, noise=NoiseConfig(),
+                    seed=int(case['seed']))
+    return run_sim_loop(sim, cfg, T, **kw)
 
 
 def _error_row(case, exc):

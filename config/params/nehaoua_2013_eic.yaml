@@ -63,3 +63,11 @@ dt: 0.001
 roll_limit: {deg: 70.0}
 imu_x: 0.5
 imu_z: 0.5
+# Operating envelope (moto_control.envelope): the limits a reference may ask for. Computed
+# from the values above; the one that no other value gives, with its basis:
+_envelope:
+  # as table1_racing: this Lagrangian design model has no aerodynamic lift, weave/wobble modes
+  # or tyre heating, so it is not a model of the bike beyond about 25 m/s (90 km/h); the
+  # multibody plant it stands for has its wobble at 8-10 Hz and its weave turning stable only
+  # above 8.1 m/s (docs/stability.md). Without this, the drive and tyres give 59 m/s.
+  v_max: 25.0

@@ -29,15 +29,15 @@ The two runs are made alike where the scenario allows:
   controller's ``/moto/reference_path`` polyline of 0.05 s spacing) is printed next to it as
   a check; the two polylines differ by their chords' sagitta (a few mm on tight turns).
 
-The noise draws are the same in both (the case's seed) but fall on mirror images: the offline
-loop uses the reference's ENU numbers as SAE numbers unchanged (moto_control.offline), so its
-bike is the mirror image of the ROS one, whose sim converts ENU to SAE, and the same noise
-sample meets the bike in mirrored states. The column ``mirror`` is therefore also printed:
-the offline loop of the *mirrored* reference (y -> -y, :class:`MirroredReference`; plant,
-controller, start, duration, noise and window as ``run_case``), which is the ROS run's own
-SAE loop: with the same seed it should equal the ROS figure to rounding (noise-free, ROS and
-``run_case`` agree to rounding anyway). ``ROS/off`` compares two noise realisations of the
-same case; ``ROS/mir`` checks the ROS plumbing.
+The noise draws are the same in both (the case's seed) and fall on the same states:
+``run_case`` runs the reference's ENU numbers in SAE axes
+(:class:`~moto_control.reference_spec.SaeReference`, through moto_dynamics.frames), as the
+ROS controller does. (Before, the offline loop read the ENU numbers as SAE numbers: its bike
+was the mirror image of the ROS one, and the same noise sample met the bike in mirrored
+states.) The column ``mirror`` is kept as a check: the same SAE loop rebuilt here
+(:class:`MirroredReference` is :class:`~moto_control.reference_spec.SaeReference`; plant,
+controller, start, duration, noise and window as ``run_case``); it must equal the offline
+figure. ``ROS/off`` then checks the ROS plumbing.
 
 Prints one row per case: kind, mode, start, up or fall offline and through ROS, the largest
 cross-track error of each and their ratio (ROS / offline), the mirrored offline figure and
@@ -64,7 +64,7 @@ from moto_control.envelope import load_envelope
 from moto_control.offline import run_closed_loop
 from moto_control.path_errors import cross_track, ERROR_WINDOW_START, finite_max_abs
 from moto_control.random_refs import random_suite
-from moto_control.reference_spec import build_reference
+from moto_control.reference_spec import build_reference, SaeReference
 from moto_control.sweep import controller_for, plant_params, run_case, scenario_for
 from moto_control.sweep import start_state
 from moto_dynamics.sensors import NoiseConfig
@@ -93,28 +93,8 @@ def suite(bike: str):
                         duration=SUITE_DURATION, bike=bike)
 
 
-class MirroredReference:
-    """A reference mirrored in the X axis (y -> -y in every derivative): ENU <-> SAE."""
-
-    def __init__(self, traj):
-        """Wrap ``traj``; period, end and span are its own."""
-        self.traj = traj
-        self.name = f'{getattr(traj, "name", "reference")} (mirrored)'
-        self.period = traj.period
-        self.t_end = traj.t_end
-        self.span = traj.span
-
-    def evaluate(self, t: float) -> np.ndarray:
-        """Return the mirrored derivatives at ``t`` (rows: position, velocity, ...)."""
-        D = np.array(self.traj.evaluate(t), dtype=float)
-        D[..., 1] *= -1.0
-        return D
-
-    def evaluate_many(self, ts) -> np.ndarray:
-        """Return the mirrored derivatives at each of ``ts``."""
-        D = np.array(self.traj.evaluate_many(ts), dtype=float)
-        D[..., 1] *= -1.0
-        return D
+#: The ENU reference seen in SAE axes (y -> -y in every derivative), as run_case runs it.
+MirroredReference = SaeReference
 
 
 def offline_mirrored(case, row):

@@ -176,3 +176,28 @@ def test_cli_writes_table_and_plots(tmp_path):
         sc = load_scenario(f)
         assert sc.plant_params == 'pocket_bike'
         assert sc.seed == seed
+
+
+def test_run_case_runs_the_enu_reference_in_sae_axes():
+    """
+    The case's spec is ENU (a scenario's); run_case runs its SAE image, as controller_node.
+
+    A left circle in ENU (``direction`` +1, turning from +X to +Y) is a right turn in SAE:
+    the SAE reference mirrors Y in every derivative, and the bike (started on it, in SAE)
+    ends on the SAE circle, not on the ENU numbers read as SAE.
+    """
+    from moto_control.reference_spec import SaeReference
+    spec = {'type': 'circle', 'radius': 8.0, 'speed': 3.0, 'direction': 1}
+    enu = build_reference(spec)
+    sae = SaeReference(enu)
+    for t in (0.0, 1.3, 4.0):
+        D, E = sae.evaluate(t), enu.evaluate(t)
+        np.testing.assert_array_equal(D[:, 0], E[:, 0])
+        np.testing.assert_array_equal(D[:, 1], -E[:, 1])
+    np.testing.assert_array_equal(sae.evaluate_many([0.5, 2.0])[:, :, 1],
+                                  -enu.evaluate_many([0.5, 2.0])[:, :, 1])
+    assert sae.period == enu.period
+    case = {'bike': 'pocket_bike', 'kind': 'circle', 'mode': 'tracking', 'entry': 'straight',
+            'seed': 3, 'duration': 2.0, 'spec': spec, 'transient': 0.0}
+    row = run_case(case)
+    assert not row['fallen'] and row['cross_track_max'] < 0.3

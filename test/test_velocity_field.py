@@ -218,3 +218,55 @@ def test_eq69_agile_path_following_stays_up_for_a_full_loop():
     v = log.col('v_rx')[m]
     print(f'speed after 5 s: median {np.median(v):.2f}, min {v.min():.2f}, max {v.max():.2f} m/s')
     assert 4.3 < np.median(v) < 5.3 and v.min() > 4.0 and v.max() < 6.5
+
+
+def test_path_jerk_is_the_paths_own_curvature_rate_not_the_turning_approximation():
+    """
+    On the path the special trajectory's jerk is the path's jerk, with its normal part.
+
+    A slalom's lateral jerk ``v^3 kappa'`` is normal to the path; the turning approximation
+    (uniform circular motion, ``w J A``) gives only the tangential ``-v^3 kappa^2`` and so no
+    normal jerk at all. With ``jerk_source='path'`` the jerk and snap rows are the path's
+    (no caps); with a ``v_max`` cap they are the time derivatives of the re-timed path's
+    acceleration (checked against a difference of vf_step's own X_d'' along the motion).
+    """
+    from moto_control.reference_spec import build_reference
+    from moto_control.velocity_field import path_jerk_snap, vf_step
+    path = build_reference({'type': 'slalom', 'speed': 6.0, 'amplitude': 1.2,
+                            'wavelength': 24.0, 'cycles': 2.0, 'lead': 12.0})
+    tau = 3.1                                   # mid-slalom, curvature changing
+    D = path.evaluate(tau)
+    n = np.array([-D[1][1], D[1][0]]) / math.hypot(D[1][0], D[1][1])
+    kw = {'X_dot': D[1][0], 'Y_dot': D[1][1]}     # on the path, moving with it
+    _, ref_p, fp = vf_step(path, VelocityFieldGains(jerk_feedforward=1.0), tau, D[0][0],
+                           D[0][1], 0.01, **kw)
+    _, ref_t, _ = vf_step(path, VelocityFieldGains(jerk_feedforward=1.0,
+                                                   jerk_source='turning'), tau, D[0][0],
+                          D[0][1], 0.01, **kw)
+    assert fp.lambda1 == pytest.approx(1.0)
+    np.testing.assert_allclose(ref_p[3], D[3], rtol=1e-12)
+    np.testing.assert_allclose(ref_p[4], D[4], rtol=1e-12)
+    assert abs(np.dot(D[3], n)) > 1.0                     # the slalom's normal jerk [m/s^3]
+    assert abs(np.dot(ref_t[3], n)) < 1e-6                # the turning term has none
+    # with a cap: the third time derivative of the point P(s(t)) moving at s' = mu(s),
+    # by a difference of positions along that motion (s integrated with RK4)
+    from moto_control.velocity_field import top_speed_cap
+    g = VelocityFieldGains(jerk_feedforward=1.0, v_max=4.0)
+    J, _ = path_jerk_snap(path, tau, g)
+
+    def mu(s_):
+        return top_speed_cap(path.evaluate(s_), 4.0)[0]
+
+    def s_at(t_, n=40):
+        s_, dt_ = tau, t_ / n
+        for _ in range(n):
+            k1 = mu(s_)
+            k2 = mu(s_ + 0.5 * dt_ * k1)
+            k3 = mu(s_ + 0.5 * dt_ * k2)
+            s_ += dt_ / 6.0 * (k1 + 2 * k2 + 2 * k3 + mu(s_ + dt_ * k3))
+        return s_
+
+    d = 0.02
+    X = [path.evaluate(s_at(k * d))[0] for k in (-2, -1, 1, 2)]
+    J_fd = (-X[0] + 2 * X[1] - 2 * X[2] + X[3]) / (2 * d ** 3)
+    np.testing.assert_allclose(J, J_fd, rtol=0.02, atol=0.02)

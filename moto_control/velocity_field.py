@@ -16,7 +16,10 @@ read as a function of the path parameter tau (eqs. 68-69 are Lissajous members).
   ``feedforward`` the field's time derivative ``dV/dt`` (analytic, with the measured
   velocity, :func:`field_rate`) goes into ``X_d''`` instead of zero, and with
   ``jerk_feedforward`` (a gain in [0, 1]) the jerk and snap of that acceleration turning with
-  ``V`` into ``X_d'''``, ``X_d''''`` (:func:`special_trajectory`).
+  ``V`` into ``X_d'''``, ``X_d''''`` (:func:`special_trajectory`, ``jerk_source='turning'``),
+  or (``jerk_source='path'``, the default) the path's own jerk and snap, which carry its
+  curvature rate (:func:`path_jerk_snap`; the turning approximation has no normal jerk, and
+  a slalom's lateral jerk is all normal: docs/errata.md).
 - Progression caps (not in the paper; off by default): the path is re-timed by a factor
   ``mu(tau) <= 1``, ``tau' = mu lambda1``, so that its lateral acceleration stays below
   ``a_lat_max`` (:func:`speed_cap`) and its speed below ``v_max`` (:func:`top_speed_cap`).

@@ -25,10 +25,14 @@ and noise draws (the errors are measured against the SAE curve).
 Case fields: ``bike`` (parameter set), ``kind``, ``mode`` (``'tracking'`` or
 ``'path_following'``), ``entry`` (``'straight'``: upright at the reference's start point,
 heading and speed; ``'steady'``: in the steady turn there, from
-``moto_dynamics.steady_turn.steady_state`` when that module exists, else upright, and the
-row says ``steady_fallback``), ``seed`` (sensor noise), ``duration`` [s], ``spec``; optional
+``moto_dynamics.steady_turn.steady_state`` when that module exists, else upright, and the row
+says ``steady_fallback``), ``seed`` (sensor noise), ``duration`` [s], ``spec``; optional
 ``perturb`` (factors on the *plant's* ``m, k_gamma, k_phi, k_lambda, h, I_x``; the controller
-keeps the nominal set), ``transient`` [s] (left out of the error figures; default
+keeps the nominal set), ``plant`` (``'lagrangian'``, the default: the Lagrangian plant of
+``bike``; or ``'multibody'``: the multibody set ``plant_params``, e.g. ``nehaoua_2013``,
+through the simulator core, :func:`moto_control.sim_loop.run_sim_loop`, with the controller on
+``bike``, its matched Lagrangian set, :data:`MULTIBODY_MODELS`; upright straight entry, no
+``perturb``), ``transient`` [s] (left out of the error figures; default
 :data:`~moto_control.path_errors.ERROR_WINDOW_START`), ``design`` (copied into the row as
 ``design_*``).
 

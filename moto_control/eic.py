@@ -173,14 +173,17 @@ class EICGains:
         return cls(p_ext ** 3, 3 * p_ext ** 2, 3 * p_ext, p_int ** 2, 2 * p_int, beta)
 
     @classmethod
-    def for_bike(cls, params, ext_ratio: float = 0.33, int_ratio: float = 2.2,
+    def for_bike(cls, params, ext_ratio: float = 0.33, int_ratio: float = 2.8,
                  beta: float = 4.0) -> 'EICGains':
         """
         Return gains placed relative to the bike's capsize rate ``sqrt(m g h / (m h^2 + I_x))``.
 
         Internal (roll) poles at ``int_ratio`` times the capsize rate (double), external at
-        ``ext_ratio`` times it (triple). For Table 1 (3.65 /s) these are the paper-run
-        defaults (-1.2 and -8 rad/s); the pocket bike (4.87 /s) gets -1.6 and -10.7 rad/s.
+        ``ext_ratio`` times it (triple). Table 1 (3.65 /s): -1.2 and -10.2 rad/s (the paper
+        tuning has -8); the pocket bike (4.87 /s): -1.6 and -13.6 rad/s. ``int_ratio`` 2.8
+        rather than 2.2: on the random suite (bench_envelope, 50 cases per bike) the quick
+        manoeuvres in tracking lose 5-10 mm of cross-track error (pocket p95 0.256 ->
+        0.248 m, Table 1 0.452 -> 0.440 m), every case still up (docs/errata.md).
 
         :param params: the controller's ``LagrangianParams``
         :param ext_ratio: external poles / capsize rate [1]

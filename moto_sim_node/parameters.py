@@ -87,7 +87,7 @@ CONTROLLER_PARAMETERS = (
     ('b2', 0.0, 'external velocity gain of (51) [1/s^2]; 0: from eic_preset', (0.0, 1e4)),
     ('b3', 0.0, 'external acceleration gain of (51) [1/s]; 0: from eic_preset', (0.0, 1e4)),
     ('a1', 0.0, 'internal roll gain of (57b) [1/s^2]; 0: from eic_preset (bike: poles at '
-     '2.2 times the capsize rate)', (0.0, 1e5)),
+     '2.8 times the capsize rate)', (0.0, 1e5)),
     ('a2', 0.0, 'internal roll-rate gain of (57b) [1/s]; 0: from eic_preset', (0.0, 1e4)),
     ('beta', 0.0, 'dynamic-inverter gain of (61) [rad s/m]; 0: from eic_preset (4.0)',
      (0.0, 1e3)),

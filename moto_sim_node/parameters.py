@@ -104,7 +104,7 @@ CONTROLLER_PARAMETERS = (
     ('b2', 0.0, 'external velocity gain of (51) [1/s^2]; 0: from eic_preset', (0.0, 1e4)),
     ('b3', 0.0, 'external acceleration gain of (51) [1/s]; 0: from eic_preset', (0.0, 1e4)),
     ('a1', 0.0, 'internal roll gain of (57b) [1/s^2]; 0: from eic_preset (bike: poles at '
-     '2.2 times the capsize rate)', (0.0, 1e5)),
+     '2.8 times the capsize rate)', (0.0, 1e5)),
     ('a2', 0.0, 'internal roll-rate gain of (57b) [1/s]; 0: from eic_preset', (0.0, 1e4)),
     ('beta', 0.0, 'dynamic-inverter gain of (61) [rad s/m]; 0: from eic_preset (4.0)',
      (0.0, 1e3)),
@@ -116,6 +116,8 @@ CONTROLLER_PARAMETERS = (
      'top_speed_cap)', (0.0, 1e3)),
     ('jerk_feedforward', 1.0, "gain of the turning field's jerk and snap in the special "
      'trajectory [1]; 0: as printed (velocity_field.special_trajectory)', (0.0, 1.0)),
+    ('jerk_source', 'path', "source of that jerk and snap: path (the path's own jerk and snap, "
+     'velocity_field.path_jerk_snap) or turning (the field acceleration turning with V)', None),
     ('eic_preset', 'bike', 'EIC option set (moto_control.eic.EIC_PRESETS): bike (derived from '
      'params_file), paper (the eq. 68 tuning of Table 1) or agile (paper with the eq. 69 '
      'options)', None),

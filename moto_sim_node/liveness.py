@@ -20,8 +20,9 @@ Controller side (:class:`PlantStreams`):
   ``MessageInfo`` gives each sample's ``publication_sequence_number``, which grows by one per
   sample of one writer; two writers interleave, so it goes back again and again. More than
   :data:`MIX_REGRESSIONS` regressions within :data:`MIX_WINDOW` wall seconds while the graph
-  lists two or more publishers is two plants. One regression is a restarted plant (its new
-  writer starts at 1; a killed one stays listed in the graph until its lease ends).
+  lists two or more publishers is two plants, and stays so while the graph lists two. One
+  regression is a restarted plant (its new writer starts at 1; a killed one stays listed in
+  the graph until its lease ends).
 
 Plant side:
 
@@ -65,6 +66,7 @@ class PlantStreams:
         self.regressions = [collections.deque() for _ in range(n)]   # steady times [ns]
         self.epochs = 0
         self.silent = False                         # the watchdog has reported a silence
+        self.mixed_topics = set()                   # topics found mixed, still 2 writers
 
     def sample(self, i: int, stamp_ns: int, wall_ns: int, info=None) -> float:
         """
@@ -111,10 +113,13 @@ class PlantStreams:
         for topic, reg in zip(self.topics, self.regressions):
             while reg and reg[0] < wall_ns - MIX_WINDOW * _NS:
                 reg.popleft()
-            if len(reg) >= MIX_REGRESSIONS:
+            if len(reg) >= MIX_REGRESSIONS or topic in self.mixed_topics:
                 n = count_publishers(topic)
                 if n >= 2:
                     out.append((topic, n))
+        # latched: once two writers interleaved, the topic stays refused while the graph lists
+        # two publishers (one of two lockstep plants may pause, and its stream with it)
+        self.mixed_topics = {topic for topic, _ in out}
         return out
 
 

@@ -255,8 +255,11 @@ def test_dead_sim_is_noticed_and_a_new_one_accepted(tmp_path):
                                                              w_kill)
                                    if 'plant is silent' in s.message], 10.0)
         w_silent = time.monotonic()
+        time.sleep(0.5)
         with probe.lock:
-            safe = probe.cmd[n_cmd:]
+            # what the controller sends once it has said the plant is silent (before that, a
+            # loaded controller may still answer the samples queued before the kill)
+            safe = [c for c in probe.cmd[n_cmd:] if c[2] >= w_silent]
             logged = [m for w, name, m in probe.log if w >= w_kill and 'silent' in m]
         probe.gt.clear()
         procs['sim2'] = start_tool('sim_node', *ros_args(*EQ68_SIM), log=tmp_path / 'sim2.log',

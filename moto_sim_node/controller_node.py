@@ -322,6 +322,7 @@ class ControllerNode(Node):
             raise StartupError('params_file', str(exc)) from None
         self.cfg = self._configure(v, model)
         self._values, self._model, self._next_cfg = v, model, None    # for live sets
+        self._pending_live = 0
         dt = self.cfg.est.dt
         self._envelope_check = bool(v['envelope_check'])
         self._params_file = v['params_file']
@@ -430,6 +431,7 @@ class ControllerNode(Node):
         except StartupError as exc:
             return SetParametersResult(successful=False, reason=f'refused: {exc}')
         self._values, self._next_cfg = values, cfg
+        self._pending_live += 1          # sets accepted before the next step: each counts
         changed = ', '.join(f'{p.name} = {p.value}' for p in parameters if p.name in values)
         if changed:
             self.get_logger().info(f'live set accepted: {changed} (applied at the next step)')
@@ -440,7 +442,8 @@ class ControllerNode(Node):
         cfg, self._next_cfg = self._next_cfg, None
         if cfg is not None:
             self.cfg = cfg
-            self._counts['live_sets'] += 1
+            self._counts['live_sets'] += self._pending_live
+            self._pending_live = 0
 
     def _configure(self, v: dict, model) -> ControllerNodeConfig:
         """

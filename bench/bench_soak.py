@@ -21,6 +21,10 @@ prints every ``--interval`` wall seconds (default 60):
 - ``late``, ``dropped``: the sim's ``commands_late`` and ``commands_dropped`` (its
   ``sim_node: command`` diagnostics, cumulative), ``failsafe``: the sim's failsafe flag;
 - ``safe``: safe commands of the controller (cumulative, ``controller_node: control``);
+- ``deadline ERR``: ``controller_node: deadline`` / ``sim_node: deadline`` statuses at ERROR
+  (the loop fell behind by more than ``deadline_behind_limit``) in the interval, and the
+  largest ``behind`` each reported [ms]; the summary names each node's first ERROR and, if
+  the bike fell, how long before the fall it came;
 - ``up``: whether the bike is up (``fallen [1]`` of ``/ground_truth/state``), and the sim time;
 - ``load``: the 1-minute load average (``uptime``).
 
@@ -84,6 +88,27 @@ def _rss_mb(pid: int) -> float:
     return float('nan')
 
 
+def _deadline_cell(deadlines) -> str:
+    errors, behind = deadlines
+    return (f'{errors["ctrl"]}/{errors["sim"]} ({behind["ctrl"]:.0f}/{behind["sim"]:.0f})')
+
+
+def _deadline_summary(mon) -> str:
+    """Say whether the deadline diagnostics fired, and how long before a fall."""
+    parts = []
+    for node, name in (('ctrl', 'controller_node'), ('sim', 'sim_node')):
+        first = mon.dl_first[node]
+        parts.append(f'{name}: deadline ERROR first at sim t {first[0]:.2f} s ({first[1]})'
+                     if first else f'{name}: no deadline ERROR')
+    text = '; '.join(parts)
+    if mon.fall_t is not None:
+        firsts = [f[0] for f in mon.dl_first.values() if f is not None and f[0] <= mon.fall_t]
+        text += (f'; fell at sim t {mon.fall_t:.2f} s, ' + (
+            f'{mon.fall_t - min(firsts):.2f} s after the first deadline ERROR' if firsts
+            else 'with no deadline ERROR before it'))
+    return text
+
+
 def _pct(values, q):
     if not values:
         return float('nan')
@@ -114,6 +139,13 @@ class Monitor:
         self.cmds = 0
         self.sim_values = {}
         self.ctrl_values = {}
+        self.fall_t = None            # sim time of the first fallen sample [s]
+        # deadline statuses: this interval's ERROR count and max behind [ms] per node, and
+        # the sim time of each node's first deadline ERROR (the stamp of its diagnostics)
+        self.dl_errors = {'ctrl': 0, 'sim': 0}
+        self.dl_behind = {'ctrl': 0.0, 'sim': 0.0}
+        self.dl_first = {'ctrl': None, 'sim': None}
+        self.deadlines = (dict(self.dl_errors), dict(self.dl_behind))
         be = qos.SENSOR_BEST_EFFORT_QOS
         self.node.create_subscription(JointState, '/ground_truth/state', self._on_gt, be)
         self.node.create_subscription(JointState, '/moto/command', self._on_cmd, be)
@@ -133,6 +165,8 @@ class Monitor:
         with self.lock:
             if self.newest is None or k > self.newest:
                 self.newest = k
+            if fallen and self.fall_t is None:
+                self.fall_t = k / NS
             self.fallen = self.fallen or fallen
 
     def _on_cmd(self, m):
@@ -143,6 +177,7 @@ class Monitor:
                 self.lags.append((self.newest - k) / NS)
 
     def _on_diag(self, m):
+        t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
         for s in m.status:
             values = {kv.key: kv.value for kv in s.values}
             with self.lock:
@@ -150,13 +185,28 @@ class Monitor:
                     self.sim_values = values
                 elif s.name == 'controller_node: control':
                     self.ctrl_values = values
+                elif s.name in ('controller_node: deadline', 'sim_node: deadline'):
+                    node = 'ctrl' if s.name.startswith('controller') else 'sim'
+                    try:
+                        behind = float(values.get('behind [ms]', 'nan'))
+                    except ValueError:
+                        behind = float('nan')
+                    if behind == behind:
+                        self.dl_behind[node] = max(self.dl_behind[node], behind)
+                    if s.level == 2:            # DiagnosticStatus.ERROR
+                        self.dl_errors[node] += 1
+                        if self.dl_first[node] is None:
+                            self.dl_first[node] = (t, s.message)
 
     def take(self):
         """Return and reset the interval's figures."""
         with self.lock:
             out = (list(self.lags), self.cmds, dict(self.sim_values), dict(self.ctrl_values),
                    self.fallen, self.newest)
+            self.deadlines = (dict(self.dl_errors), dict(self.dl_behind))
             self.lags, self.cmds = [], 0
+            self.dl_errors = {'ctrl': 0, 'sim': 0}
+            self.dl_behind = {'ctrl': 0.0, 'sim': 0.0}
         return out
 
     def close(self):
@@ -198,7 +248,8 @@ def main(argv=None) -> int:
         print(f'soak: {a.minutes:g} min, domain {os.environ["ROS_DOMAIN_ID"]}, logs in {out}',
               flush=True)
         print('  min | rss sim/ctrl/rec [MB] | lag med/p99/max [ms] | cmds | late | dropped '
-              '| failsafe | safe | up (sim t) | load', flush=True)
+              '| failsafe | safe | deadline ERR ctrl/sim (max behind ms) | up (sim t) | load',
+              flush=True)
         t0 = time.monotonic()
         end = t0 + 60.0 * a.minutes
         next_line = t0 + a.interval
@@ -223,6 +274,7 @@ def main(argv=None) -> int:
                   f'{1e3 * (max(lags) if lags else float("nan")):6.1f} | {cmds:5d} | '
                   f'{sv.get("commands_late", "-"):>4} | {sv.get("commands_dropped", "-"):>7} '
                   f'| {sv.get("failsafe", "-"):>8} | {cv.get("safe_commands", "-"):>4} | '
+                  f'{_deadline_cell(mon.deadlines):>36} | '
                   f'{"no" if fallen else "yes"} ({(newest or 0) / NS:.1f} s) | '
                   f'{os.getloadavg()[0]:.2f}', flush=True)
         lags, _, sv, cv, fallen, newest = mon.take()
@@ -234,6 +286,7 @@ def main(argv=None) -> int:
               f'{sv.get("commands_late")}, dropped {sv.get("commands_dropped")}; bike '
               + ('fell' + (f' (seen at {first_fall[0]:.0f} s wall)' if first_fall else '')
                  if fallen else 'up'), flush=True)
+        print('soak: ' + _deadline_summary(mon), flush=True)
         if status == 0 and fallen:
             status = 1
     finally:

@@ -28,7 +28,7 @@ bandwidths (see ``gains``).
 
 from dataclasses import dataclass, field
 import math
-from typing import NamedTuple, Tuple
+from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -161,22 +161,73 @@ def _kf2(x, xd, K, z_angle, z_rate, dt, wrap=False):
     return (xp + K[0][0] * e0 + K[0][1] * e1, xd + K[1][0] * e0 + K[1][1] * e1)
 
 
-def estimator_update(cfg: EstimatorConfig, st: EstimatorState,
-                     z: SensorReading) -> Tuple[EstimatorState, BikeState]:
-    """Return ``(new_state, estimate)`` after one reading (a period ``cfg.dt`` later)."""
+def estimator_update(cfg: EstimatorConfig, st: EstimatorState, z: SensorReading,
+                     fresh: Optional[Tuple[bool, bool, bool]] = None,
+                     ages: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+                     ) -> Tuple[EstimatorState, BikeState]:
+    """
+    Return ``(new_state, estimate)`` after one reading (a period ``cfg.dt`` later).
+
+    :param fresh: None (every sensor sampled at this instant: lockstep, offline) or, for
+        sensors at their own rates (``sync: latest``, hardware), whether the IMU, odometry
+        and encoder parts of ``z`` are new since the last update. A part that is not is not
+        fused again: its filters only predict (a multi-rate Kalman filter).
+    :param ages: with ``fresh``: the age [s] of the odometry and encoder parts at the
+        instant of the update (the IMU's is 0 by definition: its stamp is the instant);
+        the passed-through position and steer angle are carried forward by their age with
+        the estimated rates (dead reckoning between odometry fixes and encoder samples)
+    """
     # the sum is finite when every value is (the check per value only when it is not)
     if not math.isfinite(sum(z)) and not all(math.isfinite(v) for v in z):
         raise ControllerError(f'non-finite sensor reading {z}')
     dt = cfg.dt
     K_roll, K_yaw, K_vel = cfg.gains
-    phi, phi_dot = _kf2(st.phi, st.phi_dot, K_roll, z.phi, z.w_x, dt)
-    yaw_rate = 0.5 * (euler_rates(phi, z.w_y, z.w_z) + z.psi_dot_odom)
-    psi, psi_dot = _kf2(st.psi, st.psi_dot, K_yaw, _angle_mean(z.psi_odom, z.psi_imu),
-                        yaw_rate, dt, wrap=True)
-    v_rx, a_rx = _kf2(st.v_rx, st.a_rx, K_vel, z.v_rx, None, dt)
-    v_ry, a_ry = _kf2(st.v_ry, st.a_ry, K_vel, z.v_ry, None, dt)
+    if fresh is None:
+        phi, phi_dot = _kf2(st.phi, st.phi_dot, K_roll, z.phi, z.w_x, dt)
+        yaw_rate = 0.5 * (euler_rates(phi, z.w_y, z.w_z) + z.psi_dot_odom)
+        psi, psi_dot = _kf2(st.psi, st.psi_dot, K_yaw, _angle_mean(z.psi_odom, z.psi_imu),
+                            yaw_rate, dt, wrap=True)
+        v_rx, a_rx = _kf2(st.v_rx, st.a_rx, K_vel, z.v_rx, None, dt)
+        v_ry, a_ry = _kf2(st.v_ry, st.a_ry, K_vel, z.v_ry, None, dt)
+        new = EstimatorState(phi, phi_dot, _wrap(psi), psi_dot, v_rx, a_rx, v_ry, a_ry)
+        est = BikeState(z.X, z.Y, new.psi, phi, phi_dot, v_rx, v_ry, z.steer, z.steer_rate,
+                        z.omega_f, z.omega_r)
+        return new, est
+    imu, odom, _ = fresh
+    _, age_odom, age_enc = ages
+    if imu:
+        phi, phi_dot = _kf2(st.phi, st.phi_dot, K_roll, z.phi, z.w_x, dt)
+    else:
+        phi, phi_dot = st.phi + dt * st.phi_dot, st.phi_dot
+    # yaw: the fresh one of the two yaws and yaw rates (both: their mean, as above)
+    if imu or odom:
+        rate_imu = euler_rates(phi, z.w_y, z.w_z)
+        if imu and odom:
+            yaw = _angle_mean(z.psi_odom, z.psi_imu)
+            yaw_rate = 0.5 * (rate_imu + z.psi_dot_odom)
+        elif imu:
+            yaw, yaw_rate = z.psi_imu, rate_imu
+        else:
+            yaw, yaw_rate = z.psi_odom, z.psi_dot_odom
+        psi, psi_dot = _kf2(st.psi, st.psi_dot, K_yaw, yaw, yaw_rate, dt, wrap=True)
+    else:
+        psi, psi_dot = st.psi + dt * st.psi_dot, st.psi_dot
+    if odom:
+        v_rx, a_rx = _kf2(st.v_rx, st.a_rx, K_vel, z.v_rx, None, dt)
+        v_ry, a_ry = _kf2(st.v_ry, st.a_ry, K_vel, z.v_ry, None, dt)
+    else:
+        v_rx, a_rx = st.v_rx + dt * st.a_rx, st.a_rx
+        v_ry, a_ry = st.v_ry + dt * st.a_ry, st.a_ry
     new = EstimatorState(phi, phi_dot, _wrap(psi), psi_dot, v_rx, a_rx, v_ry, a_ry)
-    est = BikeState(z.X, z.Y, new.psi, phi, phi_dot, v_rx, v_ry, z.steer, z.steer_rate,
+    # the odometry fix and the steer angle carried forward from their stamps
+    X, Y, steer = z.X, z.Y, z.steer
+    if age_odom > 0.0:
+        c, s = math.cos(new.psi), math.sin(new.psi)
+        X += age_odom * (c * v_rx - s * v_ry)
+        Y += age_odom * (s * v_rx + c * v_ry)
+    if age_enc > 0.0:
+        steer += age_enc * z.steer_rate
+    est = BikeState(X, Y, new.psi, phi, phi_dot, v_rx, v_ry, steer, z.steer_rate,
                     z.omega_f, z.omega_r)
     return new, est
 

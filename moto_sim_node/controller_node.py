@@ -89,7 +89,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
-from .deadline_diag import deadline_monitor, deadline_status
+from .deadline_diag import deadline_monitor, deadline_status, log_deadline
 from .errors import EnvelopeRefusal, StartupError
 from .liveness import PlantStreams
 from .node_main import refuse_undeclared, run_node
@@ -352,6 +352,9 @@ class ControllerNode(Node):
         self._pending = {}                       # stamp -> [imu, odom, joints] (sync exact)
         self._answered = None                    # stamp of the last answered sample set
         self._last_k = None
+        self._timer_ns = None                    # node clock of the last wake-up (latest)
+        self._wake_late = 0.0                    # how late this wake-up came [s]
+        self._used = (None, None, None)          # sample stamps of the last update [ns]
         self._period_mismatch = 0
         self._est = None
         self._st = None
@@ -681,6 +684,13 @@ class ControllerNode(Node):
     def _on_timer(self) -> None:
         self._apply_live()
         now = self._clock.now().nanoseconds
+        if self.cfg.sync == 'latest':
+            # a late wake-up (the process stalled while the plant ran on) is the loop falling
+            # behind even when the newest sample then looks fresh; node clock, so a paused
+            # sim is no stall
+            if self._timer_ns is not None:
+                self._wake_late = max((now - self._timer_ns) * 1e-9 - self.cfg.est.dt, 0.0)
+            self._timer_ns = now
         missing = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is None]
         stale = [self._sensor_names[j] for j in range(3) if self._rx_ns[j] is not None
                  and (now - self._rx_ns[j]) * 1e-9 > self.cfg.stale_timeout]
@@ -696,7 +706,13 @@ class ControllerNode(Node):
             self._safe_for_newest()
         elif self.cfg.sync == 'latest':
             self._step(self._latest[_IMU], self._latest[_ODOM], self._latest[_JOINTS])
-        self._maybe_diag()
+        if self._wake_late:                     # no step took it (stale, waiting, safe)
+            self._deadline.note_behind(self._wake_late)
+            self._wake_late = 0.0
+        if self._deadline.fresh:
+            self._publish_diag(periodic=False)
+        else:
+            self._maybe_diag()
 
     # ------------------------------------------------------------------ control step
     def _step(self, imu: Imu, odom: Odometry, js: JointState) -> None:
@@ -728,10 +744,17 @@ class ControllerNode(Node):
         self._check_period(k)
         dt = self.cfg.est.dt
         try:
+            stamps = (k, _stamp_ns(odom), _stamp_ns(js))
             if self._est is None or self._safe is not None:
                 xb = self._restart(z, k)
-            else:
+            elif self.cfg.sync == 'exact':
                 self._est, xb = estimator_update(self.cfg.est, self._est, z)
+            else:       # sensors at their own rates: a held part only predicts (estimator)
+                used = self._used
+                self._est, xb = estimator_update(
+                    self.cfg.est, self._est, z, tuple(a != b for a, b in zip(stamps, used)),
+                    (0.0, max(k - stamps[1], 0) * 1e-9, max(k - stamps[2], 0) * 1e-9))
+            self._used = stamps
             if self.cfg.mode == 'path_following':
                 c, s = math.cos(xb.psi), math.sin(xb.psi)
                 Xd, Yd = c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry
@@ -755,7 +778,8 @@ class ControllerNode(Node):
         self._publish_cmd(stamp, frames.command_from_sae((out.steer_rate, out.omega_f,
                                                           out.omega_r)))
         self._deadline.step(time.perf_counter() - t_start,     # moto_sim_node.deadlines
-                            (self._clock.now().nanoseconds - k) * 1e-9)
+                            max((self._clock.now().nanoseconds - k) * 1e-9, self._wake_late))
+        self._wake_late = 0.0
         tau_now = self._tau
         self._tau = tau_next
         self._v_last = xb.v_rx
@@ -919,6 +943,7 @@ class ControllerNode(Node):
         msg = DiagnosticArray()
         now = self._clock.now()
         msg.header.stamp = now.to_msg()
+        log_deadline(self, f'{NODE_NAME}: deadline', self._deadline)
         msg.status = [st, deadline_status(f'{NODE_NAME}: deadline', self._deadline)]
         self._deadline.published(periodic)
         self._guard.reported()

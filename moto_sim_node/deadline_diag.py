@@ -6,14 +6,14 @@ Both ``sim_node`` and ``controller_node`` declare ``deadline_budget`` and
 ``<node>: deadline`` status beside their others on ``/diagnostics``: level (OK, WARN past the
 budget in the period, ERROR while behind by more than the limit), message, and the period's and
 the run's median, p99, max and overruns [ms] (the run's figures are what ``bag_report`` puts in
-``summary.json``).
+``summary.json``). :func:`log_deadline` also logs the condition when it rises to ERROR.
 """
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-from .deadlines import DeadlineConfig, DeadlineMonitor
+from .deadlines import DeadlineConfig, DeadlineMonitor, ERROR
 
-__all__ = ['deadline_monitor', 'deadline_status']
+__all__ = ['deadline_monitor', 'deadline_status', 'log_deadline']
 
 _LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 
@@ -40,3 +40,9 @@ def deadline_status(name: str, monitor: DeadlineMonitor) -> DiagnosticStatus:
     st.message = message
     st.values = [KeyValue(key=k, value=v) for k, v in monitor.values()]
     return st
+
+
+def log_deadline(node, name: str, monitor: DeadlineMonitor) -> None:
+    """Log ``name``'s condition once it rose to ERROR since the last publication (throttled)."""
+    if monitor.level == ERROR and monitor.fresh:
+        node.get_logger().error(f'{name}: {monitor.condition()[1]}', throttle_duration_sec=5.0)

@@ -8,7 +8,9 @@ No ROS imports (the nodes wrap it: :mod:`moto_sim_node.deadline_diag`). A
   command published), the sim's step in lockstep (command received → sample published) or its
   pacing lateness in realtime (sample published − its ideal wall time);
 - ``behind`` [s]: how far the loop is behind its schedule (the controller: node-clock age of
-  the sample it answers; the realtime sim: the samples still due × the wall period).
+  the sample it answers, and in ``sync: latest`` how late its timer woke: the node-clock
+  time since the previous wake-up minus the period, which is how a stalled controller
+  process sees its own stall; the realtime sim: the samples still due × the wall period).
 
 Levels: OK; WARN when a step since the last report went past ``budget``; ERROR while the loop
 is behind by more than ``behind_limit`` (``enforce`` False: figures only, always OK, as for a
@@ -159,6 +161,10 @@ class DeadlineMonitor:
             self._period_max = latency
         if latency > self.config.budget:
             self._period_overruns += 1
+        self.note_behind(behind)
+
+    def note_behind(self, behind: float) -> None:
+        """Record how far the loop is behind [s] without a step (e.g. a late timer wake-up)."""
         self.behind = max(float(behind), 0.0)
         self.max_behind = max(self.max_behind, self.behind)
         self._period_max_behind = max(self._period_max_behind, self.behind)

@@ -121,7 +121,7 @@ from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import (COMMAND_NAMES, FailsafeConfig, InitialState, make_plant,
                                      MODELS, SimSample, Simulator, steps_per_period)
 from moto_sim_node import qos
-from moto_sim_node.deadline_diag import deadline_monitor, deadline_status
+from moto_sim_node.deadline_diag import deadline_monitor, deadline_status, log_deadline
 from moto_sim_node.errors import StartupError
 from moto_sim_node.liveness import command_age_problem, extra_publishers
 from moto_sim_node.node_main import refuse_undeclared, run_node
@@ -477,6 +477,7 @@ class SimNode(Node):
         msg = DiagnosticArray()
         msg.header.stamp = self._stamp(self.sim.t_ns)
         values = self._health.values(self) + self._guard.values()
+        log_deadline(self, 'sim_node: deadline', self._deadline)
         msg.status = [_status('sim_node: plant', conditions[0], 'running', values),
                       _status('sim_node: command', conditions[1], 'ok', values),
                       _status('sim_node: publish', self._guard.conditions(),

@@ -71,6 +71,11 @@ def test_levels_warn_past_budget_error_when_behind_and_reset_per_period():
     assert summary['count'] == 23 and summary['overruns'] == 1
     assert summary['max_behind_ms'] == 80.0 and summary['behind_limit_ms'] == 50.0
     np.testing.assert_allclose(summary['median_ms'], 1.0, rtol=0.011)
+    # a late wake-up without a step (a stalled process, then stale sensors): ERROR too,
+    # and no latency sample
+    mon.note_behind(0.4)
+    assert mon.condition() == (ERROR, 'fell behind by 400.0 ms (limit 50 ms)')
+    assert mon.summary()['count'] == 23 and mon.summary()['max_behind_ms'] == 400.0
 
 
 def test_measure_only_stays_ok():

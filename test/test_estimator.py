@@ -74,3 +74,64 @@ def test_kf2_gain_is_the_steady_state_kalman_gain():
     assert K.shape == (2, 2) and 0 < K[0, 0] < 1 and 0 < K[1, 1] < 1
     K1 = kf2_gain(dt, q, r1)
     assert K1.shape == (2, 1) and 0 < K1[0, 0] < 1
+
+
+def _run_multirate(aware, n=600, seed=4):
+    """Odometry at 20 Hz and encoders at 50 Hz held between samples, the IMU at 100 Hz."""
+    p = load_params('table1_racing')
+    plant = LagrangianPlant(p, initial_state(p, v0=8.0, phi=0.05))
+    sens = SensorModel(p, NoiseConfig(), seed)
+    cfg = EstimatorConfig()
+    est, odom, enc, errs = None, None, None, []
+    for k in range(n):
+        x = plant.x
+        u = lean_steer_rate(x[S.phi], x[S.phi_dot], x[S.steer]) + 0.5 * math.sin(0.05 * k)
+        plant.step((u, 1e3, (8.0 + 2.0 * math.sin(0.01 * k)) / p.r), 0.01)
+        o = plant.outputs()['_out']
+        fresh = (True, k % 5 == 0, k % 2 == 0)
+        if fresh[1]:
+            odom, k_odom = sens.odom(plant.x, o), k
+        if fresh[2]:
+            enc, k_enc = sens.encoders(plant.x), k
+        z = reading_from_samples(sens.imu(plant.x, o), odom, enc)
+        if est is None:
+            est = estimator_init(cfg, z)
+        if aware:
+            est, xb = estimator_update(cfg, est, z, fresh,
+                                       (0.0, 0.01 * (k - k_odom), 0.01 * (k - k_enc)))
+        else:
+            est, xb = estimator_update(cfg, est, z)
+        if k > 100:
+            x = plant.x
+            errs.append((math.hypot(xb.X - x[S.X], xb.Y - x[S.Y]), xb.v_rx - x[S.v_rx],
+                         xb.steer - x[S.steer], xb.phi - x[S.phi]))
+    return np.abs(np.array(errs))
+
+
+def test_multirate_sensors_predict_between_samples():
+    """
+    Sensors at their own rates (sync latest): held parts only predict, fixes are carried.
+
+    Odometry at 20 Hz and encoders at 50 Hz, held between samples as a ``sync: latest``
+    controller sees them. Fusing a held sample again as if new (``fresh`` None) lags the
+    position by up to 4 periods of travel and turns the held velocity into a staircase;
+    the multi-rate update carries the fix forward and predicts the velocity, so its errors
+    are several times smaller. With every part fresh and of age 0 it is the plain update.
+    """
+    naive, aware = _run_multirate(False), _run_multirate(True)
+    print('max |error| position, v_rx, steer, roll: naive', naive.max(axis=0), 'aware',
+          aware.max(axis=0))
+    assert aware[:, 0].max() < 0.3 * naive[:, 0].max()       # position [m]
+    assert aware[:, 0].max() < 0.05
+    assert aware[:, 2].max() < 0.5 * naive[:, 2].max()       # steer [rad]
+    assert np.sqrt(np.mean(aware[:, 1] ** 2)) < np.sqrt(np.mean(naive[:, 1] ** 2))
+    # all fresh, age 0: identical to the plain update
+    p = load_params('table1_racing')
+    plant = LagrangianPlant(p, initial_state(p, v0=8.0, phi=0.05))
+    sens = SensorModel(p, NoiseConfig(), 1)
+    o = plant.outputs()['_out']
+    z = reading_from_samples(sens.imu(plant.x, o), sens.odom(plant.x, o),
+                             sens.encoders(plant.x))
+    cfg = EstimatorConfig()
+    est = estimator_init(cfg, z)
+    assert estimator_update(cfg, est, z) == estimator_update(cfg, est, z, (True,) * 3)

@@ -13,8 +13,10 @@ is referenced, not repeated):
    :func:`test_dead_sim_is_noticed_and_a_new_one_accepted`.
 3. a 1 kHz flood of stale, future, negative-stamped, NaN, wrong-length and good commands
    into a realtime sim: :func:`test_command_flood_in_realtime`.
-4. a loaded machine, a 10-minute realtime loop: ``bench/bench_soak.py`` (RSS, lag, late and
-   dropped commands, the bike up; the deadline diagnostics are issue 11's).
+4. a loaded machine: a stalled controller process reports its deadline:
+   :func:`test_stalled_controller_reports_its_deadline`; the 10-minute realtime loop:
+   ``bench/bench_soak.py`` (RSS, lag, late and dropped commands, deadline levels, the
+   bike up).
 5. bad sim parameters (one line, no traceback), undeclared ones refused: test_bad_input.py.
 6. a full disk under the recorder: test_full_disk.py.
 7. bag_report on a bag with only ``/clock``: test_bag_report.py.
@@ -423,3 +425,47 @@ def test_command_flood_in_realtime(tmp_path):
     # their delay is the sim's take interval, which on two loaded cores is CPU-bound
     assert len(delays) >= 0.4 * len(sent)
     assert delays[len(delays) // 2] <= 0.15
+
+
+# ------------------------------------------------------------------------------------ case 4
+
+def test_stalled_controller_reports_its_deadline(tmp_path):
+    """
+    Case 4: the realtime loop's controller stalls (SIGSTOP 0.4 s, as a loaded machine does).
+
+    Before: nothing said so (the newest sample after the stall looked fresh, and the bike was
+    lost without a word). Now the controller's ``controller_node: deadline`` status goes
+    ERROR ("fell behind") as soon as it runs again, and it logs the same once; the stall is
+    measured on the node clock (sim time here), so it is at least the sim time that passed.
+    """
+    probe = Probe(lockstep=False)
+    sim_args = ('-p', 'x0:=0.0', '-p', 'y0:=40.0', '-p', 'v0:=0.1', '-p', 'seed:=1',
+                '-p', 'command_timeout:=2.0')
+    ctrl_args = EQ68_CTRL + ('-p', 'sync:=latest')
+    procs = _start_loop(tmp_path, probe, sim_args, ctrl_args)
+    try:
+        _run_until(probe, procs, lambda: len(probe.cmd) > 150, 40.0, 'realtime commands')
+        since = time.monotonic()
+        assert not [s for s in probe.statuses('controller_node: deadline', since)
+                    if s.level == DiagnosticStatus.ERROR]
+        os.killpg(procs['ctrl'].pid, signal.SIGSTOP)
+        time.sleep(0.4)
+        os.killpg(procs['ctrl'].pid, signal.SIGCONT)
+        n = len(probe.cmd)
+        _run_until(probe, procs, lambda: len(probe.cmd) > n + 100, 20.0, 'commands again')
+        time.sleep(0.5)
+        errors = [s for s in probe.statuses('controller_node: deadline', since)
+                  if s.level == DiagnosticStatus.ERROR]
+        with probe.lock:
+            logs = [m for w, name, m in probe.log if w >= since and 'deadline' in m
+                    and name.endswith('controller_node')]
+    finally:
+        for p in procs.values():
+            stop(p)
+        probe.close()
+    assert errors, 'no controller_node: deadline ERROR after the stall'
+    assert 'fell behind' in errors[0].message
+    behind = max(float({kv.key: kv.value for kv in s.values}['behind [ms]']) for s in errors)
+    print(f'stall 400 ms: {errors[0].message}; behind {behind:.1f} ms; log {logs[:1]}')
+    assert behind >= 150.0
+    assert logs and 'fell behind' in logs[0]

@@ -122,13 +122,14 @@ class Monitor:
     def __init__(self):
         """Create the node and its subscriptions (best effort, as a viewer would)."""
         import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from moto_sim_node import qos
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
         from sensor_msgs.msg import JointState
         self.rclpy = rclpy
+        self.error_level = DiagnosticStatus.ERROR
         self.ctx = Context()
         rclpy.init(context=self.ctx, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('soak_monitor', context=self.ctx)
@@ -193,7 +194,7 @@ class Monitor:
                         behind = float('nan')
                     if behind == behind:
                         self.dl_behind[node] = max(self.dl_behind[node], behind)
-                    if s.level == 2:            # DiagnosticStatus.ERROR
+                    if s.level == self.error_level:
                         self.dl_errors[node] += 1
                         if self.dl_first[node] is None:
                             self.dl_first[node] = (t, s.message)

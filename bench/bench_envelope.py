@@ -29,6 +29,7 @@ Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]
 [--multibody | --multibody-only]``.
 """
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -47,12 +48,20 @@ OUT = Path('runs/bench_envelope')
 
 def main(argv):
     """Run the suite per bike and print the summary."""
-    flags = [a for a in argv if a.startswith('--')]
-    argv = [a for a in argv if not a.startswith('--')]
-    n = int(argv[0]) if argv else 50
-    duration = float(argv[1]) if len(argv) > 1 else 30.0
-    runs = [] if '--multibody-only' in flags else [(bike, bike, None) for bike in BIKES]
-    if flags and set(flags) & {'--multibody', '--multibody-only'}:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0].strip())
+    ap.add_argument('n', nargs='?', type=int, default=50, help='references per bike (50)')
+    ap.add_argument('duration', nargs='?', type=float, default=30.0,
+                    help='duration of each run [s] (30)')
+    group = ap.add_mutually_exclusive_group()
+    group.add_argument('--multibody', action='store_true',
+                       help='the multibody sets too, after the two bikes')
+    group.add_argument('--multibody-only', action='store_true', help='the multibody sets only')
+    a = ap.parse_args(argv)
+    if a.n < 1 or not a.duration > 0.0:
+        ap.error('N must be >= 1 and DURATION > 0')
+    n, duration = a.n, a.duration
+    runs = [] if a.multibody_only else [(bike, bike, None) for bike in BIKES]
+    if a.multibody or a.multibody_only:
         runs += [(mb, bike, mb) for mb, bike in MULTIBODY_MODELS.items()]
     results = {}
     for label, bike, multibody in runs:

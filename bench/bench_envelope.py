@@ -25,8 +25,11 @@ the simulator core (case ``plant: multibody``, ``moto_control.sim_loop``; uprigh
 entries). The multibody plant integrates at 1 kHz with its inner loops and runs about 5-15x
 slower than real time on this machine: use a small N there.
 
+``--serial``: run the cases one after another in this process (``moto_control.sweep.run_case``,
+the same rows) instead of on the dask cluster: one computing process, for a loaded machine.
+
 Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]
-[--multibody | --multibody-only]``.
+[--multibody | --multibody-only] [--serial]``.
 """
 
 import json
@@ -37,8 +40,9 @@ import time
 
 from moto_control.envelope import load_envelope
 from moto_control.random_refs import random_suite
-from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_sweep, summarise
+from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_sweep, summarise
 import numpy as np
+import pandas as pd
 import yaml
 
 BIKES = ('table1_racing', 'pocket_bike')
@@ -52,7 +56,7 @@ def main(argv):
     n = int(argv[0]) if argv else 50
     duration = float(argv[1]) if len(argv) > 1 else 30.0
     runs = [] if '--multibody-only' in flags else [(bike, bike, None) for bike in BIKES]
-    if flags and set(flags) & {'--multibody', '--multibody-only'}:
+    if set(flags) & {'--multibody', '--multibody-only'}:
         runs += [(mb, bike, mb) for mb, bike in MULTIBODY_MODELS.items()]
     results = {}
     for label, bike, multibody in runs:
@@ -66,7 +70,10 @@ def main(argv):
             cases = [dict(c, plant='multibody', plant_params=multibody) for c in cases]
         t_draw = time.perf_counter() - t0
         t0 = time.perf_counter()
-        df = run_sweep(cases, n_workers=2, progress=False)
+        if '--serial' in flags:
+            df = pd.DataFrame([run_case(c) for c in cases])
+        else:
+            df = run_sweep(cases, n_workers=2, progress=False)
         t_run = time.perf_counter() - t0
         out = OUT / label
         out.mkdir(parents=True, exist_ok=True)
@@ -76,8 +83,9 @@ def main(argv):
         plot_sweep(df, env, out)
         s = summarise(df)[bike]
         results[label] = s
+        where = 'serially' if '--serial' in flags else 'on 2 workers'
         print(f'{label}: {s["cases"]} cases of {duration:g} s (drawn in {t_draw:.1f} s, run in '
-              f'{t_run:.1f} s on 2 workers; median case {np.median(df["wall_time"]):.1f} s)')
+              f'{t_run:.1f} s {where}; median case {np.median(df["wall_time"]):.1f} s)')
         print(f'  fraction up {s["fraction_up"]:.2f}, errors {s["errors"]}; max cross-track '
               f'error of the cases up: p95 {s["cross_track_p95"]:.3f} m, max '
               f'{s["cross_track_max"]:.3f} m')

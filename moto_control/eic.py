@@ -244,6 +244,9 @@ class EICConfig:
     u_j_max: float = 30.0                #: |u_rx|, |u_ry| clamp [m/s^3]
     steer_margin: float = math.radians(1.0)  #: stop steering further this close to the stop
     slip_margin: float = 0.95            #: use this fraction of the peak slip [1]
+    v_int_lo: float = 0.0                #: below: internal poles times int_boost [m/s]
+    v_int_hi: float = 0.0                #: above: internal poles as given; 0: no boost [m/s]
+    int_boost: float = 1.0               #: low-speed factor on the internal (roll) poles [1]
 
     def __post_init__(self):
         """Validate the options."""
@@ -268,6 +271,12 @@ class EICConfig:
             raise ControllerError('need v_min > 0, sigma_min >= 0, 0 < slip_margin <= 1')
         if not self.roll_margin >= 0.0:
             raise ControllerError(f'need roll_margin >= 0, got {self.roll_margin}')
+        if not (math.isfinite(self.int_boost) and self.int_boost > 0.0):
+            raise ControllerError(f'need int_boost > 0, got {self.int_boost}')
+        if self.v_int_hi != 0.0 and not 0.0 <= self.v_int_lo < self.v_int_hi:
+            raise ControllerError(f'internal-pole boost: need 0 <= v_int_lo < v_int_hi [m/s] '
+                                  f'(or v_int_hi = 0: off), got {self.v_int_lo}, '
+                                  f'{self.v_int_hi}')
 
     @classmethod
     def for_bike(cls, params: LagrangianParams, **kwargs) -> 'EICConfig':
@@ -276,8 +285,10 @@ class EICConfig:
 
         Speeds in units of the bike's ``v* = sqrt(k_t l)`` (:func:`v_star`): the EIC steering
         fades in over ``[v*, 1.2 v*]``, the lateral demand over ``[1.2 v*, 1.45 v*]`` (below
-        the envelope's ``v_min = 1.7 v*``), the commanded ``a_ry`` of (58) over
-        ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`); the
+        the envelope's ``v_min = 1.5 v*``), the commanded ``a_ry`` of (58) over
+        ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`), the
+        internal (roll) poles doubled below ``1.7 v*`` and back to those gains at ``2.5 v*``
+        (``int_boost``: the envelope's ``v_min = 1.5 v*``, docs/errata.md); the
         lateral bound at ``lock_fraction`` = 0.85 of the lock (above the envelope's 0.7, so
         that the loop keeps authority for corrections), no lateral jerk beyond it, and the
         speed held along the reference. ``kwargs`` override any field.
@@ -287,7 +298,7 @@ class EICConfig:
               'v_lat_lo': 1.2 * vs, 'v_lat_hi': 1.45 * vs, 'v_cmd_lo': 3.0 * vs,
               'v_cmd_hi': 6.0 * vs, 'lat_limit': 'lock_fraction', 'lock_fraction': 0.85,
               'jerk_antiwindup': True, 'speed_axis': 'reference', 'roll_a_ry': 'physical',
-              'a_ry_max': 10.0}
+              'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 2.0}
         kw.update(kwargs)
         return cls(**kw)
 
@@ -571,16 +582,20 @@ def L2_phi_e(phi_e, sigma, v_rx, psi_dot, a_rx, u_rx, L_ury, L_phi, p, v_min=1e-
 
 
 def internal_control(phi, phi_dot, sigma, v_rx, psi_dot, a_ry, phi_e, L_phi, L2_phi,
-                     omega_sigma_prev, g: EICGains, p):
+                     omega_sigma_prev, g: EICGains, p, k_int=1.0):
     """
     Return ``(u_psi^int, u_psiy^int, v_psiy)`` of eqs. (57)-(58) for the corrected roll row.
 
-    ``v_psiy = L^2 phi_e - a1 (phi - phi_e) - a2 (phi' - L phi_e)`` (57b);
+    ``v_psiy = L^2 phi_e - a1 (phi - phi_e) - a2 (phi' - L phi_e)`` (57b), with the internal
+    poles times ``k_int`` (``a1 k_int^2``, ``a2 k_int``; 1: the gains as given);
     ``u_psiy = g tan phi + k_t sigma - psi' v + h psi'^2 s - J_s s omega_sigma^2 /
     (m h c_xi^2) - (h_eff / c_phi) v_psiy`` (57a; the paper's ``h`` is ``h_eff`` here);
     ``u_psi = (u_psiy - a_ry) / b`` (58).
     """
-    v_psiy = L2_phi - g.a1 * (phi - phi_e) - g.a2 * (phi_dot - L_phi)
+    a1, a2 = g.a1, g.a2
+    if k_int != 1.0:
+        a1, a2 = a1 * k_int * k_int, a2 * k_int
+    v_psiy = L2_phi - a1 * (phi - phi_e) - a2 * (phi_dot - L_phi)
     h = p[_P_h]
     h_eff = (h * h + p[_P_I_x] / p[_P_m]) / h
     c = math.cos(phi)
@@ -953,8 +968,15 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     if cfg.roll_a_ry == 'commanded':
         w_cmd = smoothstep7((v - cfg.v_cmd_lo) / (cfg.v_cmd_hi - cfg.v_cmd_lo))[0]
     a_ry_roll = a_ry if cfg.allocation == 'paper' else w_cmd * a_ry
+    # low speed (v_int_hi > 0): the internal (roll) poles times int_boost below v_int_lo,
+    # fading to the gains as given at v_int_hi. Below ~1.7 v* the roll loop at the normal
+    # poles lets the steer drift into a lock-to-lock limit cycle (docs/errata.md, "Low speed")
+    k_int = 1.0
+    if cfg.v_int_hi > 0.0 and v < cfg.v_int_hi:
+        w_i = smoothstep7((v - cfg.v_int_lo) / (cfg.v_int_hi - cfg.v_int_lo))[0]
+        k_int = cfg.int_boost + w_i * (1.0 - cfg.int_boost)
     u_psi, _, _ = internal_control(x.phi, x.phi_dot, sigma, v, psi_dot, a_ry_roll, phi_e,
-                                   L_phi, L2_phi, st.omega_sigma, g, p)
+                                   L_phi, L2_phi, st.omega_sigma, g, p, k_int)
     # 5: actuators. omega_sigma from the corrected (45): l psi'' = v omega_sigma + sigma a_rx
     omega_sigma = (l * u_psi - sigma * a_rx) / v_eff
     # low speed: below v* = sqrt(k_t l) the EIC's zero dynamics (the steering) are unstable

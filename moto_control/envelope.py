@@ -60,7 +60,7 @@ __all__ = ['EnvelopeConfig', 'Envelope', 'bike_envelope', 'steady_roll', 'steady
 class EnvelopeConfig:
     """Margins of the envelope (dimensionless shares, or as stated)."""
 
-    v_min_factor: float = 1.7        #: v_min = factor * v* [1]
+    v_min_factor: float = 1.5        #: v_min = factor * v* [1]
     drive_fraction: float = 0.8      #: v_max = fraction * omega_max r [1]
     lock_fraction: float = 0.7       #: steady steer at most this share of the stop [1]
     slip_margin: float = 0.7         #: steady tyre slips at most this share of the peak [1]

@@ -70,8 +70,9 @@ def test_the_issue_minimum_envelopes():
     assert t1.v_max >= 20.0
     assert t1.R_min(5.0) <= 8.0
     assert max(t1.phi_limit(v) for v in np.linspace(t1.v_min, t1.v_max, 30)) >= 35 * DEG
-    # the shortfall (README, docs/errata.md): table1's v_min is 1.7 v* = 2.23 m/s, not 2
-    assert t1.v_min == pytest.approx(1.7 * t1.v_star)
+    # table1 from 2 m/s (docs/errata.md, "Low speed"): v_min = 1.5 v* = 1.97 m/s
+    assert t1.v_min == pytest.approx(1.5 * t1.v_star)
+    assert t1.v_min <= 2.0
 
 
 def test_a_circle_inside_and_one_outside():

@@ -25,11 +25,15 @@ the simulator core (case ``plant: multibody``, ``moto_control.sim_loop``; uprigh
 entries). The multibody plant integrates at 1 kHz with its inner loops and runs about 5-15x
 slower than real time on this machine: use a small N there.
 
+``--v-max-factor=F``: cap each bike's envelope at ``F v*`` (a low-speed suite: with F = 1.7
+the speeds are drawn from ``[v_min, 1.7 v*]``; the Lissajous, whose speed varies by more than
+that band, is left out of the kinds).
+
 ``--serial``: run the cases one after another in this process (``moto_control.sweep.run_case``,
 the same rows) instead of on the dask cluster: one computing process, for a loaded machine.
 
 Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]
-[--multibody | --multibody-only] [--serial]``.
+[--multibody | --multibody-only] [--serial] [--v-max-factor=F]``.
 """
 
 import json
@@ -39,7 +43,7 @@ import sys
 import time
 
 from moto_control.envelope import load_envelope
-from moto_control.random_refs import random_suite
+from moto_control.random_refs import KINDS, random_suite
 from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_sweep, summarise
 import numpy as np
 import pandas as pd
@@ -53,6 +57,11 @@ def main(argv):
     """Run the suite per bike and print the summary."""
     flags = [a for a in argv if a.startswith('--')]
     argv = [a for a in argv if not a.startswith('--')]
+    v_max_factor = None
+    for a in flags:
+        if a.startswith('--v-max-factor='):
+            v_max_factor = float(a.split('=', 1)[1])
+    kinds = {}
     n = int(argv[0]) if argv else 50
     duration = float(argv[1]) if len(argv) > 1 else 30.0
     runs = [] if '--multibody-only' in flags else [(bike, bike, None) for bike in BIKES]
@@ -61,11 +70,14 @@ def main(argv):
     results = {}
     for label, bike, multibody in runs:
         env = load_envelope(bike)
+        if v_max_factor is not None:
+            env = load_envelope(bike, v_max=v_max_factor * env.v_star)
+            kinds = {'kinds': tuple(k for k in KINDS if k != 'lissajous')}
         print(f'{label}: envelope ({bike}): v {env.v_min:.2f}-{env.v_max:.2f} m/s, lean limit '
               f'{math.degrees(env.phi_limit(env.v_min)):.1f}-'
               f'{math.degrees(env.phi_limit(env.v_max)):.1f} deg', flush=True)
         t0 = time.perf_counter()
-        cases = random_suite(env, n, seed=0, duration=duration, bike=bike)
+        cases = random_suite(env, n, seed=0, duration=duration, bike=bike, **kinds)
         if multibody:
             cases = [dict(c, plant='multibody', plant_params=multibody) for c in cases]
         t_draw = time.perf_counter() - t0

@@ -5,11 +5,11 @@ What a reference may ask of the bike, each limit from a quantity of the set (SI 
 
 - **Speed** ``[v_min, v_max]``: ``v_min = v_min_factor v*`` with ``v* = sqrt(k_t l)``, the
   speed below which the EIC's zero dynamics (the steering) are unstable
-  (:func:`moto_control.eic.v_star`), ``k_t = g b l_t c_xi / (h l)``. The factor 1.7 is the
-  controller's, not the plant's: at 1.5 v* the roll loop drives the 3 rad/s steer-rate limit
-  into a lock-to-lock limit cycle (noise-free, pocket bike at 1.56 v*) and a lane change at
-  1.5 v* falls on both shipped sets with the paper's noise; from 1.7 v* it stays up
-  (docs/errata.md). ``v_max = min(drive_fraction omega_max r, v_max)``: the wheel-speed
+  (:func:`moto_control.eic.v_star`), ``k_t = g b l_t c_xi / (h l)``. The factor 1.5 is the
+  controller's, not the plant's: with the first tuning the roll loop drove the steer into a
+  lock-to-lock limit cycle below about 1.7 v*; with the internal (roll) poles doubled below
+  1.7 v* (``EICConfig.int_boost`` of the ``bike`` preset) the random suite stays up from
+  1.5 v* on both shipped sets (docs/errata.md, "Low speed"). ``v_max = min(drive_fraction omega_max r, v_max)``: the wheel-speed
   loop's top speed, or the set's own top speed (its ``_envelope`` block).
 - **Steady turn** of path curvature ``kappa`` at speed ``v``: the roll of eq. (55) at
   ``u_psi = a_ry = 0`` with ``sigma = l kappa`` and ``psi' = v kappa``,

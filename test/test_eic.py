@@ -21,7 +21,7 @@ from moto_control.eic import (
     input_transformation, internal_control, L2_phi_e, lie_u_body, lie_u_ext,
     omega_sigma_from_steer_rate,
     sigma_from_steer, solve_phi_e, steer_rate_from_omega_sigma, U_term, v_star)
-from moto_control.errors import GainError
+from moto_control.errors import ControllerError, GainError
 from moto_control.offline import run_closed_loop
 from moto_control.trajectories import Circle, eq68
 from moto_control.velocity_field import VelocityFieldGains
@@ -287,6 +287,33 @@ def test_v_star_and_low_speed_behaviour():
     v_fy = sigma * 0.5 - PAR.r * out.steer_rate * math.sin(PAR.xi) * math.cos(0.01)   # (25)
     free = (0.5 + sigma * v_fy) / math.sqrt(1.0 + sigma ** 2) / PAR.r     # (28): v_fxw / r
     assert out.lam_fs >= 0.0 and out.omega_f <= free + 1e-3     # the front never drives
+
+
+def test_low_speed_boost_of_the_internal_poles():
+    """The bike preset doubles the roll poles below 1.7 v*; off above 2.5 v* and by default."""
+    vs = v_star(PV)
+    cfg = EICConfig.preset('bike', params=PAR)
+    assert cfg.v_int_lo == pytest.approx(1.7 * vs) and cfg.v_int_hi == pytest.approx(2.5 * vs)
+    assert cfg.int_boost == 2.0 and EICConfig().v_int_hi == 0.0
+    with pytest.raises(ControllerError, match='int_boost'):
+        EICConfig(int_boost=0.0)
+    with pytest.raises(ControllerError, match='v_int_lo < v_int_hi'):
+        EICConfig(v_int_lo=3.0, v_int_hi=2.0)
+    # internal_control with k_int: the poles times k_int (a1 k^2, a2 k)
+    args = (0.02, 0.1, 0.05, 2.0, 0.05 * 2.0 / PAR.l, 0.0, 0.01, 0.0, 0.0, 0.0)
+    g = cfg.gains
+    g2 = EICGains(g.b1, g.b2, g.b3, 4.0 * g.a1, 2.0 * g.a2, g.beta)
+    assert internal_control(*args, g, PV, 2.0) == pytest.approx(internal_control(*args, g2, PV))
+    assert internal_control(*args, g, PV, 1.0) == internal_control(*args, g, PV)
+    # the step: below v_int_lo the boosted gains, above v_int_hi the gains as given
+    ref = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    boosted = dataclasses.replace(cfg, gains=g2, v_int_hi=0.0)
+    for v, same_as in ((1.5 * vs, boosted), (2.6 * vs, dataclasses.replace(cfg, v_int_hi=0.0))):
+        x = BikeState(0.0, 0.0, 0.0, 0.02, 0.1, v, 0.0, 0.05)
+        ref[1, 0] = v
+        out = eic_step(cfg, eic_init(cfg, x), x, ref, 0.01)[1]
+        out_ref = eic_step(same_as, eic_init(same_as, x), x, ref, 0.01)[1]
+        assert out.u_psi == pytest.approx(out_ref.u_psi, rel=1e-12)
 
 
 def _cte_after(log, traj, t0):

@@ -86,6 +86,7 @@ def _compare_along_run(params, cfg, x0, T, reference=None, path=None, vf=None, s
 
 
 CIRCLE = Circle(5.0, 3.0)
+SLOW_CIRCLE = Circle(10.0, 2.0)      # 1.52 v* of Table 1: inside [v_int_lo, v_int_hi]
 EIGHT = Lissajous(12.0, 0.25, 18.0, 0.125)
 TRACK = general_track()
 CASES = [
@@ -112,6 +113,9 @@ CASES = [
      EICConfig(params=TABLE1, front_drag='none', lat_limit='roll_margin',
                jerk_antiwindup=True), initial_state(TABLE1, v0=0.1, X=0.0, Y=40.0),
      {'path': eq68(), 'vf': VelocityFieldGains()}),
+    ('table1 tracking bike at 1.5 v* (internal-pole boost)', TABLE1,
+     EICConfig.preset('bike', params=TABLE1), start_state(TABLE1, SLOW_CIRCLE.evaluate(0.0)),
+     {'reference': SLOW_CIRCLE}),
 ]
 
 

@@ -9,8 +9,9 @@ What a reference may ask of the bike, each limit from a quantity of the set (SI 
   controller's, not the plant's: with the first tuning the roll loop drove the steer into a
   lock-to-lock limit cycle below about 1.7 v*; with the internal (roll) poles doubled below
   1.7 v* (``EICConfig.int_boost`` of the ``bike`` preset) the random suite stays up from
-  1.5 v* on both shipped sets (docs/errata.md, "Low speed"). ``v_max = min(drive_fraction omega_max r, v_max)``: the wheel-speed
-  loop's top speed, or the set's own top speed (its ``_envelope`` block).
+  1.5 v* on both shipped sets (docs/errata.md, "Low speed").
+  ``v_max = min(drive_fraction omega_max r, v_max)``: the wheel-speed loop's top speed, or
+  the set's own top speed (its ``_envelope`` block).
 - **Steady turn** of path curvature ``kappa`` at speed ``v``: the roll of eq. (55) at
   ``u_psi = a_ry = 0`` with ``sigma = l kappa`` and ``psi' = v kappa``,
   ``g tan(phi) + h v^2 kappa^2 s_phi = (v^2 - k_t l) kappa`` (:func:`steady_roll`), and the

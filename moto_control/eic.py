@@ -287,7 +287,7 @@ class EICConfig:
         fades in over ``[v*, 1.2 v*]``, the lateral demand over ``[1.2 v*, 1.45 v*]`` (below
         the envelope's ``v_min = 1.5 v*``), the commanded ``a_ry`` of (58) over
         ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`), the
-        internal (roll) poles doubled below ``1.7 v*`` and back to those gains at ``2.5 v*``
+        internal (roll) poles times 2.5 below ``1.7 v*``, back to those gains at ``2.5 v*``
         (``int_boost``: the envelope's ``v_min = 1.5 v*``, docs/errata.md); the
         lateral bound at ``lock_fraction`` = 0.85 of the lock (above the envelope's 0.7, so
         that the loop keeps authority for corrections), no lateral jerk beyond it, and the
@@ -298,7 +298,7 @@ class EICConfig:
               'v_lat_lo': 1.2 * vs, 'v_lat_hi': 1.45 * vs, 'v_cmd_lo': 3.0 * vs,
               'v_cmd_hi': 6.0 * vs, 'lat_limit': 'lock_fraction', 'lock_fraction': 0.85,
               'jerk_antiwindup': True, 'speed_axis': 'reference', 'roll_a_ry': 'physical',
-              'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 2.0}
+              'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 2.5}
         kw.update(kwargs)
         return cls(**kw)
 

@@ -7,9 +7,9 @@ What a reference may ask of the bike, each limit from a quantity of the set (SI 
   speed below which the EIC's zero dynamics (the steering) are unstable
   (:func:`moto_control.eic.v_star`), ``k_t = g b l_t c_xi / (h l)``. The factor 1.5 is the
   controller's, not the plant's: with the first tuning the roll loop drove the steer into a
-  lock-to-lock limit cycle below about 1.7 v*; with the internal (roll) poles doubled below
-  1.7 v* (``EICConfig.int_boost`` of the ``bike`` preset) the random suite stays up from
-  1.5 v* on both shipped sets (docs/errata.md, "Low speed").
+  lock-to-lock limit cycle below about 1.7 v*; with the internal (roll) poles 2.5 times
+  faster below 1.7 v* (``EICConfig.int_boost`` of the ``bike`` preset) the random suite
+  stays up from 1.5 v* on both shipped sets (docs/errata.md, "Low speed").
   ``v_max = min(drive_fraction omega_max r, v_max)``: the wheel-speed loop's top speed, or
   the set's own top speed (its ``_envelope`` block).
 - **Steady turn** of path curvature ``kappa`` at speed ``v``: the roll of eq. (55) at

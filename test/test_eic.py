@@ -290,11 +290,11 @@ def test_v_star_and_low_speed_behaviour():
 
 
 def test_low_speed_boost_of_the_internal_poles():
-    """The bike preset doubles the roll poles below 1.7 v*; off above 2.5 v* and by default."""
+    """The bike preset: roll poles x 2.5 below 1.7 v*; off above 2.5 v* and by default."""
     vs = v_star(PV)
     cfg = EICConfig.preset('bike', params=PAR)
     assert cfg.v_int_lo == pytest.approx(1.7 * vs) and cfg.v_int_hi == pytest.approx(2.5 * vs)
-    assert cfg.int_boost == 2.0 and EICConfig().v_int_hi == 0.0
+    assert cfg.int_boost == 2.5 and EICConfig().v_int_hi == 0.0
     with pytest.raises(ControllerError, match='int_boost'):
         EICConfig(int_boost=0.0)
     with pytest.raises(ControllerError, match='v_int_lo < v_int_hi'):
@@ -307,7 +307,8 @@ def test_low_speed_boost_of_the_internal_poles():
     assert internal_control(*args, g, PV, 1.0) == internal_control(*args, g, PV)
     # the step: below v_int_lo the boosted gains, above v_int_hi the gains as given
     ref = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
-    boosted = dataclasses.replace(cfg, gains=g2, v_int_hi=0.0)
+    g25 = EICGains(g.b1, g.b2, g.b3, 6.25 * g.a1, 2.5 * g.a2, g.beta)
+    boosted = dataclasses.replace(cfg, gains=g25, v_int_hi=0.0)
     for v, same_as in ((1.5 * vs, boosted), (2.6 * vs, dataclasses.replace(cfg, v_int_hi=0.0))):
         x = BikeState(0.0, 0.0, 0.0, 0.02, 0.1, v, 0.0, 0.05)
         ref[1, 0] = v

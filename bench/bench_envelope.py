@@ -25,8 +25,15 @@ the simulator core (case ``plant: multibody``, ``moto_control.sim_loop``; uprigh
 entries). The multibody plant integrates at 1 kHz with its inner loops and runs about 5-15x
 slower than real time on this machine: use a small N there.
 
+``--v-max-factor=F``: cap each bike's envelope at ``F v*`` (a low-speed suite: with F = 1.7
+the speeds are drawn from ``[v_min, 1.7 v*]``; the Lissajous, whose speed varies by more than
+that band, is left out of the kinds).
+
+``--serial``: run the cases one after another in this process (``moto_control.sweep.run_case``,
+the same rows) instead of on the dask cluster: one computing process, for a loaded machine.
+
 Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]
-[--multibody | --multibody-only]``.
+[--multibody | --multibody-only] [--serial] [--v-max-factor=F]``.
 """
 
 import argparse
@@ -37,9 +44,10 @@ import sys
 import time
 
 from moto_control.envelope import load_envelope
-from moto_control.random_refs import random_suite
-from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_sweep, summarise
+from moto_control.random_refs import KINDS, random_suite
+from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_sweep, summarise
 import numpy as np
+import pandas as pd
 import yaml
 
 BIKES = ('table1_racing', 'pocket_bike')
@@ -56,26 +64,39 @@ def main(argv):
     group.add_argument('--multibody', action='store_true',
                        help='the multibody sets too, after the two bikes')
     group.add_argument('--multibody-only', action='store_true', help='the multibody sets only')
+    ap.add_argument('--serial', action='store_true',
+                    help='run the cases one after another in this process (no dask cluster)')
+    ap.add_argument('--v-max-factor', type=float, default=None, metavar='F',
+                    help="cap each envelope's speed at F v* (a low-speed suite)")
     a = ap.parse_args(argv)
     if a.n < 1 or not a.duration > 0.0:
         ap.error('N must be >= 1 and DURATION > 0')
-    n, duration = a.n, a.duration
+    if a.v_max_factor is not None and not a.v_max_factor > 0.0:
+        ap.error('--v-max-factor must be > 0')
+    n, duration, v_max_factor = a.n, a.duration, a.v_max_factor
+    kinds = {}
     runs = [] if a.multibody_only else [(bike, bike, None) for bike in BIKES]
     if a.multibody or a.multibody_only:
         runs += [(mb, bike, mb) for mb, bike in MULTIBODY_MODELS.items()]
     results = {}
     for label, bike, multibody in runs:
         env = load_envelope(bike)
+        if v_max_factor is not None:
+            env = load_envelope(bike, v_max=v_max_factor * env.v_star)
+            kinds = {'kinds': tuple(k for k in KINDS if k != 'lissajous')}
         print(f'{label}: envelope ({bike}): v {env.v_min:.2f}-{env.v_max:.2f} m/s, lean limit '
               f'{math.degrees(env.phi_limit(env.v_min)):.1f}-'
               f'{math.degrees(env.phi_limit(env.v_max)):.1f} deg', flush=True)
         t0 = time.perf_counter()
-        cases = random_suite(env, n, seed=0, duration=duration, bike=bike)
+        cases = random_suite(env, n, seed=0, duration=duration, bike=bike, **kinds)
         if multibody:
             cases = [dict(c, plant='multibody', plant_params=multibody) for c in cases]
         t_draw = time.perf_counter() - t0
         t0 = time.perf_counter()
-        df = run_sweep(cases, n_workers=2, progress=False)
+        if a.serial:
+            df = pd.DataFrame([run_case(c) for c in cases])
+        else:
+            df = run_sweep(cases, n_workers=2, progress=False)
         t_run = time.perf_counter() - t0
         out = OUT / label
         out.mkdir(parents=True, exist_ok=True)
@@ -85,8 +106,9 @@ def main(argv):
         plot_sweep(df, env, out)
         s = summarise(df)[bike]
         results[label] = s
+        where = 'serially' if a.serial else 'on 2 workers'
         print(f'{label}: {s["cases"]} cases of {duration:g} s (drawn in {t_draw:.1f} s, run in '
-              f'{t_run:.1f} s on 2 workers; median case {np.median(df["wall_time"]):.1f} s)')
+              f'{t_run:.1f} s {where}; median case {np.median(df["wall_time"]):.1f} s)')
         print(f'  fraction up {s["fraction_up"]:.2f}, errors {s["errors"]}; max cross-track '
               f'error of the cases up: p95 {s["cross_track_p95"]:.3f} m, max '
               f'{s["cross_track_max"]:.3f} m')

@@ -465,7 +465,8 @@ class ControllerNode(Node):
             raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
                                              f"{v['eic_preset']!r}")
         over = {k: v[k] for k in ('lock_fraction', 'v_blend_width', 'v_lat_lo', 'v_lat_hi',
-                                  'slip_margin') if v[k] > 0.0}
+                                  'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi')
+                if v[k] > 0.0}
         try:
             eic = EICConfig.preset(v['eic_preset'], params=model, **over)
         except MotoControlError as exc:

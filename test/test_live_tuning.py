@@ -7,7 +7,8 @@ runs, which is where a set is applied) and an rclpy ``AsyncParameterClient`` in 
 - a gain in ``CONTROLLER_LIVE_PARAMETERS`` is accepted, reads back, and is applied between
   steps (the ``live_sets`` count of ``/diagnostics`` goes up);
 - a set that start-up would refuse is refused for the same reason, naming the parameter
-  (a non-Hurwitz ``b1``, an unstable ``beta``, ``v_lat_hi`` below ``v_lat_lo``), and leaves
+  (a non-Hurwitz ``b1``, an unstable ``beta``, ``v_lat_hi`` below ``v_lat_lo``, the
+  low-speed boost's ``v_int_hi`` below its ``v_int_lo``), and leaves
   the old value; a value outside the descriptor's range is refused by rclpy;
 - the other parameters are read-only: their descriptor says so and a set is refused.
 """
@@ -79,6 +80,7 @@ def test_a_live_gain_is_accepted_and_applied(controller):
     ('b1', 9000.0, ['b1', 'Hurwitz']),          # b1 > b2 b3 with the preset's b2, b3
     ('beta', 900.0, ['beta', 'unstable']),      # explicit Euler of (61) at 100 Hz
     ('v_lat_hi', 0.01, ['v_lat_hi', 'must exceed']),
+    ('v_int_hi', 0.01, ['v_int_lo < v_int_hi']),   # below the preset's v_int_lo (1.7 v*)
 ])
 def test_a_set_start_up_would_refuse_is_refused_naming_why(controller, name, value, words):
     """The same validation as at start-up; the old value stays."""

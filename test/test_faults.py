@@ -445,6 +445,10 @@ def test_stalled_controller_reports_its_deadline(tmp_path):
     procs = _start_loop(tmp_path, probe, sim_args, ctrl_args)
     try:
         _run_until(probe, procs, lambda: len(probe.cmd) > 150, 40.0, 'realtime commands')
+        # the log line is throttled to one per 5 s: a start-up stall may have used it
+        with probe.lock:
+            first = probe.cmd[0][2]
+        time.sleep(max(0.0, first + 8.0 - time.monotonic()))
         since = time.monotonic()
         assert not [s for s in probe.statuses('controller_node: deadline', since)
                     if s.level == DiagnosticStatus.ERROR]

@@ -19,6 +19,8 @@ EXIT_STARTUP = 1
 EXIT_BAD_INPUT = 2
 #: exit code of a tool stopped by Ctrl-C (128 + SIGINT)
 EXIT_INTERRUPTED = 130
+#: exit code of a tool stopped by SIGTERM (128 + SIGTERM)
+EXIT_TERMINATED = 143
 
 
 class ArgumentParser(argparse.ArgumentParser):

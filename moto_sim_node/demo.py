@@ -34,7 +34,7 @@ import subprocess
 import sys
 import time
 
-from .cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED
+from .cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED
 
 __all__ = ['main']
 
@@ -197,14 +197,27 @@ def _wall_split(t_wall, t_run, t_end, run_sim, sim_time) -> dict:
     }
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, a supervisor, a test's time-out): stop as on Ctrl-C."""
+
+
+def _on_sigterm(_signum, _frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
     """Run a scenario end to end; return the exit status (Ctrl-C: 130 after one line)."""
     # Ctrl-C is a KeyboardInterrupt, even when started with SIGINT ignored (a background job
-    # of a script), as rclpy's handler made it before
+    # of a script), as rclpy's handler made it before. SIGTERM too (unlike a terminal's
+    # Ctrl-C it reached the demo only): without this a `kill` left the three children running
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return _run(argv)
-    except KeyboardInterrupt:   # during the imports, the set-up or a second Ctrl-C
+    except KeyboardInterrupt as exc:  # during the imports, the set-up or a second Ctrl-C
+        if isinstance(exc, Terminated):
+            print('\ndemo: terminated', file=sys.stderr)
+            return EXIT_TERMINATED
         print('\ndemo: interrupted', file=sys.stderr)
         return EXIT_INTERRUPTED
 
@@ -329,10 +342,11 @@ def _run(argv) -> int:
             print()
         if mon.fallen:
             print(f'demo: the bike FELL at t = {mon.t:.2f} s')
-    except KeyboardInterrupt:
-        print('\ndemo: interrupted; stopping the processes (Ctrl-C again: at once)',
-              file=sys.stderr)
-        status = EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, Terminated)   # SIGTERM: the children did not get it
+        print('\ndemo: ' + ('terminated' if terminated else 'interrupted') + '; stopping the '
+              'processes (Ctrl-C again: at once)', file=sys.stderr)
+        status = EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
     except RuntimeError as exc:
         print(f'\ndemo: {exc}', file=sys.stderr)
         status = EXIT_BAD_INPUT
@@ -342,7 +356,8 @@ def _run(argv) -> int:
         mon.destroy_node()
         rclpy.try_shutdown()
     wall = time.monotonic() - t_wall
-    if status in (EXIT_BAD_INPUT, EXIT_INTERRUPTED) and not (bag / 'metadata.yaml').exists():
+    stopped = (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED)
+    if status in stopped and not (bag / 'metadata.yaml').exists():
         return status
     print('demo: report ...')
     rep = subprocess.run([sys.executable, '-m', 'moto_sim_node.bag.report', str(bag), '--out',

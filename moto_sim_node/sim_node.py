@@ -442,9 +442,11 @@ class SimNode(Node):
         self._m_gt_state.header.stamp = stamp
         self._m_gt_state.position = s.truth.tolist()
 
-        return [(self._pub_clock, self._m_clock), (self._pub_gt_odom, self._m_gt_odom),
-                (self._pub_gt_state, self._m_gt_state), (self._pub_imu, imu),
-                (self._pub_odom, self._m_odom), (self._pub_joints, joints)]
+        # the controller's inputs right after the clock, the evaluation-only topics after them
+        # (they then go out while the controller computes: a shorter lockstep step)
+        return [(self._pub_clock, self._m_clock), (self._pub_imu, imu),
+                (self._pub_odom, self._m_odom), (self._pub_joints, joints),
+                (self._pub_gt_odom, self._m_gt_odom), (self._pub_gt_state, self._m_gt_state)]
 
     def _publish_sample(self) -> None:
         """Publish the current sample (clock first) and any due diagnostics."""

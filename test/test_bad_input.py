@@ -153,3 +153,22 @@ def test_ctrl_c_during_demo_is_one_line_without_traceback(tmp_path, when):
     assert 'demo: interrupted' in text, text
     for log in out.glob('*.log'):       # the children were interrupted too
         assert 'Traceback' not in log.read_text(errors='replace'), (log, log.read_text())
+
+
+def test_sigterm_to_the_demo_stops_its_children(tmp_path):
+    """SIGTERM to the demo alone (``kill PID``): the children stop too, the bag closes, 143."""
+    out = tmp_path / 'run'
+    proc = _start('demo', ['--out', str(out), '--duration', '60'])
+    try:
+        _wait_file_text(out / 'sim_node.log', 'publishing sample 0', proc, 120)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)        # the demo only, not its process group
+        text = proc.communicate(timeout=120)[0]
+        time.sleep(0.5)
+        with pytest.raises(ProcessLookupError):     # nothing of the group is left
+            os.killpg(proc.pid, 0)
+    finally:
+        _kill_group(proc)
+    assert proc.returncode == 143, text
+    assert 'demo: terminated' in text and 'Traceback' not in text, text
+    assert (out / 'bag' / 'metadata.yaml').is_file(), text

@@ -499,16 +499,19 @@ class SimNode(Node):
             return
         now = self._steady.now().nanoseconds
         if self._wall_ref_ns is None:       # first tick: sample 0
-            self._wall_ref_ns, self._k_ref = now, self.sim.k
+            self._wall_ref_ns, self._k_ref = self._tick_ns(now), self.sim.k
             self._publish_sample()
             return
         period_wall_ns = self.sim.period_ns / self.config.rate_factor
-        target = self._k_ref + int((now - self._wall_ref_ns) / period_wall_ns)
+        # the reference is on the timer's grid, so a tick's wake-up latency does not floor the
+        # sample it is due for one period back (which had every sample go out a period late);
+        # 1e-3 of a period absorbs the rounding of the timer's period to whole nanoseconds
+        target = self._k_ref + int((now - self._wall_ref_ns) / period_wall_ns + 1e-3)
         n = target - self.sim.k
         if n > max(2, MAX_CATCHUP_WALL * 1e9 / period_wall_ns):
             self._health.overruns += 1
             n = 1
-            self._wall_ref_ns, self._k_ref = now, self.sim.k + 1
+            self._wall_ref_ns, self._k_ref = self._tick_ns(now), self.sim.k + 1
         for _ in range(max(n, 0)):
             self.sim.advance()
             self._publish_sample()
@@ -518,6 +521,19 @@ class SimNode(Node):
             due = self._wall_ref_ns + (self.sim.k - self._k_ref) * period_wall_ns
             self._deadline.step((done - due) * 1e-9,
                                 max(target - self.sim.k, 0) * period_wall_ns * 1e-9)
+
+    def _tick_ns(self, now=None) -> int:
+        """
+        Return the steady time of the realtime timer's latest grid point [ns] (<= now).
+
+        A timer fires on the grid of its start and period, a wake-up latency after it; pacing
+        against the grid point, not against the wake-up, keeps one latency out of the count.
+        """
+        now = self._steady.now().nanoseconds if now is None else now
+        left = self._timer.time_until_next_call()
+        if left is None:            # cancelled: no grid
+            return now
+        return min(now, now + left - self._timer.timer_period_ns)
 
     # ------------------------------------------------------------------ lockstep
     def _lockstep_ready(self) -> bool:
@@ -726,8 +742,7 @@ class SimNode(Node):
                 else:
                     self._publish_sample()
         else:
-            self._wall_ref_ns = None if self._wall_ref_ns is None else \
-                self._steady.now().nanoseconds
+            self._wall_ref_ns = None if self._wall_ref_ns is None else self._tick_ns()
             self._k_ref = self.sim.k
         return response
 
@@ -740,7 +755,7 @@ class SimNode(Node):
         if was and not self._paused:
             if self.config.mode == 'realtime':
                 if self._wall_ref_ns is not None:
-                    self._wall_ref_ns, self._k_ref = self._steady.now().nanoseconds, self.sim.k
+                    self._wall_ref_ns, self._k_ref = self._tick_ns(), self.sim.k
             elif self._publish_on_resume:
                 self._publish_on_resume = False
                 self._publish_sample()

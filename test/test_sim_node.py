@@ -637,3 +637,64 @@ def test_lockstep_reset_keeps_stamps_unique_and_moving_on():
     assert gt[n - 1].pose.pose.position.x > 7.0
     assert gt[n].pose.pose.position.x == 5.0
     assert gt[n + 10].pose.pose.position.x == pytest.approx(5.0 + 0.3, abs=0.01)
+
+
+class _FakeSteady:
+    """A steady clock the test sets: ``now()`` as rclpy's Clock, in ns."""
+
+    def __init__(self):
+        self.ns = 0
+
+    def now(self):
+        return rclpy.time.Time(nanoseconds=self.ns)
+
+
+class _FakeTimer:
+    """The realtime timer's grid as rcl keeps it: start + n periods, the next one pending."""
+
+    def __init__(self, clock, start_ns, period_ns):
+        self.clock, self.start, self.timer_period_ns = clock, start_ns, period_ns
+
+    def time_until_next_call(self):
+        n = (self.clock.ns - self.start) // self.timer_period_ns + 1
+        return self.start + n * self.timer_period_ns - self.clock.ns
+
+    def cancel(self):
+        pass
+
+
+def test_realtime_pacing_counts_from_the_timer_grid_not_the_wake_up():
+    """
+    Each tick publishes the sample due at its grid point, lateness = the wake-up latency.
+
+    Ticks wake 0.5-2 ms after their grid points. Paced from the first wake-up (2 ms late)
+    instead, a tick that woke sooner floored to the previous sample: from then on each sample
+    went out one period late and the deadline read ~10 ms (WARN, 100 of 100 steps past the
+    5 ms budget, measured in realtime).
+    """
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = None
+    try:
+        node = SimNode(context=ctx, parameter_overrides=[Parameter('rate_hz', value=100.0)])
+        node._timer.cancel()
+        period = node.sim.period_ns
+        clock = _FakeSteady()
+        node._steady = clock
+        node._timer = _FakeTimer(clock, start_ns=7_000_000, period_ns=period)
+        latencies = []
+        for n in range(1, 60):
+            # the first wake-up 2 ms late, the others 0.5-1.9 ms
+            latency = 2_000_000 if n == 1 else 500_000 + 150_000 * ((7 * n) % 10)
+            latencies.append(latency)
+            clock.ns = 7_000_000 + n * period + latency
+            node._on_realtime_tick()
+            assert node.sim.k == n - 1, (n, node.sim.k)     # sample 0 at the first tick
+        median = node._deadline.run.quantile(0.5)
+        expected = sorted(latencies)[len(latencies) // 2] * 1e-9
+        assert abs(median - expected) < 2e-4, (median, expected)
+        assert node._deadline.run.max < 2.5e-3, node._deadline.run.max
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -24,6 +24,7 @@ from moto_sim_node.qos import CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, SENSOR_QO
 from nav_msgs.msg import Odometry, Path as PathMsg
 import pytest
 from rclpy.duration import Duration
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from test_bag_helpers import RosNode, run_tool, stamp, start_tool, wait_for
@@ -392,3 +393,54 @@ def test_bad_parameter_is_a_clear_error(tmp_path):
     assert result.returncode == 2
     assert 'chunk_size' in result.stderr and 'Traceback' not in result.stderr
     assert not (tmp_path / 'bag').exists()
+
+
+def test_sim_time_recorded_clock_sets_the_log_time(tmp_path):
+    """
+    Recording /clock under sim time: each /clock is logged at its own time, one reader.
+
+    The recorder's /clock subscription for the log time gives way to the recording one
+    (the sim then delivers each /clock to one reader fewer).
+    """
+    t_clock = 50 * 10 ** 9
+    bag = tmp_path / 'bag'
+    proc = start_tool('bag_recorder', '/imu/data', '/clock', '-o', bag, '--use-sim-time',
+                      '--status-period', '0', log=tmp_path / 'recorder.log')
+    ros = RosNode('clock_recorded_publisher')
+    try:
+        imu = ros.node.create_publisher(Imu, '/imu/data', SENSOR_QOS)
+        clock = ros.node.create_publisher(Clock, '/clock', CLOCK_QOS)
+        _wait_subscribed([imu])
+        log = tmp_path / 'recorder.log'
+        assert wait_for(lambda: 'subscribed /clock' in log.read_text(), 20.0), log.read_text()
+        # the time source's and the recording one; the log-time one was destroyed
+        assert wait_for(lambda: clock.get_subscription_count() == 2, 10.0)
+        time.sleep(0.5)
+        assert clock.get_subscription_count() == 2
+        for i in range(40):
+            clock.publish(Clock(clock=stamp(t_clock + i * 10_000_000)))
+            time.sleep(0.01)
+            imu.publish(_message(Imu, i, 0))
+        assert imu.wait_for_all_acked(Duration(seconds=10.0))
+        assert clock.wait_for_all_acked(Duration(seconds=10.0))
+        time.sleep(0.2)
+        returncode = _stop(proc, signal.SIGINT)
+    finally:
+        ros.close()
+        if proc.poll() is None:
+            proc.kill()
+    log = (tmp_path / 'recorder.log').read_text()
+    assert returncode == 0, log
+    reader = bagio.open_reader(bag)
+    try:
+        got = [(c.topic, t, raw) for c, t, raw in reader.messages()]
+    finally:
+        reader.close()
+    clocks = [t for topic, t, _ in got if topic == '/clock']
+    assert clocks == [t_clock + i * 10_000_000 for i in range(40)]   # each at its own time
+    imus = [(t, deserialize_message(raw, Imu).header.stamp.sec) for topic, t, raw in got
+            if topic == '/imu/data']
+    assert [i for _, i in imus] == list(range(40))
+    # logged at the newest /clock at receipt: never before the one published ahead of it
+    # (a delivery that came late, repaired by the reliable protocol, gets a later one)
+    assert all(t >= t_clock + i * 10_000_000 for t, i in imus), imus[:6]

@@ -64,6 +64,7 @@ How it records:
 from dataclasses import dataclass
 import datetime
 import signal
+import struct
 import sys
 import time
 
@@ -98,14 +99,26 @@ EXIT_WRITE_ERROR = 1
 _BURST = 256
 
 
+def _clock_ns(data: bytes) -> int:
+    """
+    Return the time [ns] of a serialized rosgraph_msgs/Clock.
+
+    CDR: a 4-byte header, then int32 sec and uint32 nanosec in the byte order that the
+    header's second byte names.
+    """
+    sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
 class _Topic:
     """A recorded topic: its bag connection and its raw subscription."""
 
-    __slots__ = ('conn', 'sub')
+    __slots__ = ('conn', 'sub', 'clock')
 
     def __init__(self, conn):
         self.conn = conn
         self.sub = None
+        self.clock = False      #: /clock under sim time: each message also sets the log time
 
 
 @dataclass(frozen=True)
@@ -297,12 +310,15 @@ class BagRecorder(Node):
         self._wall_last = None
         self._last_log = -1
         self._sim_now = None
+        self._clock_sub = None
         if self._use_sim_time:
             # The recorder follows /clock itself: the node clock reads 0 both before the first
             # /clock and at a sim time of 0 s, which a sim may well start at.
-            self.create_subscription(Clock, '/clock', self._on_clock,
-                                     QoSProfile(depth=10,
-                                                reliability=ReliabilityPolicy.BEST_EFFORT))
+            # (until /clock itself is recorded: then its recording subscription sets the time
+            # too, one reader fewer for the sim to deliver each step to)
+            self._clock_sub = self.create_subscription(
+                Clock, '/clock', self._on_clock,
+                QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         self._last_status = (self._wall_open, 0)
         self._closed = False
         #: the write error (e.g. ENOSPC) that stopped the recording; '' while recording
@@ -386,10 +402,15 @@ class BagRecorder(Node):
                 topic, msgtype, msgdef=msgdef, rihs01=rihs01,
                 offered_qos_profiles=[qos_to_rosbags(q) for q in offered])
             entry = _Topic(conn)
+            entry.clock = (self._use_sim_time and topic == '/clock'
+                           and msgtype == 'rosgraph_msgs/msg/Clock')
             entry.sub = self.create_subscription(
                 msg_class, topic, lambda data, entry=entry: self._on_message(entry, data),
                 subscription_qos(offered), raw=True)
             self._subscriptions_by_topic[topic] = entry
+            if entry.clock and self._clock_sub is not None:
+                self.destroy_subscription(self._clock_sub)
+                self._clock_sub = None
             self._skipped.pop(topic, None)
             self.get_logger().info(f'subscribed {topic} [{msgtype}]')
 
@@ -410,7 +431,10 @@ class BagRecorder(Node):
         if self.error:
             return
         conn = entry.conn
+        clock = entry.clock
         try:
+            if clock:
+                self._sim_now = _clock_ns(data)
             self._record(conn, data)
         except bagio.BagWriteError as err:
             self._write_failed(err)
@@ -425,6 +449,8 @@ class BagRecorder(Node):
             if info is None:
                 return
             try:
+                if clock:
+                    self._sim_now = _clock_ns(info[0])
                 self._record(conn, info[0])
             except bagio.BagWriteError as err:
                 self._write_failed(err)

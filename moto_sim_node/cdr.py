@@ -11,8 +11,9 @@ and bags see nothing different):
 - **readers** (:func:`read_imu`, :func:`read_odometry`, :func:`read_joint_state`) return
   light objects with the fields of the message that the nodes use, under the same attribute
   paths (``msg.header.stamp.sec``, ``msg.pose.pose.orientation.x``, ...), so node code takes
-  either. Plain CDR (XCDR1, little or big endian), as Fast DDS and Cyclone DDS send these
-  types; any other encapsulation goes through ``rclpy.serialization.deserialize_message``.
+  either; the stamp is a real ``builtin_interfaces/Time``. Plain CDR (XCDR1, little or big
+  endian), as Fast DDS and Cyclone DDS send these types; any other encapsulation goes through
+  ``rclpy.serialization.deserialize_message``.
 - **writers** (:class:`ImuWriter`, :class:`OdometryWriter`, :class:`JointStateWriter`,
   :class:`ClockWriter`, :class:`TFWriter`) hold one message's bytes for fixed frame ids and
   names; a sample's numbers are packed into it at known offsets.
@@ -27,6 +28,8 @@ against ``deserialize_message``.
 
 import struct
 from types import SimpleNamespace
+
+from builtin_interfaces.msg import Time
 
 __all__ = ['read_imu', 'read_odometry', 'read_joint_state', 'ImuWriter', 'OdometryWriter',
            'JointStateWriter', 'ClockWriter', 'TFWriter']
@@ -77,8 +80,8 @@ class _Reader:
         self.align(4)
         sec, nanosec = _STAMP[self.le].unpack_from(self.data, self.pos)
         self.pos += 8
-        return SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nanosec),
-                               frame_id=self.string())
+        # a real builtin_interfaces/Time: nodes copy it into the messages they publish
+        return SimpleNamespace(stamp=Time(sec=sec, nanosec=nanosec), frame_id=self.string())
 
 
 def _plain(data) -> bool:

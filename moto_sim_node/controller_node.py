@@ -63,6 +63,7 @@ import functools
 import gc
 import math
 from pathlib import Path as FsPath
+import struct
 import sys
 import time
 
@@ -89,6 +90,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
+from . import cdr
 from .deadline_diag import deadline_monitor, deadline_status, log_deadline
 from .errors import EnvelopeRefusal, StartupError
 from .liveness import PlantStreams
@@ -394,12 +396,17 @@ class ControllerNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._mixed = None               # [(topic, publishers)] while two plants interleave
         self._silent_diag_ns = None      # steady time of the last diagnostic while silent
-        cb = self._on_sample
-        self.create_subscription(Imu, TOPIC_IMU, functools.partial(cb, _IMU), sensor_qos)
-        self.create_subscription(Odometry, TOPIC_ODOM, functools.partial(cb, _ODOM),
-                                 sensor_qos)
+        # taken serialized and read by moto_sim_node.cdr into light objects with the same
+        # fields (rclpy's conversion to message objects cost more than the delivery)
+        cb = self._on_serialized
+        self.create_subscription(Imu, TOPIC_IMU, functools.partial(cb, _IMU, cdr.read_imu),
+                                 sensor_qos, raw=True)
+        self.create_subscription(Odometry, TOPIC_ODOM,
+                                 functools.partial(cb, _ODOM, cdr.read_odometry), sensor_qos,
+                                 raw=True)
         self.create_subscription(JointState, TOPIC_JOINT_STATES,
-                                 functools.partial(cb, _JOINTS), sensor_qos)
+                                 functools.partial(cb, _JOINTS, cdr.read_joint_state),
+                                 sensor_qos, raw=True)
         self.create_timer(min(0.25, 0.25 * v['plant_timeout']), self._on_watchdog,
                           clock=self._steady)
         self._publish_path()
@@ -569,6 +576,17 @@ class ControllerNode(Node):
         self._guard.publish(self._pub_path, msg)
 
     # ------------------------------------------------------------------ samples
+    def _on_serialized(self, i: int, read, data: bytes, info) -> None:
+        """Read a serialized sensor sample (``read``: a moto_sim_node.cdr reader), then on."""
+        try:
+            msg = read(data)
+        except (struct.error, IndexError, UnicodeDecodeError, ValueError) as exc:
+            self.get_logger().error(f'{self._sensor_names[i]}: a malformed message '
+                                    f'({len(data)} bytes: {exc}); dropped',
+                                    throttle_duration_sec=5.0)
+            return
+        self._on_sample(i, msg, info)
+
     def _on_sample(self, i: int, msg, info) -> None:
         """Take a sensor sample with its rclpy MessageInfo (liveness), then :meth:`_on`."""
         jump = self._streams.sample(i, _stamp_ns(msg), self._steady.now().nanoseconds, info)

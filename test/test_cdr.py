@@ -179,3 +179,11 @@ def test_big_endian_plain_cdr_is_read():
     r = cdr.read_joint_state(be)
     assert (r.header.stamp.sec, r.header.stamp.nanosec, r.header.frame_id) == (7, 9, 'f')
     assert r.name == ['steering'] and list(r.position) == [0.25] and list(r.velocity) == [-2.0]
+
+
+def test_read_stamp_is_a_real_time_message():
+    """The stamp read can go into a published message as it is (field checks on or off)."""
+    m = Imu()
+    m.header.stamp = Time(sec=3, nanosec=4)
+    r = cdr.read_imu(serialize_message(m))
+    assert isinstance(r.header.stamp, Time) and r.header.stamp == m.header.stamp

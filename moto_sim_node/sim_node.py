@@ -111,6 +111,7 @@ from dataclasses import dataclass, fields
 import gc
 import math
 from pathlib import Path
+import struct
 import sys
 import time
 
@@ -120,7 +121,7 @@ from moto_dynamics.errors import ParameterError
 from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import (COMMAND_NAMES, FailsafeConfig, InitialState, make_plant,
                                      MODELS, SimSample, Simulator, steps_per_period)
-from moto_sim_node import qos
+from moto_sim_node import cdr, qos
 from moto_sim_node.deadline_diag import deadline_monitor, deadline_status, log_deadline
 from moto_sim_node.errors import StartupError
 from moto_sim_node.liveness import command_age_problem, extra_publishers
@@ -310,8 +311,8 @@ class SimNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS,
                                                qos.DIAGNOSTICS_QOS)
         self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND,
-                                                 self._on_command_info,
-                                                 qos.command_subscription(lossless))
+                                                 self._on_command_serialized,
+                                                 qos.command_subscription(lossless), raw=True)
         # tf, tf_static, robot_description (moto_sim_node.tf_publisher)
         self._tf = TfPublisher(self, self._plant_params, Path(params_file).stem,
                                self.get_parameter('publish_joint_tf').value)
@@ -404,49 +405,45 @@ class SimNode(Node):
         return Time(sec=sec, nanosec=nanosec)
 
     def _new_messages(self) -> None:
-        """Allocate the sample's messages once; :meth:`_messages` refills them."""
-        self._m_clock = ClockMsg()
-        self._m_imu = Imu()
-        self._m_imu.header.frame_id = FRAME_IMU
-        self._m_odom = _new_odometry(FRAME_BASE_FOOTPRINT)
-        self._m_gt_odom = _new_odometry(FRAME_BASE_LINK)
-        self._m_joints = JointState()
-        self._m_joints.name = list(COMMAND_NAMES)
-        self._m_gt_state = JointState()
-        self._m_gt_state.header.frame_id = FRAME_ODOM
-        self._m_gt_state.name = list(self.sim.truth_names)
+        """
+        Build the sample's messages once, serialized (moto_sim_node.cdr); :meth:`_messages` packs.
+
+        Published as bytes: rclpy's conversion of message objects cost more than the delivery
+        (same types on the wire; test_cdr.py reads the writers' bytes back with rclpy).
+        """
+        self._w_clock = cdr.ClockWriter()
+        self._w_imu = cdr.ImuWriter(FRAME_IMU)
+        self._w_odom = cdr.OdometryWriter(FRAME_ODOM, FRAME_BASE_FOOTPRINT)
+        self._w_gt_odom = cdr.OdometryWriter(FRAME_ODOM, FRAME_BASE_LINK)
+        self._w_joints = cdr.JointStateWriter('', COMMAND_NAMES)
+        self._w_gt_state = cdr.JointStateWriter(FRAME_ODOM, self.sim.truth_names,
+                                                velocity=False)
 
     def _messages(self, s: SimSample) -> list:
-        """Fill and return ``[(publisher, message), ...]`` of one sample, /clock first."""
-        stamp = self._stamp(s.t_ns)
-        self._m_clock.clock = stamp
-
-        imu = self._m_imu
-        imu.header.stamp = stamp
-        _set_quat(imu.orientation, s.imu.orientation)
-        imu.orientation_covariance = s.imu.orientation_covariance
-        _set_vec(imu.angular_velocity, s.imu.angular_velocity)
-        imu.angular_velocity_covariance = s.imu.angular_velocity_covariance
-        _set_vec(imu.linear_acceleration, s.imu.linear_acceleration)
-        imu.linear_acceleration_covariance = s.imu.linear_acceleration_covariance
-
-        _fill_odometry(self._m_odom, s.odom, stamp)
-        _fill_odometry(self._m_gt_odom, s.truth_odom, stamp)
-
-        joints = self._m_joints
-        joints.header.stamp = stamp
+        """Pack and return ``[(publisher, serialized message), ...]`` of a sample, /clock first."""
+        sec, nanosec = divmod(int(s.t_ns), _NS)
+        writers = (self._w_clock, self._w_imu, self._w_odom, self._w_gt_odom, self._w_joints,
+                   self._w_gt_state)
+        for w in writers:
+            w.set_stamp(sec, nanosec)
+        i = s.imu
+        self._w_imu.pack(i.orientation, i.orientation_covariance, i.angular_velocity,
+                         i.angular_velocity_covariance, i.linear_acceleration,
+                         i.linear_acceleration_covariance)
+        for w, o in ((self._w_odom, s.odom), (self._w_gt_odom, s.truth_odom)):
+            w.pack((o.x, o.y, 0.0), o.orientation, o.pose_covariance, (o.v_x, o.v_y, 0.0),
+                   (o.roll_rate, 0.0, o.yaw_rate), o.twist_covariance)
         e = s.encoders
-        joints.position = [e.steer, e.front_angle, e.rear_angle]
-        joints.velocity = [e.steer_rate, e.front_rate, e.rear_rate]
-
-        self._m_gt_state.header.stamp = stamp
-        self._m_gt_state.position = s.truth.tolist()
-
+        self._w_joints.pack((e.steer, e.front_angle, e.rear_angle),
+                            (e.steer_rate, e.front_rate, e.rear_rate))
+        self._w_gt_state.pack(s.truth)
         # the controller's inputs right after the clock, the evaluation-only topics after them
         # (they then go out while the controller computes: a shorter lockstep step)
-        return [(self._pub_clock, self._m_clock), (self._pub_imu, imu),
-                (self._pub_odom, self._m_odom), (self._pub_joints, joints),
-                (self._pub_gt_odom, self._m_gt_odom), (self._pub_gt_state, self._m_gt_state)]
+        return [(self._pub_clock, self._w_clock.data()), (self._pub_imu, self._w_imu.data()),
+                (self._pub_odom, self._w_odom.data()),
+                (self._pub_joints, self._w_joints.data()),
+                (self._pub_gt_odom, self._w_gt_odom.data()),
+                (self._pub_gt_state, self._w_gt_state.data())]
 
     def _publish_sample(self) -> None:
         """Publish the current sample (clock first) and any due diagnostics."""
@@ -455,7 +452,7 @@ class SimNode(Node):
         self._last_msgs = self._messages(s)
         if self._eval_every > 1 and self.sim.k % self._eval_every:  # evaluation_rate_hz
             self._last_msgs = [m for m in self._last_msgs if m[0] not in self._eval_pubs]
-        self._last_msgs += self._tf.messages(s, self._m_clock.clock)
+        self._last_msgs += self._tf.messages(s, self._stamp(s.t_ns))
         publish = self._guard.publish
         for pub, msg in self._last_msgs:
             publish(pub, msg)
@@ -629,6 +626,22 @@ class SimNode(Node):
             for pub, msg in self._last_msgs:
                 self._guard.publish(pub, msg)
 
+    def _read_command(self, data: bytes):
+        """Return the command read from its serialized bytes (moto_sim_node.cdr), or None."""
+        try:
+            return cdr.read_joint_state(data)
+        except (struct.error, IndexError, UnicodeDecodeError, ValueError) as exc:
+            self._health.rejected += 1
+            self.get_logger().error(f'a malformed command ({len(data)} bytes: {exc}); '
+                                    'dropped', throttle_duration_sec=5.0)
+            return None
+
+    def _on_command_serialized(self, data: bytes, info) -> None:
+        """Read a command taken serialized, then :meth:`_on_command_info`."""
+        msg = self._read_command(data)
+        if msg is not None:
+            self._on_command_info(msg, info)
+
     def _on_command_info(self, msg: JointState, info) -> None:
         """Take a command (realtime: with every queued one; the newest good one holds)."""
         if self.config.mode != 'realtime':
@@ -642,7 +655,9 @@ class SimNode(Node):
                 taken = sub.handle.take_message(sub.msg_type, sub.raw)
             if taken is None:
                 break
-            batch.append(taken)
+            cmd = self._read_command(taken[0])
+            if cmd is not None:
+                batch.append((cmd, taken[1]))
         for _, inf in batch:
             self._count_dropped(inf)
         # newest first: the first one with a good stamp that the plant accepts holds; the

@@ -34,6 +34,7 @@ links or IMU mount (its IMU point moves with the suspension relative to C2).
 import math
 
 from geometry_msgs.msg import TransformStamped
+from moto_sim_node import cdr
 from moto_sim_node.robot_model import (FRAME_BASE_LINK, FRAME_IMU, joint_transforms, JOINTS,
                                        moving_joints, quat_from_rpy, RobotGeometry, urdf)
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -135,6 +136,11 @@ class TfPublisher:
                                      tuple(float(v) for v in j['axis'])))
         self._msg = TFMessage(transforms=[self._odom, self._base]
                               + [t for t, *_ in self._joints])
+        # the same message serialized (moto_sim_node.cdr): what messages() publishes
+        self._writer = cdr.TFWriter([(t.header.frame_id, t.child_frame_id)
+                                     for t in self._msg.transforms])
+        self._translations = [tuple(float(c) for c in (tr.x, tr.y, tr.z)) for tr in
+                              (t.transform.translation for t in self._msg.transforms)]
         self.static_msg = TFMessage()
         if self.geometry is not None:
             g = self.geometry
@@ -155,7 +161,13 @@ class TfPublisher:
         :param s: the :class:`moto_dynamics.simulator.SimSample`
         :param stamp: its builtin_interfaces/Time
         """
-        return [(self.pub_tf, self.message(s, stamp))] if self.enabled else []
+        if not self.enabled:
+            return []
+        w = self._writer
+        w.set_stamp(stamp.sec, stamp.nanosec)
+        for i, (xyz, q) in enumerate(self._poses(s)):
+            w.pack(i, xyz, q)
+        return [(self.pub_tf, w.data())]
 
     def message(self, s, stamp):
         """
@@ -164,25 +176,28 @@ class TfPublisher:
         :param s: the :class:`moto_dynamics.simulator.SimSample`
         :param stamp: its builtin_interfaces/Time
         """
+        for t, (xyz, q) in zip(self._msg.transforms, self._poses(s)):
+            _fill(t, xyz, q)
+            t.header.stamp = stamp
+        return self._msg
+
+    def _poses(self, s) -> list:
+        """Return each transform's ``(translation, rotation (x, y, z, w))`` for a sample."""
         o = s.truth_odom
         q_full = tuple(float(c) for c in o.orientation)
         q_yaw = _yaw_only(q_full)
-        _fill(self._odom, (o.x, o.y, 0.0), q_yaw)
         q_inv = (-q_yaw[0], -q_yaw[1], -q_yaw[2], q_yaw[3])
-        rot = self._base.transform.rotation
-        rot.x, rot.y, rot.z, rot.w = _qmul(q_inv, q_full)
+        tr = self._translations
+        poses = [((float(o.x), float(o.y), 0.0), q_yaw), (tr[1], _qmul(q_inv, q_full))]
         if self._joints:
             # as joint_transforms (the URDF's origin rotation, then the joint's rotation about
             # its axis), in plain floats: this runs once per sample
             e = s.encoders
             positions = {'steering': e.steer, 'front_wheel': e.front_angle,
                          'rear_wheel': e.rear_angle}
-            for t, name, q0, axis in self._joints:
+            for i, (_, name, q0, axis) in enumerate(self._joints, start=2):
                 half = 0.5 * float(positions[name])
                 sh = math.sin(half)
-                rot = t.transform.rotation
-                rot.x, rot.y, rot.z, rot.w = _qmul(q0, (axis[0] * sh, axis[1] * sh,
-                                                        axis[2] * sh, math.cos(half)))
-        for t in self._msg.transforms:
-            t.header.stamp = stamp
-        return self._msg
+                poses.append((tr[i], _qmul(q0, (axis[0] * sh, axis[1] * sh, axis[2] * sh,
+                                                math.cos(half)))))
+        return poses

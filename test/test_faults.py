@@ -319,11 +319,16 @@ def test_two_sims_on_one_domain_are_refused(tmp_path):
                                    log=tmp_path / 'ctrl.log', new_session=True)
         refused = wait_for(lambda: [s for s in probe.statuses('controller_node: control')
                                     if "two plants' streams" in s.message], 40.0)
+        t_refused = time.monotonic()
         sims = wait_for(lambda: [s for s in probe.statuses('sim_node: command')
                                  if '/clock has 2 publishers' in s.message], 10.0)
-        time.sleep(0.5)
+        time.sleep(1.0)
         with probe.lock:
-            late = probe.cmd[-20:]
+            # the commands received 0.3 s after the refusal was seen: a command published just
+            # before the refusal can arrive after it (another topic, the poll's granularity)
+            late = [c for c in probe.cmd if c[2] > t_refused + 0.3]
+            around = [(c[0], round(c[1][0], 3), round(c[2] - t_refused, 3))
+                      for c in probe.cmd[-30:]]
     finally:
         for p in procs.values():
             stop(p)
@@ -335,7 +340,10 @@ def test_two_sims_on_one_domain_are_refused(tmp_path):
         '/odom has 2 publishers' in refused[0].message or \
         '/joint_states has 2 publishers' in refused[0].message
     assert sims and sims[0].level == DiagnosticStatus.ERROR
-    assert late and all(c[1][0] == 0.0 for c in late)       # steering held: safe commands
+    # steering held: only safe commands, if any (the lockstep sims then wait for the
+    # answers to their own stamps; a controller that kept mixing would keep them going)
+    assert all(c[1][0] == 0.0 for c in late), around
+    assert 'safe command' in refused[0].message
 
 
 # ------------------------------------------------------------------------------------ case 3

@@ -15,8 +15,8 @@ and bags see nothing different):
   endian), as Fast DDS and Cyclone DDS send these types; any other encapsulation goes through
   ``rclpy.serialization.deserialize_message``.
 - **writers** (:class:`ImuWriter`, :class:`OdometryWriter`, :class:`JointStateWriter`,
-  :class:`ClockWriter`, :class:`TFWriter`) hold one message's bytes for fixed frame ids and
-  names; a sample's numbers are packed into it at known offsets.
+  :class:`ClockWriter`, :class:`TFWriter`, :class:`PointStampedWriter`) hold one message's
+  bytes for fixed frame ids and names; a sample's numbers are packed into it at known offsets.
 
 CDR (OMG DDS-XTypes 1.3, XCDR version 1; the ROS 2 wire format): a 4-byte encapsulation header
 (``00 01``: little endian), then the fields in order, each primitive aligned to its size from
@@ -32,7 +32,7 @@ from types import SimpleNamespace
 from builtin_interfaces.msg import Time
 
 __all__ = ['read_imu', 'read_odometry', 'read_joint_state', 'ImuWriter', 'OdometryWriter',
-           'JointStateWriter', 'ClockWriter', 'TFWriter']
+           'JointStateWriter', 'ClockWriter', 'TFWriter', 'PointStampedWriter']
 
 _HEADER_LE = b'\x00\x01\x00\x00'
 _U32 = {True: struct.Struct('<I'), False: struct.Struct('>I')}
@@ -258,28 +258,46 @@ class OdometryWriter(_Writer):
 
 
 class JointStateWriter(_Writer):
-    """``sensor_msgs/JointState`` of fixed names: positions, velocities if asked, no effort."""
+    """``sensor_msgs/JointState`` of fixed names: positions and / or velocities, no effort."""
 
-    def __init__(self, frame_id: str, names, velocity: bool = True):
+    def __init__(self, frame_id: str, names, velocity: bool = True, position: bool = True):
         lay = _Layout()
         self._stamp_offsets = (lay.header(frame_id),)
         names = list(names)
-        lay.u32(len(names))
-        for n in names:
-            lay.string(n)
-        lay.u32(len(names))
-        self._pos = lay.doubles(len(names))
-        lay.u32(len(names) if velocity else 0)
-        self._vel = lay.doubles(len(names)) if velocity else None
+        n = len(names)
+        lay.u32(n)
+        for name in names:
+            lay.string(name)
+        lay.u32(n if position else 0)
+        self._pos = lay.doubles(n) if position else None
+        lay.u32(n if velocity else 0)
+        self._vel = lay.doubles(n) if velocity else None
         lay.u32(0)                      # effort
         self.buf = lay.buf
-        self._pack = struct.Struct(f'<{len(names)}d').pack_into
+        self._pack = struct.Struct(f'<{n}d').pack_into
 
-    def pack(self, position, velocity=None) -> None:
-        """Write the positions (and the velocities, if the message has them)."""
-        self._pack(self.buf, self._pos, *position)
+    def pack(self, position=None, velocity=None) -> None:
+        """Write the positions and the velocities (those the message has)."""
+        if self._pos is not None:
+            self._pack(self.buf, self._pos, *position)
         if self._vel is not None:
             self._pack(self.buf, self._vel, *velocity)
+
+
+class PointStampedWriter(_Writer):
+    """``geometry_msgs/PointStamped`` of frame ``frame_id``."""
+
+    _PACK = struct.Struct('<3d').pack_into
+
+    def __init__(self, frame_id: str):
+        lay = _Layout()
+        self._stamp_offsets = (lay.header(frame_id),)
+        self._off = lay.doubles(3)
+        self.buf = lay.buf
+
+    def pack(self, x: float, y: float, z: float = 0.0) -> None:
+        """Write the point."""
+        self._PACK(self.buf, self._off, x, y, z)
 
 
 class TFWriter(_Writer):

@@ -381,13 +381,13 @@ class ControllerNode(Node):
                         'ignored_stamps': 0, 'commands_not_published': 0, 'live_sets': 0,
                         'reengagements': 0, 'epochs': 0, 'silent_plant': 0,
                         'mixed_streams': 0}
-        self._cmd_msg = JointState()
+        # the per-step messages serialized by moto_sim_node.cdr (rclpy's conversion of message
+        # objects cost more than their delivery)
         self._front_passive = bool(self.cfg.eic.params.front_passive)
-        self._cmd_msg.name = list(ACTUATED_NAMES if self._front_passive else COMMAND_NAMES)
-        self._state_msg = JointState()
-        self._state_msg.name = list(STATE_NAMES)
-        self._ref_msg = PointStamped()
-        self._ref_msg.header.frame_id = 'odom'
+        self._cmd_w = cdr.JointStateWriter(
+            '', ACTUATED_NAMES if self._front_passive else COMMAND_NAMES, position=False)
+        self._state_w = cdr.JointStateWriter('', STATE_NAMES, velocity=False)
+        self._ref_w = cdr.PointStampedWriter('odom')
 
         sensor_qos = sensor_subscription(lossless)
         # liveness (moto_sim_node.liveness): a wall-clock watchdog, epochs, two plants.
@@ -814,20 +814,8 @@ class ControllerNode(Node):
             self._counts['limited_steps'] += 1
             self._period_limited += 1
         self._condition(_OK, 'running', f'{self.cfg.mode} running')
-        self._ref_msg.header.stamp = stamp
-        self._ref_msg.point.x, self._ref_msg.point.y = float(ref_pt[0]), float(ref_pt[1])
-        evaluation = self._counts['steps'] % self._eval_every == 0     # evaluation_rate_hz
-        if evaluation:
-            self._guard.publish(self._pub_ref, self._ref_msg)
-        self._state_msg.header.stamp = stamp
-        self._state_msg.position = [
-            frames.roll_to_ros(out.phi_e), frames.roll_to_ros(out.L_phi_e), float(tau_now),
-            float(tau_dot), float(ref_pt[0]), float(ref_pt[1]), float(out.a_rx),
-            frames.lateral_to_ros(out.a_ry), frames.steer_to_ros(out.omega_sigma),
-            float(out.lam_fs), float(out.lam_rs), frames.roll_to_ros(xb.phi), float(xb.v_rx),
-            float(mask), step_us]
-        if evaluation:
-            self._guard.publish(self._pub_state, self._state_msg)
+        if self._counts['steps'] % self._eval_every == 0:     # evaluation_rate_hz
+            self._publish_evaluation(stamp, out, xb, ref_pt, tau_now, tau_dot, mask, step_us)
         if (mask and (self._pub_level is None or self._pub_level < _WARN)) \
                 or self._deadline.fresh:
             self._publish_diag(periodic=False)      # a limit started binding: say so now
@@ -886,13 +874,28 @@ class ControllerNode(Node):
             f'{acq.tau:.3f} s (reference point ({acq.X:.2f}, {acq.Y:.2f}) m, '
             f'{acq.distance:.2f} m from the bike)')
 
+    def _publish_evaluation(self, stamp, out, xb, ref_pt, tau_now, tau_dot, mask,
+                            step_us) -> None:
+        """Publish the reference point and the controller state (evaluation-only topics)."""
+        self._ref_w.set_stamp(stamp.sec, stamp.nanosec)
+        self._ref_w.pack(float(ref_pt[0]), float(ref_pt[1]))
+        self._guard.publish(self._pub_ref, self._ref_w.data())
+        self._state_w.set_stamp(stamp.sec, stamp.nanosec)
+        self._state_w.pack([
+            frames.roll_to_ros(out.phi_e), frames.roll_to_ros(out.L_phi_e), float(tau_now),
+            float(tau_dot), float(ref_pt[0]), float(ref_pt[1]), float(out.a_rx),
+            frames.lateral_to_ros(out.a_ry), frames.steer_to_ros(out.omega_sigma),
+            float(out.lam_fs), float(out.lam_rs), frames.roll_to_ros(xb.phi), float(xb.v_rx),
+            float(mask), step_us])
+        self._guard.publish(self._pub_state, self._state_w.data())
+
     def _publish_cmd(self, stamp, cmd) -> None:
         """Publish the ROS command triple ``cmd`` (passive front: steering and rear only)."""
-        self._cmd_msg.header.stamp = stamp
+        self._cmd_w.set_stamp(stamp.sec, stamp.nanosec)
         if self._front_passive:
             cmd = (cmd[0], cmd[2])
-        self._cmd_msg.velocity = [float(c) for c in cmd]
-        if not self._guard.publish(self._pub_cmd, self._cmd_msg):
+        self._cmd_w.pack(velocity=[float(c) for c in cmd])
+        if not self._guard.publish(self._pub_cmd, self._cmd_w.data()):
             self._counts['commands_not_published'] += 1
         if self._guard.fresh:
             self._publish_diag(periodic=False)      # a reader stalled: say so now

@@ -12,7 +12,7 @@ names of every length modulo the alignments (0-9 characters).
 import random
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import TransformStamped
+from geometry_msgs.msg import PointStamped, TransformStamped
 from moto_sim_node import cdr
 from nav_msgs.msg import Odometry
 import pytest
@@ -112,19 +112,21 @@ def test_odometry_writer_and_reader_match_rclpy(n):
 
 
 @pytest.mark.parametrize('n', range(10))
-@pytest.mark.parametrize('velocity', [True, False])
-def test_joint_state_writer_and_reader_match_rclpy(n, velocity):
-    """JointState: 1-4 names of every length, with and without velocities."""
+@pytest.mark.parametrize('position, velocity', [(True, True), (True, False), (False, True)])
+def test_joint_state_writer_and_reader_match_rclpy(n, position, velocity):
+    """JointState: 1-4 names of every length, positions and / or velocities."""
     frame = _name(n)
     names = [_name(RNG.randrange(10)) for _ in range(1 + n % 4)]
-    w = cdr.JointStateWriter(frame, names, velocity=velocity)
+    w = cdr.JointStateWriter(frame, names, velocity=velocity, position=position)
     sec, nsec = _stamp()
     pos, vel = _v(len(names)), _v(len(names))
     w.set_stamp(sec, nsec)
-    w.pack(pos, vel if velocity else None)
+    w.pack(pos if position else None, vel if velocity else None)
     m = JointState()
     m.header.stamp, m.header.frame_id = Time(sec=sec, nanosec=nsec), frame
-    m.name, m.position = names, pos
+    m.name = names
+    if position:
+        m.position = pos
     if velocity:
         m.velocity = vel
     data = serialize_message(m)
@@ -138,10 +140,20 @@ def test_joint_state_writer_and_reader_match_rclpy(n, velocity):
     assert list(r.effort) == list(ref.effort)
 
 
-def test_clock_and_tf_writers_match_rclpy():
-    """Clock and a TFMessage of five transforms with frames of assorted lengths."""
-    w = cdr.ClockWriter()
+def test_clock_point_and_tf_writers_match_rclpy():
+    """Clock, PointStamped and a TFMessage of five transforms with frames of assorted lengths."""
     sec, nsec = _stamp()
+    for n in range(10):
+        frame = _name(n)
+        w = cdr.PointStampedWriter(frame)
+        w.set_stamp(sec, nsec)
+        x, y, z = _v(3)
+        w.pack(x, y, z)
+        m = PointStamped()
+        m.header.stamp, m.header.frame_id = Time(sec=sec, nanosec=nsec), frame
+        m.point.x, m.point.y, m.point.z = x, y, z
+        assert _same(w, m, serialize_message(m))
+    w = cdr.ClockWriter()
     w.set_stamp(sec, nsec)
     m = Clock(clock=Time(sec=sec, nanosec=nsec))
     assert _same(w, m, serialize_message(m))

@@ -275,6 +275,7 @@ class LagrangianSimPlant:
         self.plant = LagrangianPlant(params, InitialState().to_sae(params))
         self.wheel_angles = (0.0, 0.0)
         self._lying = None
+        self._out_key = self._out = None    # the outputs of the last (x, u) evaluated
 
     @property
     def fallen(self) -> bool:
@@ -331,7 +332,13 @@ class LagrangianSimPlant:
             if self._lying is None:
                 self._make_lying()
             return self._lying
-        return self.plant.x, self.plant.outputs()['_out']
+        # one evaluation per (x, u): a sample asks for them six times (IMU, odometry twice,
+        # encoders, ground truth, saturation)
+        x = self.plant.x
+        key = (x.tobytes(), self.plant.u.tobytes())
+        if key != self._out_key:
+            self._out_key, self._out = key, self.plant.outputs()['_out']
+        return x, self._out
 
     def imu_truth(self) -> sensors.ImuSample:
         """Return the noise-free IMU sample."""

@@ -120,8 +120,14 @@ def sensor_reading(sensors: SensorModel, x: np.ndarray, out: np.ndarray) -> Sens
         x[_OMEGA_F] + n.wheel_speed * e[16], x[_OMEGA_R] + n.wheel_speed * e[17])
 
 
-def _eic_step(compiled: Optional[bool]):
-    """Return the EIC step function: compiled (eic_jit) or the plain-Python reference."""
+def eic_step_function(compiled: Optional[bool] = None):
+    """
+    Return the EIC step function: compiled (eic_jit) or the plain-Python reference.
+
+    :param compiled: True: the compiled one (ValueError if eic_jit does not know EICConfig);
+        False: the reference; None: the compiled one when numba is on (``MOTO_NO_JIT`` unset)
+        and eic_jit knows the configuration, else the reference
+    """
     if compiled is False:
         return eic_step
     from . import eic_jit
@@ -186,7 +192,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
             raise ValueError('x0=None (start on the reference) needs a tracking reference')
         x0 = start_state(plant_params, reference.evaluate(0.0))
     vf = vf_gains or VelocityFieldGains()
-    step = _eic_step(compiled)
+    step = eic_step_function(compiled)
     plant = LagrangianPlant(plant_params, x0)
     sensors = None
     if noise is not None:

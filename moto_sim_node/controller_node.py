@@ -75,6 +75,7 @@ from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import EnvelopeError, MotoControlError
 from moto_control.estimator import (estimator_init, estimator_update, EstimatorConfig,
                                     SensorReading)
+from moto_control.offline import eic_step_function
 from moto_control.reengage import acquire
 from moto_control.reference_spec import build_reference, parse_reference_text
 from moto_control.trajectories import check_reference, ReferenceLimits
@@ -389,6 +390,7 @@ class ControllerNode(Node):
         self._state_w = cdr.JointStateWriter('', STATE_NAMES, velocity=False)
         self._ref_w = cdr.PointStampedWriter('odom')
 
+        self._eic_step = self._compiled_eic_step(dt)
         sensor_qos = sensor_subscription(lossless)
         # liveness (moto_sim_node.liveness): a wall-clock watchdog, epochs, two plants.
         # The callbacks take rclpy's MessageInfo (the writers' sequence numbers)
@@ -574,6 +576,26 @@ class ControllerNode(Node):
             ps.pose.orientation.w = 1.0
             msg.poses.append(ps)
         self._guard.publish(self._pub_path, msg)
+
+    def _compiled_eic_step(self, dt: float):
+        """
+        Return the EIC step to run: the compiled one (moto_control.eic_jit), warmed up.
+
+        The plain-Python eic_step is the reference (test_eic_jit.py: the same commands to
+        1e-9); it runs instead when numba is off (``MOTO_NO_JIT``), eic_jit does not know
+        the configuration, or the warm-up call fails.
+        """
+        step = eic_step_function()
+        if step is eic_step:
+            return step
+        try:        # the first call loads (or compiles) the machine code: not in a deadline
+            xb = BikeState(0.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0)
+            step(self.cfg.eic, eic_init(self.cfg.eic, xb), xb, self.ref_sae.evaluate(0.0), dt)
+        except Exception as exc:    # noqa: B902 - any failure: the reference runs instead
+            self.get_logger().warning(f'the compiled EIC step failed its warm-up ({exc}); '
+                                      'running the plain-Python one')
+            return eic_step
+        return step
 
     # ------------------------------------------------------------------ samples
     def _on_serialized(self, i: int, read, data: bytes, info) -> None:
@@ -785,7 +807,7 @@ class ControllerNode(Node):
                 ref = self.ref_sae.evaluate(self._tau)
                 tau_next, tau_dot = self._tau + dt, 1.0
             ref_pt = self.ref_sae.point_enu(self._tau)
-            self._st, out = eic_step(self.cfg.eic, self._st, xb, ref, dt)
+            self._st, out = self._eic_step(self.cfg.eic, self._st, xb, ref, dt)
         except MotoControlError as exc:
             self._counts['controller_errors'] += 1
             self._condition(_ERROR, 'controller', f'controller: {exc}; safe command (steering '

@@ -16,7 +16,9 @@ Prints, with the date and the machine's ``uptime`` load at each measurement:
   ``figure8_path_following``'s numbers: eq. 68 path following, Table 1 bike, paper noise):
   sim seconds per wall second.
 
-Run: ``.venv/bin/python bench/bench_loop.py [--duration 20] [--repeats 2] [--latency 20]``.
+Run: ``.venv/bin/python bench/bench_loop.py [--duration 20] [--repeats 2] [--latency 20]
+[--baseline REV]`` (``--baseline``: a fourth lockstep column, git revision REV's demo with its
+own defaults, from a temporary worktree, interleaved with the others).
 """
 
 import argparse
@@ -51,12 +53,17 @@ def _median(values):
     return statistics.median(values) if values else None
 
 
-def lockstep_run(config: str, duration: float, out: Path) -> dict:
-    """Run the demo once with ``CONFIGS[config]``; return its summary figures and the load."""
+def lockstep_run(config: str, duration: float, out: Path, tree: Path = REPO) -> dict:
+    """
+    Run the demo once with ``CONFIGS[config]``; return its summary figures and the load.
+
+    :param tree: the checkout to run (``--baseline``: another revision's, with its defaults)
+    """
     load = _load()
+    options = CONFIGS.get(config, [])
     proc = subprocess.run([sys.executable, '-m', 'moto_sim_node.demo', '--duration',
-                           f'{duration:g}', '--out', str(out)] + CONFIGS[config],
-                          cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                           f'{duration:g}', '--out', str(out)] + options,
+                          cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     summary_file = out / 'summary.json'
     if not summary_file.exists():
         return {'error': proc.stdout[-2000:], 'load': load}
@@ -182,6 +189,9 @@ def main(argv=None) -> int:
     ap.add_argument('--latency', type=float, default=20.0,
                     help='realtime wall time per loop [s]; 0 skips')
     ap.add_argument('--offline', type=float, default=20.0, help='offline sim time [s]; 0 skips')
+    ap.add_argument('--baseline', metavar='REV',
+                    help='also run the demo of git revision REV (its defaults; a temporary '
+                         'worktree, this venv) in the same rounds: the code before a change')
     a = ap.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     if 'ROS_DOMAIN_ID' not in os.environ:
@@ -191,18 +201,49 @@ def main(argv=None) -> int:
           flush=True)
     tmp = Path(tempfile.mkdtemp(prefix='bench_loop_'))
     names = list(CONFIGS)
+    trees = {}
+    if a.baseline:
+        tree = tmp / 'baseline'
+        made = subprocess.run(['git', 'worktree', 'add', '--detach', str(tree), a.baseline],
+                              cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True)
+        if made.returncode != 0:
+            print(f'bench_loop: --baseline {a.baseline}: {made.stdout.strip()}',
+                  file=sys.stderr)
+            return 2
+        rev = subprocess.run(['git', 'rev-parse', '--short', a.baseline], cwd=REPO,
+                             stdout=subprocess.PIPE, text=True).stdout.strip()
+        names.append(f'baseline {rev}')
+        trees[names[-1]] = tree
     runs = {loop: [] for loop in names}
+    try:
+        _lockstep_rounds(a, names, trees, runs, tmp)
+    finally:
+        for tree in trees.values():
+            subprocess.run(['git', 'worktree', 'remove', '--force', str(tree)], cwd=REPO,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _print_results(a, names, runs, start)
+    return 0
+
+
+def _lockstep_rounds(a, names, trees, runs, tmp) -> None:
+    """Run every configuration ``a.repeats`` times, interleaved, alternating the order."""
     for r in range(a.repeats):
         for loop in (names if r % 2 == 0 else names[::-1]):     # interleaved, alternating
-            res = lockstep_run(loop, a.duration, tmp / f'{loop}_{r}')
+            res = lockstep_run(loop, a.duration, tmp / f'{loop.replace(" ", "_")}_{r}',
+                               trees.get(loop, REPO))
             runs[loop].append(res)
             if 'error' in res:
                 print(f'  lockstep {loop} #{r}: FAILED\n{res["error"]}', flush=True)
                 continue
             cpu = res['cpu']
-            print(f'  lockstep {loop:14s} #{r}: {res["rtf"]:.2f}x real time, CPU/step '
+            print(f'  lockstep {loop:16s} #{r}: {res["rtf"]:.2f}x real time, CPU/step '
                   + ', '.join(f'{k} {v:.2f}' for k, v in cpu.items())
                   + f' ms; {res["messages"]} msgs; load {res["load"]}', flush=True)
+
+
+def _print_results(a, names, runs, start) -> None:
+    """Realtime and offline runs, then the table."""
     lat = {}
     if a.latency > 0:
         for loop in LOOPS:
@@ -221,14 +262,28 @@ def main(argv=None) -> int:
           'above; lockstep medians of', a.repeats, f'run(s) of {a.duration:g} s sim)')
     print('(ratio: how many times better the waitset column is than the executor column; '
           'eval 10 Hz: ground truth and controller state at 10 Hz)')
+    base = names[3] if len(names) > 3 else None
+    if base:
+        print(f'(ratio to {base}: how many times better the waitset column is than that '
+              'revision, run as its demo runs by default)')
+    extra = f' {base:>16s} | {"ratio":>6s} |' if base else ''
     print(f'| {"figure":38s} | {"executor":>9s} | {"waitset":>9s} | {"ratio":>6s} | '
-          f'{"waitset, eval 10 Hz":>19s} |')
-    print(f'|{"-" * 40}|{"-" * 11}|{"-" * 11}|{"-" * 8}|{"-" * 21}|')
+          f'{"waitset, eval 10 Hz":>19s} |' + extra)
+    print(f'|{"-" * 40}|{"-" * 11}|{"-" * 11}|{"-" * 8}|{"-" * 21}|'
+          + (f'{"-" * 18}|{"-" * 8}|' if base else ''))
+
+    def better(name, old, new):
+        if not (old and new):
+            return None
+        return new / old if name.startswith('lockstep RTF') else old / new
     for name, get in rows:
-        e, w, w10 = (med(c, get) for c in names)
-        ratio = (w / e if name.startswith('lockstep RTF') else e / w) if e and w else None
-        print(f'| {name:38s} | {_fmt(e):>9s} | {_fmt(w):>9s} | {_fmt(ratio):>6s} | '
-              f'{_fmt(w10):>19s} |')
+        e, w, w10 = (med(c, get) for c in names[:3])
+        line = (f'| {name:38s} | {_fmt(e):>9s} | {_fmt(w):>9s} | '
+                f'{_fmt(better(name, e, w)):>6s} | {_fmt(w10):>19s} |')
+        if base:
+            b = med(base, get)
+            line += f' {_fmt(b):>16s} | {_fmt(better(name, b, w)):>6s} |'
+        print(line)
     for key, name in (('median', 'realtime IMU->command median [ms]'),
                       ('p99', 'realtime IMU->command p99 [ms]'),
                       ('max', 'realtime IMU->command max [ms]'),
@@ -248,7 +303,6 @@ def main(argv=None) -> int:
               f'median {off["step_us_median"]:.0f} us; load {off["load"]}')
     print('realtime loads: ' + '; '.join(f'{k} {v.get("load")}' for k, v in lat.items()))
     print(f'end load {_load()}')
-    return 0
 
 
 if __name__ == '__main__':

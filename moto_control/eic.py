@@ -247,6 +247,7 @@ class EICConfig:
     v_int_lo: float = 0.0                #: below: internal poles times int_boost [m/s]
     v_int_hi: float = 0.0                #: above: internal poles as given; 0: no boost [m/s]
     int_boost: float = 1.0               #: low-speed factor on the internal (roll) poles [1]
+    int_boost_rate: float = 0.0          #: low-speed factor on the roll-rate gain; 0: int_boost
 
     def __post_init__(self):
         """Validate the options."""
@@ -582,7 +583,7 @@ def L2_phi_e(phi_e, sigma, v_rx, psi_dot, a_rx, u_rx, L_ury, L_phi, p, v_min=1e-
 
 
 def internal_control(phi, phi_dot, sigma, v_rx, psi_dot, a_ry, phi_e, L_phi, L2_phi,
-                     omega_sigma_prev, g: EICGains, p, k_int=1.0):
+                     omega_sigma_prev, g: EICGains, p, k_int=1.0, k_rate=0.0):
     """
     Return ``(u_psi^int, u_psiy^int, v_psiy)`` of eqs. (57)-(58) for the corrected roll row.
 
@@ -593,8 +594,10 @@ def internal_control(phi, phi_dot, sigma, v_rx, psi_dot, a_ry, phi_e, L_phi, L2_
     ``u_psi = (u_psiy - a_ry) / b`` (58).
     """
     a1, a2 = g.a1, g.a2
-    if k_int != 1.0:
-        a1, a2 = a1 * k_int * k_int, a2 * k_int
+    if k_rate <= 0.0:
+        k_rate = k_int
+    if k_int != 1.0 or k_rate != 1.0:
+        a1, a2 = a1 * k_int * k_int, a2 * k_rate
     v_psiy = L2_phi - a1 * (phi - phi_e) - a2 * (phi_dot - L_phi)
     h = p[_P_h]
     h_eff = (h * h + p[_P_I_x] / p[_P_m]) / h
@@ -972,11 +975,14 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     # fading to the gains as given at v_int_hi. Below ~1.7 v* the roll loop at the normal
     # poles lets the steer drift into a lock-to-lock limit cycle (docs/errata.md, "Low speed")
     k_int = 1.0
+    k_rate = 1.0
     if cfg.v_int_hi > 0.0 and v < cfg.v_int_hi:
         w_i = smoothstep7((v - cfg.v_int_lo) / (cfg.v_int_hi - cfg.v_int_lo))[0]
         k_int = cfg.int_boost + w_i * (1.0 - cfg.int_boost)
+        kr = cfg.int_boost_rate if cfg.int_boost_rate > 0.0 else cfg.int_boost
+        k_rate = kr + w_i * (1.0 - kr)
     u_psi, _, _ = internal_control(x.phi, x.phi_dot, sigma, v, psi_dot, a_ry_roll, phi_e,
-                                   L_phi, L2_phi, st.omega_sigma, g, p, k_int)
+                                   L_phi, L2_phi, st.omega_sigma, g, p, k_int, k_rate)
     # 5: actuators. omega_sigma from the corrected (45): l psi'' = v omega_sigma + sigma a_rx
     omega_sigma = (l * u_psi - sigma * a_rx) / v_eff
     # low speed: below v* = sqrt(k_t l) the EIC's zero dynamics (the steering) are unstable

@@ -53,7 +53,8 @@ CONFIG_FIELDS = ('allocation', 'steer_map', 'roll_a_ry', 'front_drag', 'sigma_mi
                  'v_blend_width', 'k_centre', 'v_lat_lo', 'v_lat_hi', 'lat_limit',
                  'roll_margin', 'lock_fraction', 'jerk_antiwindup', 'speed_axis', 'v_cmd_lo',
                  'v_cmd_hi', 'phi_e_max', 'a_rx_max', 'lag_slip_max', 'a_ry_max', 'u_j_max',
-                 'steer_margin', 'slip_margin', 'v_int_lo', 'v_int_hi', 'int_boost')
+                 'steer_margin', 'slip_margin', 'v_int_lo', 'v_int_hi', 'int_boost',
+                 'int_boost_rate')
 #: The configuration as numba reads it: a named tuple of the same fields.
 EICConfigTuple = namedtuple('EICConfigTuple', CONFIG_FIELDS)
 #: :class:`~moto_control.eic.EICGains` as a named tuple.
@@ -311,11 +312,14 @@ def _step(cfg, g, p, st, x, ref, dt):
     a_ry_roll = a_ry if cfg.allocation == 'paper' else w_cmd * a_ry
     # low speed: the internal poles times int_boost below v_int_lo, as given at v_int_hi
     k_int = 1.0
+    k_rate = 1.0
     if cfg.v_int_hi > 0.0 and v < cfg.v_int_hi:
         w_i = _smoothstep7((v - cfg.v_int_lo) / (cfg.v_int_hi - cfg.v_int_lo))[0]
         k_int = cfg.int_boost + w_i * (1.0 - cfg.int_boost)
+        kr = cfg.int_boost_rate if cfg.int_boost_rate > 0.0 else cfg.int_boost
+        k_rate = kr + w_i * (1.0 - kr)
     u_psi, _, _ = _internal_control(x.phi, x.phi_dot, sigma, v, psi_dot, a_ry_roll, phi_e,
-                                    L_phi, L2_phi, st.omega_sigma, g, p, k_int)
+                                    L_phi, L2_phi, st.omega_sigma, g, p, k_int, k_rate)
     # 5: actuators. omega_sigma from the corrected (45): l psi'' = v omega_sigma + sigma a_rx
     omega_sigma = (l * u_psi - sigma * a_rx) / v_eff
     # low speed: below v* the steering is held straight, the EIC fades in above v*
@@ -393,7 +397,7 @@ def _config(c):
                           _FRONT_DRAG[int(c[3])], c[4], c[5], c[6], c[7], c[8], c[9],
                           _LAT_LIMIT[int(c[10])], c[11], c[12], c[13] > 0.5,
                           _SPEED_AXIS[int(c[14])], c[15], c[16], c[17], c[18], c[19], c[20],
-                          c[21], c[22], c[23], c[24], c[25], c[26])
+                          c[21], c[22], c[23], c[24], c[25], c[26], c[27])
 
 
 @njit

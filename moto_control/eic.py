@@ -248,6 +248,10 @@ class EICConfig:
     v_int_hi: float = 0.0                #: above: internal poles as given; 0: no boost [m/s]
     int_boost: float = 1.0               #: low-speed factor on the internal (roll) poles [1]
     int_boost_rate: float = 0.0          #: low-speed factor on the roll-rate gain; 0: int_boost
+    roll_rate_sat: float = 0.0           #: roll-error term's share of the steer-rate limit; 0: off
+    steer_filter_tau: float = 0.0        #: steer-rate command roll-off (2 stages); 0: off [s]
+    v_filter_lo: float = 0.0             #: below: the roll-off fully on [m/s]
+    v_filter_hi: float = 0.0             #: above: no roll-off; 0: on at every speed [m/s]
 
     def __post_init__(self):
         """Validate the options."""
@@ -274,6 +278,12 @@ class EICConfig:
             raise ControllerError(f'need roll_margin >= 0, got {self.roll_margin}')
         if not (math.isfinite(self.int_boost) and self.int_boost > 0.0):
             raise ControllerError(f'need int_boost > 0, got {self.int_boost}')
+        if not (math.isfinite(self.steer_filter_tau) and self.steer_filter_tau >= 0.0):
+            raise ControllerError(f'need steer_filter_tau >= 0 [s], got {self.steer_filter_tau}')
+        if self.v_filter_hi != 0.0 and not 0.0 <= self.v_filter_lo < self.v_filter_hi:
+            raise ControllerError(f'steer-rate roll-off: need 0 <= v_filter_lo < v_filter_hi '
+                                  f'[m/s] (or v_filter_hi = 0: every speed), got '
+                                  f'{self.v_filter_lo}, {self.v_filter_hi}')
         if self.v_int_hi != 0.0 and not 0.0 <= self.v_int_lo < self.v_int_hi:
             raise ControllerError(f'internal-pole boost: need 0 <= v_int_lo < v_int_hi [m/s] '
                                   f'(or v_int_hi = 0: off), got {self.v_int_lo}, '
@@ -357,6 +367,8 @@ class EICState(NamedTuple):
     phi_e: float         #: inverter estimate of the equilibrium roll (61) [rad]
     sigma_c: float       #: integral of the commanded omega_sigma (17) [1]
     omega_sigma: float   #: last commanded omega_sigma [1/s]
+    sr_f1: float = 0.0   #: steer-rate roll-off, first stage (steer_filter_tau) [rad/s]
+    sr_f2: float = 0.0   #: ... second stage [rad/s]
 
 
 class EICFlags(NamedTuple):
@@ -583,7 +595,8 @@ def L2_phi_e(phi_e, sigma, v_rx, psi_dot, a_rx, u_rx, L_ury, L_phi, p, v_min=1e-
 
 
 def internal_control(phi, phi_dot, sigma, v_rx, psi_dot, a_ry, phi_e, L_phi, L2_phi,
-                     omega_sigma_prev, g: EICGains, p, k_int=1.0, k_rate=0.0):
+                     omega_sigma_prev, g: EICGains, p, k_int=1.0, k_rate=0.0,
+                     e_rate_max=0.0):
     """
     Return ``(u_psi^int, u_psiy^int, v_psiy)`` of eqs. (57)-(58) for the corrected roll row.
 
@@ -598,7 +611,12 @@ def internal_control(phi, phi_dot, sigma, v_rx, psi_dot, a_ry, phi_e, L_phi, L2_
         k_rate = k_int
     if k_int != 1.0 or k_rate != 1.0:
         a1, a2 = a1 * k_int * k_int, a2 * k_rate
-    v_psiy = L2_phi - a1 * (phi - phi_e) - a2 * (phi_dot - L_phi)
+    if e_rate_max > 0.0:
+        # nested saturation: the roll error asks at most e_rate_max of roll-rate error
+        r_e = min(max(a1 * (phi - phi_e) / a2, -e_rate_max), e_rate_max)
+        v_psiy = L2_phi - a2 * (phi_dot - L_phi + r_e)
+    else:
+        v_psiy = L2_phi - a1 * (phi - phi_e) - a2 * (phi_dot - L_phi)
     h = p[_P_h]
     h_eff = (h * h + p[_P_I_x] / p[_P_m]) / h
     c = math.cos(phi)
@@ -886,7 +904,7 @@ def eic_init(cfg: EICConfig, x: BikeState, ref=None) -> EICState:
     # a balanced start: the commanded acceleration is the one the yaw rate already gives
     A_X, A_Y = external_state(x.psi, psi_dot, x.v_rx, x.v_ry, 0.0, 0.0)[2:]
     phi_e = solve_phi_e(sigma, x.v_rx, psi_dot, 0.0, p, x.phi)
-    return EICState(A_X, A_Y, phi_e, sigma, 0.0)
+    return EICState(A_X, A_Y, phi_e, sigma, 0.0, 0.0, 0.0)
 
 
 def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
@@ -981,8 +999,17 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
         k_int = cfg.int_boost + w_i * (1.0 - cfg.int_boost)
         kr = cfg.int_boost_rate if cfg.int_boost_rate > 0.0 else cfg.int_boost
         k_rate = kr + w_i * (1.0 - kr)
+    e_rate_max = 0.0
+    if cfg.roll_rate_sat > 0.0:
+        # the roll-rate error the steer-rate limit can remove: v_psiy per steer rate is
+        # c_xi v b / (l h_eff) (omega_sigma = l u_psi / v, u_psi ~ -h_eff v_psiy / (b c_phi))
+        h_ = p[_P_h]
+        h_eff = (h_ * h_ + p[_P_I_x] / p[_P_m]) / h_
+        v_psiy_max = p[_P_steer_rate_max] * math.cos(xi) * v_eff * p[_P_b] / (l * h_eff)
+        e_rate_max = cfg.roll_rate_sat * v_psiy_max / (g.a2 * k_rate)
     u_psi, _, _ = internal_control(x.phi, x.phi_dot, sigma, v, psi_dot, a_ry_roll, phi_e,
-                                   L_phi, L2_phi, st.omega_sigma, g, p, k_int, k_rate)
+                                   L_phi, L2_phi, st.omega_sigma, g, p, k_int, k_rate,
+                                   e_rate_max)
     # 5: actuators. omega_sigma from the corrected (45): l psi'' = v omega_sigma + sigma a_rx
     omega_sigma = (l * u_psi - sigma * a_rx) / v_eff
     # low speed: below v* = sqrt(k_t l) the EIC's zero dynamics (the steering) are unstable
@@ -996,6 +1023,21 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     steer_rate = steer_rate_from_omega_sigma(omega_sigma, x.phi, xi, x.steer, x.phi_dot,
                                              cfg.steer_map == 'exact')
     srm = p[_P_steer_rate_max]
+    # roll-off of the steer-rate command (steer_filter_tau > 0): two first-order stages on the
+    # command clipped to the rate limit, faded out over [v_filter_lo, v_filter_hi]. The
+    # plant's roll/side-slip mode (~70 rad/s, the tyres' lateral stiffness) is destabilised
+    # by the roll loop's rate feedback, which the model (v_ry' = 0) does not see
+    filtered = cfg.steer_filter_tau > 0.0
+    f1, f2 = st.sr_f1, st.sr_f2
+    if filtered:
+        a_f = dt / max(cfg.steer_filter_tau, dt)
+        f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
+        f2 = f2 + a_f * (f1 - f2)
+        w_f = 1.0
+        if cfg.v_filter_hi > 0.0:
+            w_f = 1.0 - smoothstep7((v - cfg.v_filter_lo)
+                                    / (cfg.v_filter_hi - cfg.v_filter_lo))[0]
+        steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
     steer_rate_limited = abs(steer_rate) > srm
     steer_rate = min(max(steer_rate, -srm), srm)
     lim = p[_P_steer_max] - cfg.steer_margin
@@ -1003,7 +1045,7 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
                            or (x.steer <= -lim and steer_rate < 0.0))
     if steer_angle_limited:
         steer_rate = 0.0
-    if steer_rate_limited or steer_angle_limited:
+    if steer_rate_limited or steer_angle_limited or filtered:
         omega_sigma = omega_sigma_from_steer_rate(steer_rate, x.phi, xi, x.steer, x.phi_dot,
                                                   cfg.steer_map == 'exact')
     al = input_transformation(x, sigma, steer_rate, omega_sigma, a_rx, a_ry, u_psi, cfg)
@@ -1059,7 +1101,7 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
                      accel_limited, wheel_limited)
     out = EICOutput(steer_rate, om_f, om_r, omega_sigma, u_rx, u_ry, u_psi, phi_e, L_phi,
                     L2_phi, al.lam_fs, al.lam_rs, al.F_fx, al.F_rx, a_rx, a_ry, flags)
-    return EICState(A_X, A_Y, phi_e_n, sigma_c, omega_sigma), out
+    return EICState(A_X, A_Y, phi_e_n, sigma_c, omega_sigma, f1, f2), out
 
 
 class EICController:

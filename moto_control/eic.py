@@ -297,9 +297,13 @@ class EICConfig:
         Speeds in units of the bike's ``v* = sqrt(k_t l)`` (:func:`v_star`): the EIC steering
         fades in over ``[v*, 1.2 v*]``, the lateral demand over ``[1.2 v*, 1.45 v*]`` (below
         the envelope's ``v_min = 1.5 v*``), the commanded ``a_ry`` of (58) over
-        ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`), the
-        internal (roll) poles times 2.5 below ``1.7 v*``, back to those gains at ``2.5 v*``
-        (``int_boost``: the envelope's ``v_min = 1.5 v*``, docs/errata.md); the
+        ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`); the
+        steer-rate command rolled off (two first-order stages of ``steer_filter_tau`` =
+        30 ms) below ``3 v*``, the roll-off fading out by ``4 v*``: below about 3.5 v* the
+        roll loop's rate feedback destabilises the plant's roll/side-slip mode (70-95 rad/s),
+        and without the roll-off the loop sits in a steer-rate limit cycle (docs/errata.md,
+        "Low speed from 1.5 v*"); the internal-pole boost (``int_boost``) is off (1): it
+        made that mode more unstable; the
         lateral bound at ``lock_fraction`` = 0.85 of the lock (above the envelope's 0.7, so
         that the loop keeps authority for corrections), no lateral jerk beyond it, and the
         speed held along the reference. ``kwargs`` override any field.
@@ -309,7 +313,8 @@ class EICConfig:
               'v_lat_lo': 1.2 * vs, 'v_lat_hi': 1.45 * vs, 'v_cmd_lo': 3.0 * vs,
               'v_cmd_hi': 6.0 * vs, 'lat_limit': 'lock_fraction', 'lock_fraction': 0.85,
               'jerk_antiwindup': True, 'speed_axis': 'reference', 'roll_a_ry': 'physical',
-              'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 2.5}
+              'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 1.0,
+              'steer_filter_tau': 0.03, 'v_filter_lo': 3.0 * vs, 'v_filter_hi': 4.0 * vs}
         kw.update(kwargs)
         return cls(**kw)
 

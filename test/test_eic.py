@@ -290,11 +290,12 @@ def test_v_star_and_low_speed_behaviour():
 
 
 def test_low_speed_boost_of_the_internal_poles():
-    """The bike preset: roll poles x 2.5 below 1.7 v*; off above 2.5 v* and by default."""
+    """int_boost: roll poles x 2.5 below 1.7 v*; off above 2.5 v*, by default and in 'bike'."""
     vs = v_star(PV)
     cfg = EICConfig.preset('bike', params=PAR)
     assert cfg.v_int_lo == pytest.approx(1.7 * vs) and cfg.v_int_hi == pytest.approx(2.5 * vs)
-    assert cfg.int_boost == 2.5 and EICConfig().v_int_hi == 0.0
+    assert cfg.int_boost == 1.0 and EICConfig().v_int_hi == 0.0
+    cfg = EICConfig.preset('bike', params=PAR, int_boost=2.5, steer_filter_tau=0.0)
     with pytest.raises(ControllerError, match='int_boost'):
         EICConfig(int_boost=0.0)
     with pytest.raises(ControllerError, match='v_int_lo < v_int_hi'):
@@ -315,6 +316,41 @@ def test_low_speed_boost_of_the_internal_poles():
         out = eic_step(cfg, eic_init(cfg, x), x, ref, 0.01)[1]
         out_ref = eic_step(same_as, eic_init(same_as, x), x, ref, 0.01)[1]
         assert out.u_psi == pytest.approx(out_ref.u_psi, rel=1e-12)
+    # int_boost_rate: its own factor on the roll-rate gain (0: int_boost)
+    g_r = EICGains(g.b1, g.b2, g.b3, 6.25 * g.a1, 1.5 * g.a2, g.beta)
+    x = BikeState(0.0, 0.0, 0.0, 0.02, 0.1, 1.5 * vs, 0.0, 0.05)
+    ref[1, 0] = 1.5 * vs
+    split = dataclasses.replace(cfg, int_boost_rate=1.5)
+    out = eic_step(split, eic_init(split, x), x, ref, 0.01)[1]
+    same = dataclasses.replace(cfg, gains=g_r, v_int_hi=0.0)
+    assert out.u_psi == pytest.approx(eic_step(same, eic_init(same, x), x, ref, 0.01)[1].u_psi,
+                                      rel=1e-12)
+
+
+def test_steer_rate_roll_off():
+    """The bike preset rolls the steer-rate command off below 3 v*, none above 4 v* or off."""
+    vs = v_star(PV)
+    cfg = EICConfig.preset('bike', params=PAR)
+    assert cfg.steer_filter_tau == 0.03 and EICConfig().steer_filter_tau == 0.0
+    assert cfg.v_filter_lo == pytest.approx(3.0 * vs) and cfg.v_filter_hi == pytest.approx(4 * vs)
+    with pytest.raises(ControllerError, match='steer_filter_tau'):
+        EICConfig(steer_filter_tau=-0.01)
+    with pytest.raises(ControllerError, match='v_filter_lo < v_filter_hi'):
+        EICConfig(steer_filter_tau=0.03, v_filter_lo=3.0, v_filter_hi=2.0)
+    off = dataclasses.replace(cfg, steer_filter_tau=0.0)
+    ref = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    for v in (1.5 * vs, 4.5 * vs):
+        x = BikeState(0.0, 0.0, 0.0, 0.01, 0.0, v, 0.0, 0.0)
+        ref[1, 0] = v
+        st, out = eic_step(cfg, eic_init(cfg, x), x, ref, 0.01)
+        out_off = eic_step(off, eic_init(off, x), x, ref, 0.01)[1]
+        raw = min(max(out_off.steer_rate, -PAR.steer_rate_max), PAR.steer_rate_max)
+        if v < cfg.v_filter_lo:
+            # two stages of dt / tau from rest: (1/3)^2 of the clipped command
+            assert st.sr_f1 == pytest.approx(raw / 3.0)
+            assert out.steer_rate == pytest.approx(raw / 9.0)
+        else:
+            assert out.steer_rate == pytest.approx(out_off.steer_rate, rel=1e-12)
 
 
 def _cte_after(log, traj, t0):

@@ -247,8 +247,6 @@ class EICConfig:
     v_int_lo: float = 0.0                #: below: internal poles times int_boost [m/s]
     v_int_hi: float = 0.0                #: above: internal poles as given; 0: no boost [m/s]
     int_boost: float = 1.0               #: low-speed factor on the internal (roll) poles [1]
-    int_boost_rate: float = 0.0          #: low-speed factor on the roll-rate gain; 0: int_boost
-    roll_rate_sat: float = 0.0           #: roll-error term's share of the steer-rate limit; 0: off
     steer_filter_tau: float = 0.0        #: steer-rate command roll-off (2 stages); 0: off [s]
     v_filter_lo: float = 0.0             #: below: the roll-off fully on [m/s]
     v_filter_hi: float = 0.0             #: above: no roll-off; 0: on at every speed [m/s]
@@ -600,8 +598,7 @@ def L2_phi_e(phi_e, sigma, v_rx, psi_dot, a_rx, u_rx, L_ury, L_phi, p, v_min=1e-
 
 
 def internal_control(phi, phi_dot, sigma, v_rx, psi_dot, a_ry, phi_e, L_phi, L2_phi,
-                     omega_sigma_prev, g: EICGains, p, k_int=1.0, k_rate=0.0,
-                     e_rate_max=0.0):
+                     omega_sigma_prev, g: EICGains, p, k_int=1.0):
     """
     Return ``(u_psi^int, u_psiy^int, v_psiy)`` of eqs. (57)-(58) for the corrected roll row.
 
@@ -612,16 +609,9 @@ def internal_control(phi, phi_dot, sigma, v_rx, psi_dot, a_ry, phi_e, L_phi, L2_
     ``u_psi = (u_psiy - a_ry) / b`` (58).
     """
     a1, a2 = g.a1, g.a2
-    if k_rate <= 0.0:
-        k_rate = k_int
-    if k_int != 1.0 or k_rate != 1.0:
-        a1, a2 = a1 * k_int * k_int, a2 * k_rate
-    if e_rate_max > 0.0:
-        # nested saturation: the roll error asks at most e_rate_max of roll-rate error
-        r_e = min(max(a1 * (phi - phi_e) / a2, -e_rate_max), e_rate_max)
-        v_psiy = L2_phi - a2 * (phi_dot - L_phi + r_e)
-    else:
-        v_psiy = L2_phi - a1 * (phi - phi_e) - a2 * (phi_dot - L_phi)
+    if k_int != 1.0:
+        a1, a2 = a1 * k_int * k_int, a2 * k_int
+    v_psiy = L2_phi - a1 * (phi - phi_e) - a2 * (phi_dot - L_phi)
     h = p[_P_h]
     h_eff = (h * h + p[_P_I_x] / p[_P_m]) / h
     c = math.cos(phi)
@@ -998,23 +988,11 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     # fading to the gains as given at v_int_hi. Below ~1.7 v* the roll loop at the normal
     # poles lets the steer drift into a lock-to-lock limit cycle (docs/errata.md, "Low speed")
     k_int = 1.0
-    k_rate = 1.0
     if cfg.v_int_hi > 0.0 and v < cfg.v_int_hi:
         w_i = smoothstep7((v - cfg.v_int_lo) / (cfg.v_int_hi - cfg.v_int_lo))[0]
         k_int = cfg.int_boost + w_i * (1.0 - cfg.int_boost)
-        kr = cfg.int_boost_rate if cfg.int_boost_rate > 0.0 else cfg.int_boost
-        k_rate = kr + w_i * (1.0 - kr)
-    e_rate_max = 0.0
-    if cfg.roll_rate_sat > 0.0:
-        # the roll-rate error the steer-rate limit can remove: v_psiy per steer rate is
-        # c_xi v b / (l h_eff) (omega_sigma = l u_psi / v, u_psi ~ -h_eff v_psiy / (b c_phi))
-        h_ = p[_P_h]
-        h_eff = (h_ * h_ + p[_P_I_x] / p[_P_m]) / h_
-        v_psiy_max = p[_P_steer_rate_max] * math.cos(xi) * v_eff * p[_P_b] / (l * h_eff)
-        e_rate_max = cfg.roll_rate_sat * v_psiy_max / (g.a2 * k_rate)
     u_psi, _, _ = internal_control(x.phi, x.phi_dot, sigma, v, psi_dot, a_ry_roll, phi_e,
-                                   L_phi, L2_phi, st.omega_sigma, g, p, k_int, k_rate,
-                                   e_rate_max)
+                                   L_phi, L2_phi, st.omega_sigma, g, p, k_int)
     # 5: actuators. omega_sigma from the corrected (45): l psi'' = v omega_sigma + sigma a_rx
     omega_sigma = (l * u_psi - sigma * a_rx) / v_eff
     # low speed: below v* = sqrt(k_t l) the EIC's zero dynamics (the steering) are unstable
@@ -1032,9 +1010,9 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     # command clipped to the rate limit, faded out over [v_filter_lo, v_filter_hi]. The
     # plant's roll/side-slip mode (~70 rad/s, the tyres' lateral stiffness) is destabilised
     # by the roll loop's rate feedback, which the model (v_ry' = 0) does not see
-    filtered = cfg.steer_filter_tau > 0.0
+    rolled_off = False
     f1, f2 = st.sr_f1, st.sr_f2
-    if filtered:
+    if cfg.steer_filter_tau > 0.0:
         a_f = dt / max(cfg.steer_filter_tau, dt)
         f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
         f2 = f2 + a_f * (f1 - f2)
@@ -1042,7 +1020,9 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
         if cfg.v_filter_hi > 0.0:
             w_f = 1.0 - smoothstep7((v - cfg.v_filter_lo)
                                     / (cfg.v_filter_hi - cfg.v_filter_lo))[0]
-        steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
+        if w_f > 0.0:
+            rolled_off = True
+            steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
     steer_rate_limited = abs(steer_rate) > srm
     steer_rate = min(max(steer_rate, -srm), srm)
     lim = p[_P_steer_max] - cfg.steer_margin
@@ -1050,7 +1030,7 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
                            or (x.steer <= -lim and steer_rate < 0.0))
     if steer_angle_limited:
         steer_rate = 0.0
-    if steer_rate_limited or steer_angle_limited or filtered:
+    if steer_rate_limited or steer_angle_limited or rolled_off:
         omega_sigma = omega_sigma_from_steer_rate(steer_rate, x.phi, xi, x.steer, x.phi_dot,
                                                   cfg.steer_map == 'exact')
     al = input_transformation(x, sigma, steer_rate, omega_sigma, a_rx, a_ry, u_psi, cfg)

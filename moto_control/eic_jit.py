@@ -54,8 +54,7 @@ CONFIG_FIELDS = ('allocation', 'steer_map', 'roll_a_ry', 'front_drag', 'sigma_mi
                  'roll_margin', 'lock_fraction', 'jerk_antiwindup', 'speed_axis', 'v_cmd_lo',
                  'v_cmd_hi', 'phi_e_max', 'a_rx_max', 'lag_slip_max', 'a_ry_max', 'u_j_max',
                  'steer_margin', 'slip_margin', 'v_int_lo', 'v_int_hi', 'int_boost',
-                 'int_boost_rate', 'roll_rate_sat', 'steer_filter_tau', 'v_filter_lo',
-                 'v_filter_hi')
+                 'steer_filter_tau', 'v_filter_lo', 'v_filter_hi')
 #: The configuration as numba reads it: a named tuple of the same fields.
 EICConfigTuple = namedtuple('EICConfigTuple', CONFIG_FIELDS)
 #: :class:`~moto_control.eic.EICGains` as a named tuple.
@@ -83,7 +82,6 @@ _HELPERS = ('sigma_from_steer', 'steer_rate_from_omega_sigma', 'omega_sigma_from
             '_wheel_speed')
 
 _P_F_z0 = int(P.F_z0)
-_P_I_x = int(P.I_x)
 _P_a_1 = int(P.a_1)
 _P_b = int(P.b)
 _P_coupled = int(P.coupled)
@@ -314,23 +312,11 @@ def _step(cfg, g, p, st, x, ref, dt):
     a_ry_roll = a_ry if cfg.allocation == 'paper' else w_cmd * a_ry
     # low speed: the internal poles times int_boost below v_int_lo, as given at v_int_hi
     k_int = 1.0
-    k_rate = 1.0
     if cfg.v_int_hi > 0.0 and v < cfg.v_int_hi:
         w_i = _smoothstep7((v - cfg.v_int_lo) / (cfg.v_int_hi - cfg.v_int_lo))[0]
         k_int = cfg.int_boost + w_i * (1.0 - cfg.int_boost)
-        kr = cfg.int_boost_rate if cfg.int_boost_rate > 0.0 else cfg.int_boost
-        k_rate = kr + w_i * (1.0 - kr)
-    e_rate_max = 0.0
-    if cfg.roll_rate_sat > 0.0:
-        # the roll-rate error the steer-rate limit can remove: v_psiy per steer rate is
-        # c_xi v b / (l h_eff) (omega_sigma = l u_psi / v, u_psi ~ -h_eff v_psiy / (b c_phi))
-        h_ = p[_P_h]
-        h_eff = (h_ * h_ + p[_P_I_x] / p[_P_m]) / h_
-        v_psiy_max = p[_P_steer_rate_max] * math.cos(xi) * v_eff * p[_P_b] / (l * h_eff)
-        e_rate_max = cfg.roll_rate_sat * v_psiy_max / (g.a2 * k_rate)
     u_psi, _, _ = _internal_control(x.phi, x.phi_dot, sigma, v, psi_dot, a_ry_roll, phi_e,
-                                    L_phi, L2_phi, st.omega_sigma, g, p, k_int, k_rate,
-                                    e_rate_max)
+                                    L_phi, L2_phi, st.omega_sigma, g, p, k_int)
     # 5: actuators. omega_sigma from the corrected (45): l psi'' = v omega_sigma + sigma a_rx
     omega_sigma = (l * u_psi - sigma * a_rx) / v_eff
     # low speed: below v* the steering is held straight, the EIC fades in above v*
@@ -343,9 +329,9 @@ def _step(cfg, g, p, st, x, ref, dt):
                                               cfg.steer_map == 'exact')
     srm = p[_P_steer_rate_max]
     # roll-off of the steer-rate command (steer_filter_tau > 0)
-    filtered = cfg.steer_filter_tau > 0.0
+    rolled_off = False
     f1, f2 = st.sr_f1, st.sr_f2
-    if filtered:
+    if cfg.steer_filter_tau > 0.0:
         a_f = dt / max(cfg.steer_filter_tau, dt)
         f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
         f2 = f2 + a_f * (f1 - f2)
@@ -353,7 +339,9 @@ def _step(cfg, g, p, st, x, ref, dt):
         if cfg.v_filter_hi > 0.0:
             w_f = 1.0 - _smoothstep7((v - cfg.v_filter_lo)
                                      / (cfg.v_filter_hi - cfg.v_filter_lo))[0]
-        steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
+        if w_f > 0.0:
+            rolled_off = True
+            steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
     steer_rate_limited = abs(steer_rate) > srm
     steer_rate = min(max(steer_rate, -srm), srm)
     lim = p[_P_steer_max] - cfg.steer_margin
@@ -361,7 +349,7 @@ def _step(cfg, g, p, st, x, ref, dt):
                            or (x.steer <= -lim and steer_rate < 0.0))
     if steer_angle_limited:
         steer_rate = 0.0
-    if steer_rate_limited or steer_angle_limited or filtered:
+    if steer_rate_limited or steer_angle_limited or rolled_off:
         omega_sigma = _omega_sigma_from_steer_rate(steer_rate, x.phi, xi, x.steer, x.phi_dot,
                                                    cfg.steer_map == 'exact')
     (al_F_fx, al_F_rx, al_lam_fs, al_lam_rs, al_a_rx, al_a_ry, al_v_fxw, al_remark3,
@@ -421,7 +409,7 @@ def _config(c):
                           _LAT_LIMIT[int(c[10])], c[11], c[12], c[13] > 0.5,
                           _SPEED_AXIS[int(c[14])], c[15], c[16], c[17], c[18], c[19], c[20],
                           c[21], c[22], c[23], c[24], c[25], c[26], c[27],
-                          c[28], c[29], c[30], c[31])
+                          c[28], c[29])
 
 
 @njit

@@ -316,15 +316,6 @@ def test_low_speed_boost_of_the_internal_poles():
         out = eic_step(cfg, eic_init(cfg, x), x, ref, 0.01)[1]
         out_ref = eic_step(same_as, eic_init(same_as, x), x, ref, 0.01)[1]
         assert out.u_psi == pytest.approx(out_ref.u_psi, rel=1e-12)
-    # int_boost_rate: its own factor on the roll-rate gain (0: int_boost)
-    g_r = EICGains(g.b1, g.b2, g.b3, 6.25 * g.a1, 1.5 * g.a2, g.beta)
-    x = BikeState(0.0, 0.0, 0.0, 0.02, 0.1, 1.5 * vs, 0.0, 0.05)
-    ref[1, 0] = 1.5 * vs
-    split = dataclasses.replace(cfg, int_boost_rate=1.5)
-    out = eic_step(split, eic_init(split, x), x, ref, 0.01)[1]
-    same = dataclasses.replace(cfg, gains=g_r, v_int_hi=0.0)
-    assert out.u_psi == pytest.approx(eic_step(same, eic_init(same, x), x, ref, 0.01)[1].u_psi,
-                                      rel=1e-12)
 
 
 def test_steer_rate_roll_off():
@@ -350,7 +341,7 @@ def test_steer_rate_roll_off():
             assert st.sr_f1 == pytest.approx(raw / 3.0)
             assert out.steer_rate == pytest.approx(raw / 9.0)
         else:
-            assert out.steer_rate == pytest.approx(out_off.steer_rate, rel=1e-12)
+            assert out.steer_rate == out_off.steer_rate and out.omega_sigma == out_off.omega_sigma
 
 
 def _cte_after(log, traj, t0):

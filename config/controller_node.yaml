@@ -49,9 +49,12 @@
     v_lat_lo: 0.0                 # [m/s] lateral demand fades in from (1.2 v* / 1.5)
     v_lat_hi: 0.0                 # [m/s] ... to (1.45 v* / 5.0)
     slip_margin: 0.0              # [1] share of the peak slip the allocation uses (0.95)
-    int_boost: 0.0                # [1] low speed: internal (roll) poles times this (bike 2.5; 1: off)
+    int_boost: 0.0                # [1] low speed: internal (roll) poles times this (bike 1: off)
     v_int_lo: 0.0                 # [m/s] boost below (bike 1.7 v*)
     v_int_hi: 0.0                 # [m/s] no boost above (bike 2.5 v*)
+    steer_filter_tau: -1.0        # [s] low speed: steer-rate roll-off, 2 stages (-1: preset; bike 0.03; 0: off)
+    v_filter_lo: 0.0              # [m/s] roll-off fully on below (bike 3 v*)
+    v_filter_hi: 0.0              # [m/s] no roll-off above (bike 4 v*)
     # refuse a reference outside params_file's operating envelope (python -m
     # moto_control.envelope NAME prints it); exit 2 naming where and which limit
     envelope_check: true

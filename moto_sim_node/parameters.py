@@ -132,11 +132,17 @@ CONTROLLER_PARAMETERS = (
     ('slip_margin', 0.0, 'share of the peak slip the allocation uses [1]; 0: from eic_preset '
      '(0.95)', (0.0, 1.0)),
     ('int_boost', 0.0, 'low speed: factor on the internal (roll) poles below v_int_lo [1]; 1: '
-     'no boost; 0: from eic_preset (bike 2.5, paper none)', (0.0, 10.0)),
+     'no boost; 0: from eic_preset (bike and paper none)', (0.0, 10.0)),
     ('v_int_lo', 0.0, 'below: internal poles times int_boost [m/s]; 0: from eic_preset (bike '
      '1.7 v*)', (0.0, 100.0)),
     ('v_int_hi', 0.0, 'above: internal poles as given; the boost fades out over [v_int_lo, '
      'v_int_hi] [m/s]; 0: from eic_preset (bike 2.5 v*)', (0.0, 100.0)),
+    ('steer_filter_tau', -1.0, 'low speed: time constant of the two-stage roll-off of the '
+     'steer-rate command [s]; 0: off; -1: from eic_preset (bike 0.03, paper off)', (-1.0, 1.0)),
+    ('v_filter_lo', 0.0, 'below: the roll-off fully on [m/s]; 0: from eic_preset (bike 3 v*)',
+     (0.0, 100.0)),
+    ('v_filter_hi', 0.0, 'above: no roll-off; it fades out over [v_filter_lo, v_filter_hi] '
+     '[m/s]; 0: from eic_preset (bike 4 v*)', (0.0, 100.0)),
     ('envelope_check', True, "refuse a reference that leaves params_file's operating "
      'envelope (moto_control.envelope) at start-up', None),
     ('noise_roll', math.radians(0.3), 'estimator: IMU roll noise [rad]', (1e-6, 1.0)),
@@ -171,7 +177,8 @@ CONTROLLER_PARAMETERS = (
 #: geometry under the bike.
 CONTROLLER_LIVE_PARAMETERS = frozenset((
     'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'lock_fraction', 'v_blend_width', 'v_lat_lo',
-    'v_lat_hi', 'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi', 'beta1', 'beta2',
+    'v_lat_hi', 'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi', 'steer_filter_tau',
+    'v_filter_lo', 'v_filter_hi', 'beta1', 'beta2',
     'field_gain', 'jerk_feedforward',
     'noise_roll', 'noise_yaw', 'noise_velocity', 'noise_gyro', 'stale_timeout', 'brake_decel',
     'diagnostics_period'))

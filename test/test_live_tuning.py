@@ -81,6 +81,7 @@ def test_a_live_gain_is_accepted_and_applied(controller):
     ('beta', 900.0, ['beta', 'unstable']),      # explicit Euler of (61) at 100 Hz
     ('v_lat_hi', 0.01, ['v_lat_hi', 'must exceed']),
     ('v_int_hi', 0.01, ['v_int_lo < v_int_hi']),   # below the preset's v_int_lo (1.7 v*)
+    ('v_filter_hi', 0.01, ['v_filter_lo < v_filter_hi']),   # below the preset's 3 v*
 ])
 def test_a_set_start_up_would_refuse_is_refused_naming_why(controller, name, value, words):
     """The same validation as at start-up; the old value stays."""

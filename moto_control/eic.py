@@ -250,6 +250,8 @@ class EICConfig:
     steer_filter_tau: float = 0.0        #: steer-rate command roll-off (2 stages); 0: off [s]
     v_filter_lo: float = 0.0             #: below: the roll-off fully on [m/s]
     v_filter_hi: float = 0.0             #: above: no roll-off; 0: on at every speed [m/s]
+    steer_filter_tau_fast: float = 0.0   #: roll-off time constant from v_filter_lo; 0: the same
+    v_tau_lo: float = 0.0                #: the time constant fades over [v_tau_lo, v_filter_lo]
 
     def __post_init__(self):
         """Validate the options."""
@@ -278,6 +280,13 @@ class EICConfig:
             raise ControllerError(f'need int_boost > 0, got {self.int_boost}')
         if not (math.isfinite(self.steer_filter_tau) and self.steer_filter_tau >= 0.0):
             raise ControllerError(f'need steer_filter_tau >= 0 [s], got {self.steer_filter_tau}')
+        if not (math.isfinite(self.steer_filter_tau_fast) and self.steer_filter_tau_fast >= 0.0):
+            raise ControllerError(f'need steer_filter_tau_fast >= 0 [s], got '
+                                  f'{self.steer_filter_tau_fast}')
+        if self.steer_filter_tau_fast > 0.0 and not 0.0 <= self.v_tau_lo < self.v_filter_lo:
+            raise ControllerError(f'steer-rate roll-off: need 0 <= v_tau_lo < v_filter_lo [m/s] '
+                                  f'with steer_filter_tau_fast, got {self.v_tau_lo}, '
+                                  f'{self.v_filter_lo}')
         if self.v_filter_hi != 0.0 and not 0.0 <= self.v_filter_lo < self.v_filter_hi:
             raise ControllerError(f'steer-rate roll-off: need 0 <= v_filter_lo < v_filter_hi '
                                   f'[m/s] (or v_filter_hi = 0: every speed), got '
@@ -297,7 +306,8 @@ class EICConfig:
         the envelope's ``v_min = 1.5 v*``), the commanded ``a_ry`` of (58) over
         ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`); the
         steer-rate command rolled off (two first-order stages of ``steer_filter_tau`` =
-        30 ms) below ``3 v*``, the roll-off fading out by ``4 v*``: below about 3.5 v* the
+        30 ms below ``2 v*``, shortening to 20 ms at ``3 v*``, ``steer_filter_tau_fast``, for
+        delay margin), the roll-off fading out from ``3 v*`` by ``4 v*``: below about 3.5 v* the
         roll loop's rate feedback destabilises the plant's roll/side-slip mode (70-95 rad/s),
         and without the roll-off the loop sits in a steer-rate limit cycle (docs/errata.md,
         "Low speed from 1.5 v*"); the internal-pole boost (``int_boost``) is off (1): it
@@ -312,7 +322,8 @@ class EICConfig:
               'v_cmd_hi': 6.0 * vs, 'lat_limit': 'lock_fraction', 'lock_fraction': 0.85,
               'jerk_antiwindup': True, 'speed_axis': 'reference', 'roll_a_ry': 'physical',
               'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 1.0,
-              'steer_filter_tau': 0.03, 'v_filter_lo': 3.0 * vs, 'v_filter_hi': 4.0 * vs}
+              'steer_filter_tau': 0.03, 'v_filter_lo': 3.0 * vs, 'v_filter_hi': 4.0 * vs,
+              'steer_filter_tau_fast': 0.02, 'v_tau_lo': 2.0 * vs}
         kw.update(kwargs)
         return cls(**kw)
 
@@ -1013,7 +1024,13 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     rolled_off = False
     f1, f2 = st.sr_f1, st.sr_f2
     if cfg.steer_filter_tau > 0.0:
-        a_f = dt / max(cfg.steer_filter_tau, dt)
+        tau_f = cfg.steer_filter_tau
+        if cfg.steer_filter_tau_fast > 0.0 and v > cfg.v_tau_lo:
+            # a shorter roll-off towards v_filter_lo (the delay margin at mid speed)
+            w_t = smoothstep7((v - cfg.v_tau_lo) / max(cfg.v_filter_lo - cfg.v_tau_lo,
+                                                       1e-9))[0]
+            tau_f = tau_f + w_t * (cfg.steer_filter_tau_fast - tau_f)
+        a_f = dt / max(tau_f, dt)
         f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
         f2 = f2 + a_f * (f1 - f2)
         w_f = 1.0

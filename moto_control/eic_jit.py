@@ -54,7 +54,8 @@ CONFIG_FIELDS = ('allocation', 'steer_map', 'roll_a_ry', 'front_drag', 'sigma_mi
                  'roll_margin', 'lock_fraction', 'jerk_antiwindup', 'speed_axis', 'v_cmd_lo',
                  'v_cmd_hi', 'phi_e_max', 'a_rx_max', 'lag_slip_max', 'a_ry_max', 'u_j_max',
                  'steer_margin', 'slip_margin', 'v_int_lo', 'v_int_hi', 'int_boost',
-                 'steer_filter_tau', 'v_filter_lo', 'v_filter_hi')
+                 'steer_filter_tau', 'v_filter_lo', 'v_filter_hi', 'steer_filter_tau_fast',
+                 'v_tau_lo')
 #: The configuration as numba reads it: a named tuple of the same fields.
 EICConfigTuple = namedtuple('EICConfigTuple', CONFIG_FIELDS)
 #: :class:`~moto_control.eic.EICGains` as a named tuple.
@@ -332,7 +333,13 @@ def _step(cfg, g, p, st, x, ref, dt):
     rolled_off = False
     f1, f2 = st.sr_f1, st.sr_f2
     if cfg.steer_filter_tau > 0.0:
-        a_f = dt / max(cfg.steer_filter_tau, dt)
+        tau_f = cfg.steer_filter_tau
+        if cfg.steer_filter_tau_fast > 0.0 and v > cfg.v_tau_lo:
+            # a shorter roll-off towards v_filter_lo (the delay margin at mid speed)
+            w_t = _smoothstep7((v - cfg.v_tau_lo) / max(cfg.v_filter_lo - cfg.v_tau_lo,
+                                                        1e-9))[0]
+            tau_f = tau_f + w_t * (cfg.steer_filter_tau_fast - tau_f)
+        a_f = dt / max(tau_f, dt)
         f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
         f2 = f2 + a_f * (f1 - f2)
         w_f = 1.0
@@ -409,7 +416,7 @@ def _config(c):
                           _LAT_LIMIT[int(c[10])], c[11], c[12], c[13] > 0.5,
                           _SPEED_AXIS[int(c[14])], c[15], c[16], c[17], c[18], c[19], c[20],
                           c[21], c[22], c[23], c[24], c[25], c[26], c[27],
-                          c[28], c[29])
+                          c[28], c[29], c[30], c[31])
 
 
 @njit

@@ -328,6 +328,20 @@ def test_steer_rate_roll_off():
         EICConfig(steer_filter_tau=-0.01)
     with pytest.raises(ControllerError, match='v_filter_lo < v_filter_hi'):
         EICConfig(steer_filter_tau=0.03, v_filter_lo=3.0, v_filter_hi=2.0)
+    assert cfg.steer_filter_tau_fast == 0.02 and cfg.v_tau_lo == pytest.approx(2.0 * vs)
+    with pytest.raises(ControllerError, match='v_tau_lo < v_filter_lo'):
+        EICConfig(steer_filter_tau=0.03, steer_filter_tau_fast=0.02, v_tau_lo=3.0,
+                  v_filter_lo=2.0, v_filter_hi=4.0)
+    with pytest.raises(ControllerError, match='steer_filter_tau_fast'):
+        EICConfig(steer_filter_tau_fast=-1.0)
+    # from v_filter_lo on, the shorter time constant: one stage of dt / 20 ms = 1/2
+    x = BikeState(0.0, 0.0, 0.0, 0.01, 0.0, 3.2 * vs, 0.0, 0.0)
+    ref = np.array([[0.0, 0.0], [3.2 * vs, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    st = eic_step(cfg, eic_init(cfg, x), x, ref, 0.01)[0]
+    out_off = eic_step(dataclasses.replace(cfg, steer_filter_tau=0.0),
+                       eic_init(cfg, x), x, ref, 0.01)[1]
+    raw = min(max(out_off.steer_rate, -PAR.steer_rate_max), PAR.steer_rate_max)
+    assert st.sr_f1 == pytest.approx(raw / 2.0)
     off = dataclasses.replace(cfg, steer_filter_tau=0.0)
     ref = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
     for v in (1.5 * vs, 4.5 * vs):

@@ -466,10 +466,11 @@ class ControllerNode(Node):
                                              f"{v['eic_preset']!r}")
         over = {k: v[k] for k in ('lock_fraction', 'v_blend_width', 'v_lat_lo', 'v_lat_hi',
                                   'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi',
-                                  'v_filter_lo', 'v_filter_hi')
+                                  'v_filter_lo', 'v_filter_hi', 'v_tau_lo')
                 if v[k] > 0.0}
-        if v['steer_filter_tau'] >= 0.0:
-            over['steer_filter_tau'] = v['steer_filter_tau']
+        for k in ('steer_filter_tau', 'steer_filter_tau_fast'):
+            if v[k] >= 0.0:
+                over[k] = v[k]
         try:
             eic = EICConfig.preset(v['eic_preset'], params=model, **over)
         except MotoControlError as exc:

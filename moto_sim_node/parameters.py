@@ -143,6 +143,10 @@ CONTROLLER_PARAMETERS = (
      (0.0, 100.0)),
     ('v_filter_hi', 0.0, 'above: no roll-off; it fades out over [v_filter_lo, v_filter_hi] '
      '[m/s]; 0: from eic_preset (bike 4 v*)', (0.0, 100.0)),
+    ('steer_filter_tau_fast', -1.0, 'the roll-off time constant from v_filter_lo on [s]; 0: '
+     'steer_filter_tau throughout; -1: from eic_preset (bike 0.02)', (-1.0, 1.0)),
+    ('v_tau_lo', 0.0, 'the time constant fades from steer_filter_tau to steer_filter_tau_fast '
+     'over [v_tau_lo, v_filter_lo] [m/s]; 0: from eic_preset (bike 2 v*)', (0.0, 100.0)),
     ('envelope_check', True, "refuse a reference that leaves params_file's operating "
      'envelope (moto_control.envelope) at start-up', None),
     ('noise_roll', math.radians(0.3), 'estimator: IMU roll noise [rad]', (1e-6, 1.0)),
@@ -178,7 +182,7 @@ CONTROLLER_PARAMETERS = (
 CONTROLLER_LIVE_PARAMETERS = frozenset((
     'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'lock_fraction', 'v_blend_width', 'v_lat_lo',
     'v_lat_hi', 'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi', 'steer_filter_tau',
-    'v_filter_lo', 'v_filter_hi', 'beta1', 'beta2',
+    'v_filter_lo', 'v_filter_hi', 'steer_filter_tau_fast', 'v_tau_lo', 'beta1', 'beta2',
     'field_gain', 'jerk_feedforward',
     'noise_roll', 'noise_yaw', 'noise_velocity', 'noise_gyro', 'stale_timeout', 'brake_decel',
     'diagnostics_period'))

@@ -247,6 +247,11 @@ class EICConfig:
     v_int_lo: float = 0.0                #: below: internal poles times int_boost [m/s]
     v_int_hi: float = 0.0                #: above: internal poles as given; 0: no boost [m/s]
     int_boost: float = 1.0               #: low-speed factor on the internal (roll) poles [1]
+    steer_filter_tau: float = 0.0        #: steer-rate command roll-off (2 stages); 0: off [s]
+    v_filter_lo: float = 0.0             #: below: the roll-off fully on [m/s]
+    v_filter_hi: float = 0.0             #: above: no roll-off; 0: on at every speed [m/s]
+    steer_filter_tau_fast: float = 0.0   #: roll-off time constant from v_filter_lo; 0: the same
+    v_tau_lo: float = 0.0                #: the time constant fades over [v_tau_lo, v_filter_lo]
 
     def __post_init__(self):
         """Validate the options."""
@@ -273,6 +278,19 @@ class EICConfig:
             raise ControllerError(f'need roll_margin >= 0, got {self.roll_margin}')
         if not (math.isfinite(self.int_boost) and self.int_boost > 0.0):
             raise ControllerError(f'need int_boost > 0, got {self.int_boost}')
+        if not (math.isfinite(self.steer_filter_tau) and self.steer_filter_tau >= 0.0):
+            raise ControllerError(f'need steer_filter_tau >= 0 [s], got {self.steer_filter_tau}')
+        if not (math.isfinite(self.steer_filter_tau_fast) and self.steer_filter_tau_fast >= 0.0):
+            raise ControllerError(f'need steer_filter_tau_fast >= 0 [s], got '
+                                  f'{self.steer_filter_tau_fast}')
+        if self.steer_filter_tau_fast > 0.0 and not 0.0 <= self.v_tau_lo < self.v_filter_lo:
+            raise ControllerError(f'steer-rate roll-off: need 0 <= v_tau_lo < v_filter_lo [m/s] '
+                                  f'with steer_filter_tau_fast, got {self.v_tau_lo}, '
+                                  f'{self.v_filter_lo}')
+        if self.v_filter_hi != 0.0 and not 0.0 <= self.v_filter_lo < self.v_filter_hi:
+            raise ControllerError(f'steer-rate roll-off: need 0 <= v_filter_lo < v_filter_hi '
+                                  f'[m/s] (or v_filter_hi = 0: every speed), got '
+                                  f'{self.v_filter_lo}, {self.v_filter_hi}')
         if self.v_int_hi != 0.0 and not 0.0 <= self.v_int_lo < self.v_int_hi:
             raise ControllerError(f'internal-pole boost: need 0 <= v_int_lo < v_int_hi [m/s] '
                                   f'(or v_int_hi = 0: off), got {self.v_int_lo}, '
@@ -286,9 +304,14 @@ class EICConfig:
         Speeds in units of the bike's ``v* = sqrt(k_t l)`` (:func:`v_star`): the EIC steering
         fades in over ``[v*, 1.2 v*]``, the lateral demand over ``[1.2 v*, 1.45 v*]`` (below
         the envelope's ``v_min = 1.5 v*``), the commanded ``a_ry`` of (58) over
-        ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`), the
-        internal (roll) poles times 2.5 below ``1.7 v*``, back to those gains at ``2.5 v*``
-        (``int_boost``: the envelope's ``v_min = 1.5 v*``, docs/errata.md); the
+        ``[3 v*, 6 v*]``; gains from the capsize rate (:meth:`EICGains.for_bike`); the
+        steer-rate command rolled off (two first-order stages of ``steer_filter_tau`` =
+        30 ms below ``2 v*``, shortening to 20 ms at ``3 v*``, ``steer_filter_tau_fast``, for
+        delay margin), the roll-off fading out from ``3 v*`` by ``4 v*``: below about 3.5 v* the
+        roll loop's rate feedback destabilises the plant's roll/side-slip mode (70-95 rad/s),
+        and without the roll-off the loop sits in a steer-rate limit cycle (docs/errata.md,
+        "Low speed from 1.5 v*"); the internal-pole boost (``int_boost``) is off (1): it
+        made that mode more unstable; the
         lateral bound at ``lock_fraction`` = 0.85 of the lock (above the envelope's 0.7, so
         that the loop keeps authority for corrections), no lateral jerk beyond it, and the
         speed held along the reference. ``kwargs`` override any field.
@@ -298,7 +321,9 @@ class EICConfig:
               'v_lat_lo': 1.2 * vs, 'v_lat_hi': 1.45 * vs, 'v_cmd_lo': 3.0 * vs,
               'v_cmd_hi': 6.0 * vs, 'lat_limit': 'lock_fraction', 'lock_fraction': 0.85,
               'jerk_antiwindup': True, 'speed_axis': 'reference', 'roll_a_ry': 'physical',
-              'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 2.5}
+              'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 1.0,
+              'steer_filter_tau': 0.03, 'v_filter_lo': 3.0 * vs, 'v_filter_hi': 4.0 * vs,
+              'steer_filter_tau_fast': 0.02, 'v_tau_lo': 2.0 * vs}
         kw.update(kwargs)
         return cls(**kw)
 
@@ -356,6 +381,8 @@ class EICState(NamedTuple):
     phi_e: float         #: inverter estimate of the equilibrium roll (61) [rad]
     sigma_c: float       #: integral of the commanded omega_sigma (17) [1]
     omega_sigma: float   #: last commanded omega_sigma [1/s]
+    sr_f1: float = 0.0   #: steer-rate roll-off, first stage (steer_filter_tau) [rad/s]
+    sr_f2: float = 0.0   #: ... second stage [rad/s]
 
 
 class EICFlags(NamedTuple):
@@ -883,7 +910,7 @@ def eic_init(cfg: EICConfig, x: BikeState, ref=None) -> EICState:
     # a balanced start: the commanded acceleration is the one the yaw rate already gives
     A_X, A_Y = external_state(x.psi, psi_dot, x.v_rx, x.v_ry, 0.0, 0.0)[2:]
     phi_e = solve_phi_e(sigma, x.v_rx, psi_dot, 0.0, p, x.phi)
-    return EICState(A_X, A_Y, phi_e, sigma, 0.0)
+    return EICState(A_X, A_Y, phi_e, sigma, 0.0, 0.0, 0.0)
 
 
 def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
@@ -990,6 +1017,29 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     steer_rate = steer_rate_from_omega_sigma(omega_sigma, x.phi, xi, x.steer, x.phi_dot,
                                              cfg.steer_map == 'exact')
     srm = p[_P_steer_rate_max]
+    # roll-off of the steer-rate command (steer_filter_tau > 0): two first-order stages on the
+    # command clipped to the rate limit, faded out over [v_filter_lo, v_filter_hi]. The
+    # plant's roll/side-slip mode (~70 rad/s, the tyres' lateral stiffness) is destabilised
+    # by the roll loop's rate feedback, which the model (v_ry' = 0) does not see
+    rolled_off = False
+    f1, f2 = st.sr_f1, st.sr_f2
+    if cfg.steer_filter_tau > 0.0:
+        tau_f = cfg.steer_filter_tau
+        if cfg.steer_filter_tau_fast > 0.0 and v > cfg.v_tau_lo:
+            # a shorter roll-off towards v_filter_lo (the delay margin at mid speed)
+            w_t = smoothstep7((v - cfg.v_tau_lo) / max(cfg.v_filter_lo - cfg.v_tau_lo,
+                                                       1e-9))[0]
+            tau_f = tau_f + w_t * (cfg.steer_filter_tau_fast - tau_f)
+        a_f = dt / max(tau_f, dt)
+        f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
+        f2 = f2 + a_f * (f1 - f2)
+        w_f = 1.0
+        if cfg.v_filter_hi > 0.0:
+            w_f = 1.0 - smoothstep7((v - cfg.v_filter_lo)
+                                    / (cfg.v_filter_hi - cfg.v_filter_lo))[0]
+        if w_f > 0.0:
+            rolled_off = True
+            steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
     steer_rate_limited = abs(steer_rate) > srm
     steer_rate = min(max(steer_rate, -srm), srm)
     lim = p[_P_steer_max] - cfg.steer_margin
@@ -997,7 +1047,7 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
                            or (x.steer <= -lim and steer_rate < 0.0))
     if steer_angle_limited:
         steer_rate = 0.0
-    if steer_rate_limited or steer_angle_limited:
+    if steer_rate_limited or steer_angle_limited or rolled_off:
         omega_sigma = omega_sigma_from_steer_rate(steer_rate, x.phi, xi, x.steer, x.phi_dot,
                                                   cfg.steer_map == 'exact')
     al = input_transformation(x, sigma, steer_rate, omega_sigma, a_rx, a_ry, u_psi, cfg)
@@ -1053,7 +1103,7 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
                      accel_limited, wheel_limited)
     out = EICOutput(steer_rate, om_f, om_r, omega_sigma, u_rx, u_ry, u_psi, phi_e, L_phi,
                     L2_phi, al.lam_fs, al.lam_rs, al.F_fx, al.F_rx, a_rx, a_ry, flags)
-    return EICState(A_X, A_Y, phi_e_n, sigma_c, omega_sigma), out
+    return EICState(A_X, A_Y, phi_e_n, sigma_c, omega_sigma, f1, f2), out
 
 
 class EICController:

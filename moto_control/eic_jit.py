@@ -53,7 +53,9 @@ CONFIG_FIELDS = ('allocation', 'steer_map', 'roll_a_ry', 'front_drag', 'sigma_mi
                  'v_blend_width', 'k_centre', 'v_lat_lo', 'v_lat_hi', 'lat_limit',
                  'roll_margin', 'lock_fraction', 'jerk_antiwindup', 'speed_axis', 'v_cmd_lo',
                  'v_cmd_hi', 'phi_e_max', 'a_rx_max', 'lag_slip_max', 'a_ry_max', 'u_j_max',
-                 'steer_margin', 'slip_margin', 'v_int_lo', 'v_int_hi', 'int_boost')
+                 'steer_margin', 'slip_margin', 'v_int_lo', 'v_int_hi', 'int_boost',
+                 'steer_filter_tau', 'v_filter_lo', 'v_filter_hi', 'steer_filter_tau_fast',
+                 'v_tau_lo')
 #: The configuration as numba reads it: a named tuple of the same fields.
 EICConfigTuple = namedtuple('EICConfigTuple', CONFIG_FIELDS)
 #: :class:`~moto_control.eic.EICGains` as a named tuple.
@@ -327,6 +329,26 @@ def _step(cfg, g, p, st, x, ref, dt):
     steer_rate = _steer_rate_from_omega_sigma(omega_sigma, x.phi, xi, x.steer, x.phi_dot,
                                               cfg.steer_map == 'exact')
     srm = p[_P_steer_rate_max]
+    # roll-off of the steer-rate command (steer_filter_tau > 0)
+    rolled_off = False
+    f1, f2 = st.sr_f1, st.sr_f2
+    if cfg.steer_filter_tau > 0.0:
+        tau_f = cfg.steer_filter_tau
+        if cfg.steer_filter_tau_fast > 0.0 and v > cfg.v_tau_lo:
+            # a shorter roll-off towards v_filter_lo (the delay margin at mid speed)
+            w_t = _smoothstep7((v - cfg.v_tau_lo) / max(cfg.v_filter_lo - cfg.v_tau_lo,
+                                                        1e-9))[0]
+            tau_f = tau_f + w_t * (cfg.steer_filter_tau_fast - tau_f)
+        a_f = dt / max(tau_f, dt)
+        f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
+        f2 = f2 + a_f * (f1 - f2)
+        w_f = 1.0
+        if cfg.v_filter_hi > 0.0:
+            w_f = 1.0 - _smoothstep7((v - cfg.v_filter_lo)
+                                     / (cfg.v_filter_hi - cfg.v_filter_lo))[0]
+        if w_f > 0.0:
+            rolled_off = True
+            steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
     steer_rate_limited = abs(steer_rate) > srm
     steer_rate = min(max(steer_rate, -srm), srm)
     lim = p[_P_steer_max] - cfg.steer_margin
@@ -334,7 +356,7 @@ def _step(cfg, g, p, st, x, ref, dt):
                            or (x.steer <= -lim and steer_rate < 0.0))
     if steer_angle_limited:
         steer_rate = 0.0
-    if steer_rate_limited or steer_angle_limited:
+    if steer_rate_limited or steer_angle_limited or rolled_off:
         omega_sigma = _omega_sigma_from_steer_rate(steer_rate, x.phi, xi, x.steer, x.phi_dot,
                                                    cfg.steer_map == 'exact')
     (al_F_fx, al_F_rx, al_lam_fs, al_lam_rs, al_a_rx, al_a_ry, al_v_fxw, al_remark3,
@@ -383,7 +405,7 @@ def _step(cfg, g, p, st, x, ref, dt):
              accel_limited, wheel_limited)
     out = (steer_rate, om_f, om_r, omega_sigma, u_rx, u_ry, u_psi, phi_e, L_phi,
            L2_phi, al_lam_fs, al_lam_rs, al_F_fx, al_F_rx, a_rx, a_ry)
-    return (A_X, A_Y, phi_e_n, sigma_c, omega_sigma), out, flags
+    return (A_X, A_Y, phi_e_n, sigma_c, omega_sigma, f1, f2), out, flags
 
 
 @njit
@@ -393,15 +415,16 @@ def _config(c):
                           _FRONT_DRAG[int(c[3])], c[4], c[5], c[6], c[7], c[8], c[9],
                           _LAT_LIMIT[int(c[10])], c[11], c[12], c[13] > 0.5,
                           _SPEED_AXIS[int(c[14])], c[15], c[16], c[17], c[18], c[19], c[20],
-                          c[21], c[22], c[23], c[24], c[25], c[26])
+                          c[21], c[22], c[23], c[24], c[25], c[26], c[27],
+                          c[28], c[29], c[30], c[31])
 
 
 @njit
-def _step_packed(c, g, p, ref, dt, A_X, A_Y, phi_e, sigma_c, omega_sigma, X, Y, psi, phi,
-                 phi_dot, v_rx, v_ry, steer, steer_rate, omega_f, omega_r):
+def _step_packed(c, g, p, ref, dt, A_X, A_Y, phi_e, sigma_c, omega_sigma, sr_f1, sr_f2, X, Y,
+                 psi, phi, phi_dot, v_rx, v_ry, steer, steer_rate, omega_f, omega_r):
     """Run :func:`_step` on arrays and floats (numba dispatches those fast, tuples slowly)."""
     return _step(_config(c), GainsTuple(g[0], g[1], g[2], g[3], g[4], g[5]), p,
-                 EICState(A_X, A_Y, phi_e, sigma_c, omega_sigma),
+                 EICState(A_X, A_Y, phi_e, sigma_c, omega_sigma, sr_f1, sr_f2),
                  BikeState(X, Y, psi, phi, phi_dot, v_rx, v_ry, steer, steer_rate, omega_f,
                            omega_r), ref, dt)
 

@@ -474,8 +474,12 @@ class ControllerNode(Node):
             raise StartupError('eic_preset', f'must be one of {sorted(EIC_PRESETS)}, got '
                                              f"{v['eic_preset']!r}")
         over = {k: v[k] for k in ('lock_fraction', 'v_blend_width', 'v_lat_lo', 'v_lat_hi',
-                                  'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi')
+                                  'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi',
+                                  'v_filter_lo', 'v_filter_hi', 'v_tau_lo')
                 if v[k] > 0.0}
+        for k in ('steer_filter_tau', 'steer_filter_tau_fast'):
+            if v[k] >= 0.0:
+                over[k] = v[k]
         try:
             eic = EICConfig.preset(v['eic_preset'], params=model, **over)
         except MotoControlError as exc:

@@ -146,7 +146,8 @@ def realtime_latency(loop: str, seconds: float) -> dict:
     return {'n': len(rx), 'median': statistics.median(rx),
             'p99': rx[int(0.99 * (len(rx) - 1))], 'max': rx[-1], 'load': load,
             'ctl_median': ctl.get('run median [ms]'), 'ctl_p99': ctl.get('run p99 [ms]'),
-            'sim_p99': sim.get('run p99 [ms]'), 'sim_behind': sim.get('max behind [ms]')}
+            'sim_p99': sim.get('run p99 [ms]'), 'sim_behind': sim.get('max behind [ms]'),
+            'sim_period_p99': sim.get('period p99 [ms]')}
 
 
 def offline_rtf(duration: float) -> dict:
@@ -288,7 +289,8 @@ def _print_results(a, names, runs, start) -> None:
                       ('p99', 'realtime IMU->command p99 [ms]'),
                       ('max', 'realtime IMU->command max [ms]'),
                       ('ctl_p99', 'realtime controller step p99 [ms]'),
-                      ('sim_p99', 'realtime sim pacing lateness p99 [ms]')):
+                      ('sim_p99', 'realtime sim pacing lateness p99 [ms]'),
+                      ('sim_period_p99', '  the same, last report period [ms]')):
         vals = []
         for loop in LOOPS:
             v = lat.get(loop, {}).get(key)

@@ -788,6 +788,36 @@ def _solve3(M, f):
             (c02 * f[0] + c12 * f[1] + c22 * f[2]) / det)
 
 
+def steer_roll_off(steer_rate, v, f1, f2, srm, dt, tau, tau_fast, v_tau_lo, v_filter_lo,
+                   v_filter_hi):
+    """
+    Roll the steer-rate command off: two first-order stages on it clipped to +-``srm``.
+
+    Time constant ``tau`` [s], shortening to ``tau_fast`` over ``[v_tau_lo, v_filter_lo]``
+    (when ``tau_fast > 0``); the filtered command faded back to the raw one over
+    ``[v_filter_lo, v_filter_hi]`` (when ``v_filter_hi > 0``). ``tau <= 0``: off.
+
+    :returns: ``(steer_rate, f1, f2, rolled_off)``: the command, the stages' new states and
+        whether the filtered command took any part
+    """
+    if tau <= 0.0:
+        return steer_rate, f1, f2, False
+    tau_f = tau
+    if tau_fast > 0.0 and v > v_tau_lo:
+        # a shorter roll-off towards v_filter_lo (the delay margin at mid speed)
+        w_t = smoothstep7((v - v_tau_lo) / max(v_filter_lo - v_tau_lo, 1e-9))[0]
+        tau_f = tau_f + w_t * (tau_fast - tau_f)
+    a_f = dt / max(tau_f, dt)
+    f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
+    f2 = f2 + a_f * (f1 - f2)
+    w_f = 1.0
+    if v_filter_hi > 0.0:
+        w_f = 1.0 - smoothstep7((v - v_filter_lo) / (v_filter_hi - v_filter_lo))[0]
+    if w_f > 0.0:
+        return w_f * f2 + (1.0 - w_f) * steer_rate, f1, f2, True
+    return steer_rate, f1, f2, False
+
+
 def input_transformation(x: 'BikeState', sigma: float, steer_rate: float, omega_sigma: float,
                          a_rx: float, a_ry: float, u_psi: float,
                          cfg: EICConfig) -> Allocation:
@@ -1021,25 +1051,9 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     # command clipped to the rate limit, faded out over [v_filter_lo, v_filter_hi]. The
     # plant's roll/side-slip mode (~70 rad/s, the tyres' lateral stiffness) is destabilised
     # by the roll loop's rate feedback, which the model (v_ry' = 0) does not see
-    rolled_off = False
-    f1, f2 = st.sr_f1, st.sr_f2
-    if cfg.steer_filter_tau > 0.0:
-        tau_f = cfg.steer_filter_tau
-        if cfg.steer_filter_tau_fast > 0.0 and v > cfg.v_tau_lo:
-            # a shorter roll-off towards v_filter_lo (the delay margin at mid speed)
-            w_t = smoothstep7((v - cfg.v_tau_lo) / max(cfg.v_filter_lo - cfg.v_tau_lo,
-                                                       1e-9))[0]
-            tau_f = tau_f + w_t * (cfg.steer_filter_tau_fast - tau_f)
-        a_f = dt / max(tau_f, dt)
-        f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
-        f2 = f2 + a_f * (f1 - f2)
-        w_f = 1.0
-        if cfg.v_filter_hi > 0.0:
-            w_f = 1.0 - smoothstep7((v - cfg.v_filter_lo)
-                                    / (cfg.v_filter_hi - cfg.v_filter_lo))[0]
-        if w_f > 0.0:
-            rolled_off = True
-            steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
+    steer_rate, f1, f2, rolled_off = steer_roll_off(
+        steer_rate, v, st.sr_f1, st.sr_f2, srm, dt, cfg.steer_filter_tau,
+        cfg.steer_filter_tau_fast, cfg.v_tau_lo, cfg.v_filter_lo, cfg.v_filter_hi)
     steer_rate_limited = abs(steer_rate) > srm
     steer_rate = min(max(steer_rate, -srm), srm)
     lim = p[_P_steer_max] - cfg.steer_margin

@@ -11,7 +11,8 @@ What is shared and what is a copy:
 - The helpers of :mod:`moto_control.eic` (kinematics (3)-(5), (44)-(47), the external
   control (51), (54), the equilibrium (55), the inverter (60)-(61), the directional
   derivatives (70)-(72), the internal control (57)-(58), ``v*``, the lock roll, the loads
-  (32), the slip inverse, Cramer's rule) are *compiled from their source in eic.py*
+  (32), the slip inverse, Cramer's rule, the steer-rate roll-off) are *compiled from their
+  source in eic.py*
   (:func:`_compile_helpers`: each function's code object with a globals mapping in which
   the other helpers are their compiled versions). A change to a helper in eic.py is
   picked up here.
@@ -80,7 +81,7 @@ _HELPERS = ('sigma_from_steer', 'steer_rate_from_omega_sigma', 'omega_sigma_from
             'external_control', 'U_term', 'body_jerk', '_k_t', 'F_phi', 'dF_phi_dphi',
             'E_inverter', 'lie_u_ext', 'lie_u_body', 'L2_phi_e', 'internal_control', 'v_star',
             'lock_roll', 'lock_lateral_accel', '_loads', '_slip_for_force', '_solve3',
-            '_wheel_speed')
+            '_wheel_speed', 'steer_roll_off')
 
 _P_F_z0 = int(P.F_z0)
 _P_a_1 = int(P.a_1)
@@ -133,6 +134,7 @@ _loads = _H['_loads']
 _slip_for_force = _H['_slip_for_force']
 _solve3 = _H['_solve3']
 _wheel_speed = _H['_wheel_speed']
+_steer_roll_off = _H['steer_roll_off']
 
 
 @njit
@@ -329,26 +331,10 @@ def _step(cfg, g, p, st, x, ref, dt):
     steer_rate = _steer_rate_from_omega_sigma(omega_sigma, x.phi, xi, x.steer, x.phi_dot,
                                               cfg.steer_map == 'exact')
     srm = p[_P_steer_rate_max]
-    # roll-off of the steer-rate command (steer_filter_tau > 0)
-    rolled_off = False
-    f1, f2 = st.sr_f1, st.sr_f2
-    if cfg.steer_filter_tau > 0.0:
-        tau_f = cfg.steer_filter_tau
-        if cfg.steer_filter_tau_fast > 0.0 and v > cfg.v_tau_lo:
-            # a shorter roll-off towards v_filter_lo (the delay margin at mid speed)
-            w_t = _smoothstep7((v - cfg.v_tau_lo) / max(cfg.v_filter_lo - cfg.v_tau_lo,
-                                                        1e-9))[0]
-            tau_f = tau_f + w_t * (cfg.steer_filter_tau_fast - tau_f)
-        a_f = dt / max(tau_f, dt)
-        f1 = f1 + a_f * (min(max(steer_rate, -srm), srm) - f1)
-        f2 = f2 + a_f * (f1 - f2)
-        w_f = 1.0
-        if cfg.v_filter_hi > 0.0:
-            w_f = 1.0 - _smoothstep7((v - cfg.v_filter_lo)
-                                     / (cfg.v_filter_hi - cfg.v_filter_lo))[0]
-        if w_f > 0.0:
-            rolled_off = True
-            steer_rate = w_f * f2 + (1.0 - w_f) * steer_rate
+    # roll-off of the steer-rate command (steer_filter_tau > 0; eic.steer_roll_off)
+    steer_rate, f1, f2, rolled_off = _steer_roll_off(
+        steer_rate, v, st.sr_f1, st.sr_f2, srm, dt, cfg.steer_filter_tau,
+        cfg.steer_filter_tau_fast, cfg.v_tau_lo, cfg.v_filter_lo, cfg.v_filter_hi)
     steer_rate_limited = abs(steer_rate) > srm
     steer_rate = min(max(steer_rate, -srm), srm)
     lim = p[_P_steer_max] - cfg.steer_margin

@@ -38,6 +38,7 @@ samples then show the bike lying still where it fell: the last state with every 
 velocity, slip and acceleration set to zero, and no tyre forces.
 """
 
+import copy
 from dataclasses import dataclass
 import math
 from typing import Protocol
@@ -495,6 +496,15 @@ class Simulator:
         self.model.step(self.applied_command(), self.period)
         self.k += 1
         self._update_failsafe()
+
+    def warm_up(self) -> None:
+        """
+        Run one period on a copy of the plant, so that its compiled code (numba) is built now.
+
+        A fresh numba cache compiles the step on its first call (seconds): without this the
+        first period of a run would be that late. The simulator itself is not changed.
+        """
+        copy.deepcopy(self.model).step(self.applied_command(), self.period)
 
     def skip_period(self) -> None:
         """Advance the clock one period without integrating (keeps stamps unique on reset)."""

@@ -4,6 +4,15 @@ moto_sim_node: the ROS 2 side of the riderless bike (nodes, message conversion, 
 Each executable (README, "Topic contract") is one module with a ``main()``, started either by
 ``ros2 run moto_sim_node <exe>`` or by ``python -m moto_sim_node.<module>`` in the virtualenv.
 The plant and the controllers live in the ROS-free packages moto_dynamics and moto_control.
+
+Importing the package installs the Ctrl-C hooks of
+:func:`moto_sim_node.cli.install_interrupt_hooks` (no traceback when Ctrl-C lands in an
+executable's imports or in numba's compiler); they act only when the running program is one
+of this package's executables.
 """
 
+from .cli import install_interrupt_hooks
+
 __all__ = []
+
+install_interrupt_hooks()

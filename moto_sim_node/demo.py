@@ -200,6 +200,9 @@ def _wall_split(t_wall, t_run, t_end, run_sim, sim_time) -> dict:
 class Terminated(KeyboardInterrupt):
     """SIGTERM (``kill``, a supervisor, a test's time-out): stop as on Ctrl-C."""
 
+    #: the signal that raises it (cli.defer_interrupts_in_callbacks raises it again)
+    signum = signal.SIGTERM
+
 
 def _on_sigterm(_signum, _frame):
     raise Terminated()

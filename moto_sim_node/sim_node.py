@@ -292,6 +292,11 @@ class SimNode(Node):
             if cfg.initial.curvature == 0.0:
                 raise
             raise StartupError('curvature0', str(exc)) from None
+        started = time.perf_counter()
+        self.sim.warm_up()      # the plant's compiled step, built before sample 0 is due
+        if time.perf_counter() - started > 0.5:
+            self.get_logger().info(f'compiled the plant in {time.perf_counter() - started:.1f} '
+                                   's (the numba cache was empty)')
 
         # QoS by role (moto_sim_node.qos, docs/qos.md): lockstep is lossless (reliable
         # KEEP_ALL); realtime publishes KEEP_LAST, so no reader can hold the sim up, and

@@ -172,3 +172,53 @@ def test_sigterm_to_the_demo_stops_its_children(tmp_path):
     assert proc.returncode == 143, text
     assert 'demo: terminated' in text and 'Traceback' not in text, text
     assert (out / 'bag' / 'metadata.yaml').is_file(), text
+
+
+_SWALLOWED_CTRL_C = """
+import ctypes, os, signal, sys, time
+sys.path.insert(0, {repo!r})
+sys.argv[0] = os.path.join({repo!r}, 'moto_sim_node', 'fake_exe.py')   # one of ours
+if sys.argv[1] == 'hook':
+    import moto_sim_node  # noqa: F401 - installs the hooks
+
+def callback():
+    os.kill(os.getpid(), signal.SIGINT)   # Ctrl-C while a C library calls back (numba)
+    for _ in range(1000):
+        pass
+
+ctypes.CFUNCTYPE(None)(callback)()
+try:
+    time.sleep(2.0)
+except KeyboardInterrupt:
+    print('interrupted after the callback')
+    sys.exit(130)
+print('the Ctrl-C was lost')
+if sys.argv[2] == 'imports':
+    raise KeyboardInterrupt   # as a Ctrl-C during the module imports, before main()
+"""
+
+
+@pytest.mark.parametrize('hook', ['hook', 'none'])
+def test_ctrl_c_inside_a_c_callback_is_raised_after_it(tmp_path, hook):
+    """A Ctrl-C that a ctypes callback swallows (numba compiling) still stops, quietly."""
+    script = tmp_path / 'swallow.py'
+    script.write_text(_SWALLOWED_CTRL_C.format(repo=str(REPO)))
+    p = subprocess.run([sys.executable, str(script), hook, '-'], capture_output=True,
+                       text=True, timeout=30)
+    if hook == 'none':       # what Python does alone: a traceback, and the Ctrl-C is lost
+        assert 'KeyboardInterrupt' in p.stderr and 'was lost' in p.stdout, (p.stdout, p.stderr)
+        return
+    assert p.returncode == 130, (p.stdout, p.stderr)
+    assert 'interrupted after the callback' in p.stdout
+    assert p.stderr == '', p.stderr
+
+
+def test_ctrl_c_during_the_imports_is_one_line(tmp_path):
+    """An executable interrupted before its main() runs: one line, no traceback."""
+    script = tmp_path / 'swallow.py'
+    script.write_text(_SWALLOWED_CTRL_C.replace('ctypes.CFUNCTYPE(None)(callback)()', '')
+                      .replace('time.sleep(2.0)', 'pass').format(repo=str(REPO)))
+    p = subprocess.run([sys.executable, str(script), 'hook', 'imports'], capture_output=True,
+                       text=True, timeout=30)
+    assert p.stderr == 'fake_exe: interrupted while starting\n', p.stderr
+    assert p.returncode != 0

@@ -209,3 +209,19 @@ def test_passive_front_ignores_failsafe_and_held_front_commands():
     assert sim.failsafe and sim.applied_command()[1] == 0.0
     x = sim.plant.x
     assert x[S.omega_f] * pp.r == pytest.approx(x[S.v_rx], rel=1e-3)   # rolling freely
+
+
+def test_warm_up_leaves_the_simulator_as_it_was():
+    """warm_up (sim_node builds the compiled step before sample 0) changes nothing of the run."""
+    def run(warm):
+        sim = Simulator(P, InitialState(v0=5.0, roll=0.01), seed=2)
+        if warm:
+            sim.warm_up()
+        out = []
+        for k in range(50):
+            sim.command(NAMES, [0.1, 5.0 / P.r, 5.0 / P.r])
+            sim.advance()
+            s = sim.sample()
+            out.append(s.imu.linear_acceleration.tobytes() + s.truth.tobytes())
+        return sim.k, out
+    assert run(True) == run(False)

@@ -33,7 +33,15 @@ that band, is left out of the kinds).
 the same rows) instead of on the dask cluster: one computing process, for a loaded machine.
 
 Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]
-[--multibody | --multibody-only] [--serial] [--v-max-factor=F]``.
+[--multibody | --multibody-only] [--serial] [--v-max-factor=F] [--suite-seed=S]
+[--bikes=A,B] [--kinds=extra|all|K,L] [--margin=M]``.
+
+``--kinds=extra`` (or ``all``, or a list): the generator's other kinds (Lissajous curves of
+other frequency ratios, open courses of straights and arcs, loops at a curvature speed
+profile); ``--margin=1``: references up to the envelope's edge (the suite's default is 0.8).
+
+``--suite-seed=S``: draw the suite from another seed (0 is the README's table; the others are
+references no one tuned on).
 """
 
 import argparse
@@ -44,7 +52,7 @@ import sys
 import time
 
 from moto_control.envelope import load_envelope
-from moto_control.random_refs import KINDS, random_suite
+from moto_control.random_refs import ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN, random_suite
 from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_sweep, summarise
 import numpy as np
 import pandas as pd
@@ -68,14 +76,38 @@ def main(argv):
                     help='run the cases one after another in this process (no dask cluster)')
     ap.add_argument('--v-max-factor', type=float, default=None, metavar='F',
                     help="cap each envelope's speed at F v* (a low-speed suite)")
+    ap.add_argument('--suite-seed', type=int, default=0, metavar='S',
+                    help='seed of the random suite (0: the README table); other seeds draw '
+                    'references nobody looked at')
+    ap.add_argument('--kinds', default=None, metavar='K,L',
+                    help='reference kinds to cycle over (default the suite\'s; "extra": '
+                    f'{",".join(EXTRA_KINDS)}; "all": both)')
+    ap.add_argument('--margin', type=float, default=MARGIN, metavar='M',
+                    help=f'fraction of each envelope limit a reference may use ({MARGIN}; '
+                    '1: up to the edge)')
+    ap.add_argument('--bikes', default=None, metavar='A,B',
+                    help=f'the bikes to run (default {",".join(BIKES)})')
     a = ap.parse_args(argv)
     if a.n < 1 or not a.duration > 0.0:
         ap.error('N must be >= 1 and DURATION > 0')
     if a.v_max_factor is not None and not a.v_max_factor > 0.0:
         ap.error('--v-max-factor must be > 0')
     n, duration, v_max_factor = a.n, a.duration, a.v_max_factor
+    if not 0.0 < a.margin <= 1.0:
+        ap.error('--margin must be in (0, 1]')
     kinds = {}
-    runs = [] if a.multibody_only else [(bike, bike, None) for bike in BIKES]
+    if a.kinds is not None:
+        named = {'extra': EXTRA_KINDS, 'all': ALL_KINDS}
+        chosen = named.get(a.kinds) or tuple(k for k in a.kinds.split(',') if k)
+        bad = [k for k in chosen if k not in ALL_KINDS]
+        if bad:
+            ap.error(f'--kinds: {bad[0]!r} is not one of {",".join(ALL_KINDS)}')
+        kinds = {'kinds': chosen}
+    bikes = BIKES if a.bikes is None else tuple(b for b in a.bikes.split(',') if b)
+    unknown = [b for b in bikes if b not in BIKES]
+    if unknown:
+        ap.error(f'--bikes: {unknown[0]!r} is not one of {",".join(BIKES)}')
+    runs = [] if a.multibody_only else [(bike, bike, None) for bike in bikes]
     if a.multibody or a.multibody_only:
         runs += [(mb, bike, mb) for mb, bike in MULTIBODY_MODELS.items()]
     results = {}
@@ -83,12 +115,14 @@ def main(argv):
         env = load_envelope(bike)
         if v_max_factor is not None:
             env = load_envelope(bike, v_max=v_max_factor * env.v_star)
-            kinds = {'kinds': tuple(k for k in KINDS if k != 'lissajous')}
+            kinds = {'kinds': tuple(k for k in kinds.get('kinds', KINDS)
+                                    if k not in ('lissajous', 'lissajous_ratio'))}
         print(f'{label}: envelope ({bike}): v {env.v_min:.2f}-{env.v_max:.2f} m/s, lean limit '
               f'{math.degrees(env.phi_limit(env.v_min)):.1f}-'
               f'{math.degrees(env.phi_limit(env.v_max)):.1f} deg', flush=True)
         t0 = time.perf_counter()
-        cases = random_suite(env, n, seed=0, duration=duration, bike=bike, **kinds)
+        cases = random_suite(env, n, seed=a.suite_seed, duration=duration, bike=bike,
+                             margin=a.margin, **kinds)
         if multibody:
             cases = [dict(c, plant='multibody', plant_params=multibody) for c in cases]
         t_draw = time.perf_counter() - t0
@@ -98,7 +132,11 @@ def main(argv):
         else:
             df = run_sweep(cases, n_workers=2, progress=False)
         t_run = time.perf_counter() - t0
-        out = OUT / label
+        tag = ''.join([f'_seed{a.suite_seed}' if a.suite_seed else '',
+                       f'_margin{a.margin:g}' if a.margin != MARGIN else '',
+                       f'_{a.kinds}' if a.kinds in ('extra', 'all') else
+                       ('_kinds' if a.kinds else '')])
+        out = OUT / (label + tag)
         out.mkdir(parents=True, exist_ok=True)
         df.to_csv(out / 'table.csv', index=False)
         with open(out / 'cases.yaml', 'w') as fh:

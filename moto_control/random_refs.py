@@ -7,7 +7,8 @@ Seeded random references inside a bike's operating envelope (issue 8).
 
 Envelope interface (the only attributes used): ``env.name``, ``env.v_min``, ``env.v_max``
 [m/s], ``env.phi_limit(v)`` [rad], ``env.a_lat_limit(v)`` [m/s^2], ``env.R_min(v)`` [m],
-``env.wheelbase`` [m].
+``env.wheelbase`` [m]; where it has them, ``env.roll_rate_limit(v)`` and ``env.a_long_max``
+[m/s^2] (the speed-profile kind's acceleration, 2 m/s^2 without).
 
 A reference is *inside* the envelope when, at every sample of its path (one lap, or the
 whole of an open path) with speed v and curvature kappa:
@@ -19,8 +20,9 @@ whole of an open path) with speed v and curvature kappa:
 - the roll rate of the steady-turn lean along the reference ``<= MARGIN
   env.roll_rate_limit(v)`` (where the envelope has that limit).
 
-``MARGIN`` = 0.8: references use at most 80 % of each limit, so a case that fails is the
-controller's failure, not a reference on the edge. Every draw is checked on the built
+``MARGIN`` = 0.8 (the default ``margin``): references use at most 80 % of each limit, so a
+case that fails is the controller's failure, not a reference on the edge (``margin=1``
+draws up to the edge). Every draw is checked on the built
 reference and redrawn (up to 50 times) if it leaves the envelope.
 
 Kinds (speeds uniform in the envelope's range, then sized so that the tightest curve has a
@@ -41,7 +43,20 @@ radius 1-3 times the smallest radius allowed at that speed, ``R_lo(v)``):
 - ``spline``: a closed ``waypoints`` curve through 7-9 points on a perturbed ellipse
   (aspect 0.5-1, radii +-15 %, angles jittered), at constant speed.
 
-Open kinds (lane changes, slalom) begin with a straight lead-in of 2-4 s and end with a
+Extra kinds (``kinds=ALL_KINDS``; not in the default suite, whose table the README shows):
+
+- ``lissajous_ratio``: ``X = A_x sin(p w t + phi)``, ``Y = A_y cos(q w t)`` with the
+  frequency ratio ``p : q`` drawn from :data:`LISSAJOUS_RATIOS` (1:1 ellipses, 2:3, 3:2,
+  1:3, 3:4, ...), any phase, aspect 0.6-1.8; curves whose speed varies more than 4:1 along
+  them (near a cusp) are redrawn.
+- ``course``: an open ``straights_arcs`` course: a lead-in, 3-6 arcs (radius 1.1-4
+  ``R_lo(v)``, 30-200 deg, either side) with straights between some, curvature blended over
+  0.3-0.9 of the shortest item.
+- ``speed_profile``: a closed ``waypoints`` loop (7-11 points) without a speed: the
+  curvature speed profile of :func:`~moto_control.trajectories.waypoint_trajectory`
+  (``v_max``, ``a_lat_max``, ``a_long_max`` drawn), so the speed changes along it.
+
+Open kinds (lane changes, slalom, course) begin with a straight lead-in of 2-4 s and end with a
 straight long enough for the case's ``duration``; their entry is ``'straight'``. Closed
 kinds get entry ``'straight'`` (start upright on the reference) or ``'steady'`` (start in the
 steady turn of the reference's start point); the runner interprets the flag.
@@ -56,11 +71,16 @@ from .errors import TrajectoryError
 from .reference_spec import build_reference
 from .trajectories import ISO3888_SECTIONS
 
-__all__ = ['KINDS', 'MARGIN', 'MODES', 'G', 'envelope_report', 'inside_envelope',
-           'path_samples', 'R_lo', 'random_reference', 'random_suite']
+__all__ = ['ALL_KINDS', 'envelope_report', 'EXTRA_KINDS', 'G', 'inside_envelope', 'KINDS',
+           'LISSAJOUS_RATIOS', 'MARGIN', 'MODES', 'path_samples', 'R_lo', 'random_reference',
+           'random_suite']
 
 #: Kinds drawn by :func:`random_suite`, in cycling order.
 KINDS = ('circle', 'lane_change', 'double_lane_change', 'slalom', 'lissajous', 'spline')
+#: Kinds beyond the suite's (``kinds=ALL_KINDS``): Lissajous curves of other frequency
+#: ratios, random courses of straights and arcs, waypoint loops at a curvature speed profile.
+EXTRA_KINDS = ('lissajous_ratio', 'course', 'speed_profile')
+ALL_KINDS = KINDS + EXTRA_KINDS
 #: Controller modes.
 MODES = ('tracking', 'path_following')
 #: Fraction of each envelope limit a reference may use [1].
@@ -71,7 +91,7 @@ G = 9.80665
 ISO_WHEELBASE = 2.7
 #: Smallest scale of the double lane change [1].
 ISO_SCALE_FLOOR = 0.3
-_OPEN = ('lane_change', 'double_lane_change', 'slalom')
+_OPEN = ('lane_change', 'double_lane_change', 'slalom', 'course')
 _TRIES = 50
 
 
@@ -175,17 +195,17 @@ def _tail(v: float, duration: float, used: float) -> float:
     return max(5.0, v * (duration + 2.0) - used)
 
 
-def _circle(env, rng, duration):
+def _circle(env, rng, duration, margin=MARGIN):
     v = _speed(env, rng)
-    R = R_lo(env, v) * math.exp(rng.uniform(0.0, math.log(4.0)))
+    R = R_lo(env, v, margin) * math.exp(rng.uniform(0.0, math.log(4.0)))
     return {'type': 'circle', 'radius': R, 'speed': v,
             'direction': int(rng.choice([-1, 1]))}
 
 
-def _lane_change(env, rng, duration):
+def _lane_change(env, rng, duration, margin=MARGIN):
     v = _speed(env, rng)
     d = float(rng.uniform(1.5, 4.0)) * env.wheelbase
-    R = max(R_lo(env, v) * float(rng.uniform(1.05, 3.0)), d)
+    R = max(R_lo(env, v, margin) * float(rng.uniform(1.05, 3.0)), d)
     a = math.acos(1.0 - d / (2.0 * R))
     side = float(rng.choice([-1.0, 1.0]))
     lead = v * float(rng.uniform(2.0, 4.0))
@@ -206,20 +226,20 @@ def _dlc_kappa1() -> float:
     return _DLC_KAPPA1[0]
 
 
-def _double_lane_change(env, rng, duration):
+def _double_lane_change(env, rng, duration, margin=MARGIN):
     v = _speed(env, rng)
     base = max(env.wheelbase / ISO_WHEELBASE, ISO_SCALE_FLOOR) * float(rng.uniform(1.0, 1.5))
-    scale = max(base, _dlc_kappa1() * R_lo(env, v) * float(rng.uniform(1.05, 1.3)))
+    scale = max(base, _dlc_kappa1() * R_lo(env, v, margin) * float(rng.uniform(1.05, 1.3)))
     lead = v * float(rng.uniform(2.0, 4.0))
     course = scale * sum(ISO3888_SECTIONS[1:4])
     return {'type': 'double_lane_change', 'speed': v, 'scale': scale, 'lead': lead,
             'tail': _tail(v, duration, lead + course)}
 
 
-def _slalom(env, rng, duration):
+def _slalom(env, rng, duration, margin=MARGIN):
     v = _speed(env, rng)
     A = float(rng.uniform(0.5, 1.5)) * env.wheelbase
-    R = R_lo(env, v) * float(rng.uniform(1.05, 3.0))
+    R = R_lo(env, v, margin) * float(rng.uniform(1.05, 3.0))
     wavelength = 2.0 * math.pi * math.sqrt(A * R)     # A k^2 = 1 / R
     cycles = float(rng.choice([1.0, 1.5, 2.0, 2.5, 3.0]))
     lead = v * float(rng.uniform(2.0, 4.0))
@@ -228,13 +248,13 @@ def _slalom(env, rng, duration):
             'tail': _tail(v, duration, lead + (cycles + 0.5) * wavelength)}
 
 
-def _fit_scale(env, v, kappa_unit, rng):
+def _fit_scale(env, v, kappa_unit, rng, margin=MARGIN):
     """Return a geometry scale G >= the smallest that keeps ``kappa_unit / G`` in bounds."""
-    g_min = max(float(k) * R_lo(env, float(s)) for k, s in zip(kappa_unit, v))
+    g_min = max(float(k) * R_lo(env, float(s), margin) for k, s in zip(kappa_unit, v))
     return g_min * float(rng.uniform(1.05, 2.5))
 
 
-def _lissajous(env, rng, duration):
+def _lissajous(env, rng, duration, margin=MARGIN):
     aspect = float(rng.uniform(1.0, 2.0))
     phase = float(rng.uniform(-0.35, 0.35))
     unit = {'type': 'lissajous', 'A_x': 1.0, 'omega_x': 2.0, 'A_y': aspect, 'omega_y': 1.0,
@@ -245,13 +265,13 @@ def _lissajous(env, rng, duration):
         return None
     v_mean = float(rng.uniform(lo, hi))
     v = v_mean * sp / sp.mean()
-    scale = _fit_scale(env, v, kap, rng)
+    scale = _fit_scale(env, v, kap, rng, margin)
     w = v_mean / (scale * sp.mean())
     return {'type': 'lissajous', 'A_x': scale, 'omega_x': 2.0 * w, 'A_y': scale * aspect,
             'omega_y': w, 'phi_x': phase}
 
 
-def _spline(env, rng, duration):
+def _spline(env, rng, duration, margin=MARGIN):
     n = int(rng.integers(7, 10))
     aspect = float(rng.uniform(0.5, 1.0))
     ang = 2.0 * math.pi * (np.arange(n) + rng.uniform(-0.2, 0.2, n)) / n
@@ -265,9 +285,91 @@ def _spline(env, rng, duration):
                             'closed': True, 'speed': 1.0})
     _, _, kap = path_samples(traj, 2000)
     v = _speed(env, rng)
-    scale = _fit_scale(env, np.full_like(kap, v), kap * size0, rng)
+    scale = _fit_scale(env, np.full_like(kap, v), kap * size0, rng, margin)
     return {'type': 'waypoints', 'closed': True, 'speed': v,
             'points': [[float(px), float(py)] for px, py in scale * unit]}
+
+
+#: frequency ratios ``omega_x : omega_y`` of the ``lissajous_ratio`` kind (1:2 is the 8)
+LISSAJOUS_RATIOS = ((1, 2), (2, 1), (2, 3), (3, 2), (1, 3), (3, 4), (4, 3), (1, 1))
+
+
+def _lissajous_ratio(env, rng, duration, margin=MARGIN):
+    p, q = LISSAJOUS_RATIOS[int(rng.integers(len(LISSAJOUS_RATIOS)))]
+    aspect = float(rng.uniform(0.6, 1.8))
+    phase = float(rng.uniform(-math.pi, math.pi))
+    unit = {'type': 'lissajous', 'A_x': 1.0, 'omega_x': float(p), 'A_y': aspect,
+            'omega_y': float(q), 'phi_x': phase}
+    _, sp, kap = path_samples(build_reference(unit), 3000)
+    if sp.min() < 0.25 * sp.max():      # near a cusp: the speed would leave the range
+        return None
+    lo, hi = env.v_min * sp.mean() / sp.min(), env.v_max * sp.mean() / sp.max()
+    if not hi > lo:
+        return None
+    v_mean = float(rng.uniform(lo, hi))
+    v = v_mean * sp / sp.mean()
+    scale = _fit_scale(env, v, kap, rng, margin)
+    w = v_mean / (scale * sp.mean())
+    return {'type': 'lissajous', 'A_x': scale, 'omega_x': p * w, 'A_y': scale * aspect,
+            'omega_y': q * w, 'phi_x': phase}
+
+
+def _course(env, rng, duration, margin=MARGIN):
+    """Draw an open course: a lead-in, 3-6 arcs of random radius and angle, some straights."""
+    v = _speed(env, rng)
+    R_min = R_lo(env, v, margin)
+    lead = v * float(rng.uniform(2.0, 4.0))
+    items = [{'line': lead}]
+    used = lead
+    shortest = math.inf
+    for _ in range(int(rng.integers(3, 7))):
+        R = R_min * math.exp(rng.uniform(math.log(1.1), math.log(4.0)))
+        a = float(rng.uniform(math.radians(30.0), math.radians(200.0)))
+        items.append({'arc': {'radius': R, 'angle': float(rng.choice([-1.0, 1.0])) * a}})
+        used += R * a
+        shortest = min(shortest, R * a)
+        if rng.uniform() < 0.5:
+            line = v * float(rng.uniform(0.5, 3.0))
+            items.append({'line': line})
+            used += line
+            shortest = min(shortest, line)
+    # curvature blends over 0.3-0.9 of the shortest item, centred on each junction: the
+    # lead-in is longer by half a blend, so it stays straight for its 2-4 s
+    transition = shortest * float(rng.uniform(0.3, 0.9))
+    items[0] = {'line': lead + 0.5 * transition}
+    tail = _tail(v, duration, used + 0.5 * transition)
+    items.append({'line': tail + 0.5 * transition})
+    return {'type': 'straights_arcs', 'speed': v, 'closed': False, 'transition': transition,
+            'items': items}
+
+
+def _speed_profile(env, rng, duration, margin=MARGIN):
+    """Draw a closed waypoint loop driven at its curvature speed profile (speed changes)."""
+    n = int(rng.integers(7, 12))
+    aspect = float(rng.uniform(0.4, 1.0))
+    ang = 2.0 * math.pi * (np.arange(n) + rng.uniform(-0.25, 0.25, n)) / n
+    r = 1.0 + rng.uniform(-0.25, 0.25, n)
+    unit = np.column_stack([r * np.cos(ang), aspect * r * np.sin(ang)])
+    v_floor = max(env.v_min, 2.0)       # the profile's own floor (trajectories.curvature_speed)
+    a_lat = margin * float(rng.uniform(0.4, 1.0)) * min(
+        env.a_lat_limit(v_floor), G * math.tan(env.phi_limit(v_floor)))
+    a_long = float(rng.uniform(0.3, 1.0)) * min(2.0, getattr(env, 'a_long_max', 2.0))
+    # size: the tightest bend's radius at least R_lo at the floor speed
+    size0 = 30.0
+    traj = build_reference({'type': 'waypoints', 'points': (size0 * unit).tolist(),
+                            'closed': True, 'speed': 1.0})
+    _, _, kap = path_samples(traj, 2000)
+    R_need = max(R_lo(env, v_floor, margin), v_floor ** 2 / a_lat)
+    f = float(rng.uniform(1.05, 3.0))
+    size = size0 * float(kap.max()) * R_need * f
+    pts = size * unit
+    # the top speed above the tightest bend's, so the speed changes along the loop
+    v_bend = max(v_floor, math.sqrt(a_lat * R_need * f))
+    if not 1.2 * v_bend < env.v_max:
+        return None
+    v_top = float(rng.uniform(1.2 * v_bend, env.v_max))
+    return {'type': 'waypoints', 'closed': True, 'v_max': v_top, 'a_lat_max': a_lat,
+            'a_long_max': a_long, 'points': [[float(px), float(py)] for px, py in pts]}
 
 
 def _stretch_lane_change(spec, f):
@@ -309,7 +411,8 @@ _STRETCH = {'lane_change': _stretch_lane_change, 'slalom': _stretch_slalom,
 
 _DRAW = {'circle': _circle, 'lane_change': _lane_change,
          'double_lane_change': _double_lane_change, 'slalom': _slalom,
-         'lissajous': _lissajous, 'spline': _spline}
+         'lissajous': _lissajous, 'spline': _spline, 'lissajous_ratio': _lissajous_ratio,
+         'course': _course, 'speed_profile': _speed_profile}
 
 
 def _plain(value):
@@ -325,14 +428,14 @@ def _plain(value):
     return value
 
 
-def _draw(env, rng, kind, duration):
+def _draw(env, rng, kind, duration, margin=MARGIN):
     """Return ``(spec, envelope report)`` of a reference of ``kind`` inside the envelope."""
     if kind not in _DRAW:
-        raise TrajectoryError(f'random_reference: kind must be one of {list(KINDS)}, '
+        raise TrajectoryError(f'random_reference: kind must be one of {list(ALL_KINDS)}, '
                               f'got {kind!r}')
     last = None
     for _ in range(_TRIES):
-        spec = _DRAW[kind](env, rng, duration)
+        spec = _DRAW[kind](env, rng, duration, margin)
         if spec is None:
             continue
         spec = _plain(spec)
@@ -342,20 +445,20 @@ def _draw(env, rng, kind, duration):
             except TrajectoryError as exc:
                 last = exc
                 break
-            if inside_envelope(rep, env):
+            if inside_envelope(rep, env, margin):
                 return spec, rep
             last = rep
-            if kind not in _STRETCH or rep.get('roll_rate_ratio', 0.0) <= MARGIN:
+            if kind not in _STRETCH or rep.get('roll_rate_ratio', 0.0) <= margin:
                 break
             # too quick a lean change: stretch the geometry by the excess (roll rate ~ 1/f)
-            f = min(max(rep['roll_rate_ratio'] / MARGIN, 1.1), 4.0)
+            f = min(max(rep['roll_rate_ratio'] / margin, 1.1), 4.0)
             spec = _plain(_STRETCH[kind](spec, f))
     raise TrajectoryError(f'random_reference: no {kind} inside the envelope of {env.name} '
                           f'in {_TRIES} draws (last: {last})')
 
 
 def random_reference(env, rng, kind: Optional[str] = None, mode: str = 'tracking',
-                     duration: float = 30.0) -> Dict[str, Any]:
+                     duration: float = 30.0, margin: float = MARGIN) -> Dict[str, Any]:
     """
     Return a random reference mapping inside the envelope (see the module docstring).
 
@@ -367,18 +470,25 @@ def random_reference(env, rng, kind: Optional[str] = None, mode: str = 'tracking
     :param kind: one of :data:`KINDS` (None: a random one)
     :param mode: ``'tracking'`` or ``'path_following'``
     :param duration: how long the reference must last (open kinds) [s]
+    :param margin: fraction of each envelope limit the reference may use (0, 1]
     """
     if mode not in MODES:
         raise TrajectoryError(f'random_reference: mode must be one of {list(MODES)}, '
                               f'got {mode!r}')
+    _check_margin(margin)
     if kind is None:
         kind = str(rng.choice(KINDS))
-    return _draw(env, rng, kind, duration)[0]
+    return _draw(env, rng, kind, duration, margin)[0]
+
+
+def _check_margin(margin: float) -> None:
+    if not 0.0 < margin <= 1.0:
+        raise TrajectoryError(f'margin must be in (0, 1], got {margin!r}')
 
 
 def random_suite(env, n: int, seed: int, modes: Sequence[str] = MODES,
                  duration: float = 30.0, bike: Optional[str] = None,
-                 kinds: Sequence[str] = KINDS) -> List[Dict[str, Any]]:
+                 kinds: Sequence[str] = KINDS, margin: float = MARGIN) -> List[Dict[str, Any]]:
     """
     Return ``n`` sweep cases, cycling over the kinds and then the modes.
 
@@ -395,8 +505,11 @@ def random_suite(env, n: int, seed: int, modes: Sequence[str] = MODES,
     :param modes: controller modes to cycle over
     :param duration: run length of each case [s]
     :param bike: parameter-set name for the runner (default ``env.name``)
-    :param kinds: kinds to cycle over
+    :param kinds: kinds to cycle over (:data:`KINDS`; :data:`ALL_KINDS` adds the others)
+    :param margin: fraction of each envelope limit a reference may use (0, 1]; the default
+        0.8 is the README's suite, 1.0 draws up to the envelope's edge
     """
+    _check_margin(margin)
     for m in modes:
         if m not in MODES:
             raise TrajectoryError(f'random_suite: mode must be one of {list(MODES)}, got {m!r}')
@@ -407,7 +520,7 @@ def random_suite(env, n: int, seed: int, modes: Sequence[str] = MODES,
         rng = np.random.default_rng(case_seed)
         kind = kinds[i % len(kinds)]
         mode = modes[(i // len(kinds)) % len(modes)]
-        spec, rep = _draw(env, rng, kind, duration)
+        spec, rep = _draw(env, rng, kind, duration, margin)
         entry = 'straight' if kind in _OPEN else str(rng.choice(['straight', 'steady']))
         cases.append({'index': i, 'bike': bike or env.name, 'kind': kind, 'mode': mode,
                       'entry': entry, 'seed': case_seed, 'duration': float(duration),

@@ -13,7 +13,8 @@ import json
 import math
 
 from moto_control.path_errors import cross_track
-from moto_control.random_refs import KINDS, MARGIN, random_reference, random_suite
+from moto_control.random_refs import (ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN, random_reference,
+                                      random_suite)
 from moto_control.reference_spec import build_reference
 from moto_control.sweep import plant_params, run_case, run_sweep, WALL_FIELDS
 from moto_control.trajectories import Circle
@@ -68,25 +69,46 @@ def test_suite_is_seeded_and_inside_the_envelope():
     assert {c['mode'] for c in cases[6:]} == {'path_following'}
     assert len({c['seed'] for c in cases}) == 12
     for c in cases:
-        # plain, YAML-able mappings (the demo runs them as scenario references)
-        assert yaml.safe_load(yaml.safe_dump(c['spec'])) == c['spec']
-        traj, D, v, kappa = _samples(c['spec'])
-        lean = np.arctan(v * v * kappa / G)
-        phi = np.array([ENV.phi_limit(x) for x in v])
-        assert v.min() >= ENV.v_min - 1e-6 and v.max() <= ENV.v_max + 1e-6, c
-        assert np.all(lean <= MARGIN * phi * 1.002), c
-        assert np.all(v * v * kappa <= MARGIN * np.array([ENV.a_lat_limit(x) for x in v])
-                      * 1.002), c
-        assert np.all(kappa <= MARGIN / np.array([ENV.R_min(x) for x in v]) * 1.002), c
-        if c['kind'] in ('lane_change', 'double_lane_change', 'slalom'):
-            assert c['entry'] == 'straight'
-            # a straight lead-in of at least 2 s, and long enough for the run
-            t = np.linspace(0.0, traj.span, len(v))
-            assert np.all(kappa[t < 2.0] < 1e-6)
-            assert traj.t_end >= c['duration']
-        else:
-            assert math.isfinite(traj.period)
-            assert c['entry'] in ('straight', 'steady')
+        _check_inside(c, MARGIN)
+
+
+def _check_inside(c, margin):
+    """Check a case against the stand-in envelope with ``margin``, without the generator."""
+    # plain, YAML-able mappings (the demo runs them as scenario references)
+    assert yaml.safe_load(yaml.safe_dump(c['spec'])) == c['spec']
+    traj, D, v, kappa = _samples(c['spec'])
+    lean = np.arctan(v * v * kappa / G)
+    phi = np.array([ENV.phi_limit(x) for x in v])
+    assert v.min() >= ENV.v_min - 1e-6 and v.max() <= ENV.v_max + 1e-6, c
+    assert np.all(lean <= margin * phi * 1.002), c
+    assert np.all(v * v * kappa <= margin * np.array([ENV.a_lat_limit(x) for x in v])
+                  * 1.002), c
+    assert np.all(kappa <= margin / np.array([ENV.R_min(x) for x in v]) * 1.002), c
+    if c['kind'] in ('lane_change', 'double_lane_change', 'slalom', 'course'):
+        assert c['entry'] == 'straight'
+        # a straight lead-in of at least 2 s, and long enough for the run
+        t = np.linspace(0.0, traj.span, len(v))
+        assert np.all(kappa[t < 2.0] < 1e-6)
+        assert traj.t_end >= c['duration']
+    else:
+        assert math.isfinite(traj.period)
+        assert c['entry'] in ('straight', 'steady')
+
+
+def test_extra_kinds_up_to_the_edge_of_the_envelope():
+    """The extra kinds (other Lissajous ratios, courses, speed profiles) at margin 1."""
+    cases = random_suite(ENV, 9, seed=3, kinds=EXTRA_KINDS, margin=1.0)
+    assert [c['kind'] for c in cases] == list(EXTRA_KINDS) * 3
+    for c in cases:
+        _check_inside(c, 1.0)
+    speeds = [_samples(c['spec'])[2] for c in cases if c['kind'] == 'speed_profile']
+    assert all(v.max() > 1.05 * v.min() for v in speeds)     # the speed changes along it
+    ratios = {c['spec']['omega_x'] / c['spec']['omega_y'] for c in cases
+              if c['kind'] == 'lissajous_ratio'}
+    assert len(ratios) >= 1
+    assert set(ALL_KINDS) == set(KINDS) | set(EXTRA_KINDS)
+    with pytest.raises(ValueError, match='margin'):
+        random_suite(ENV, 2, seed=0, margin=1.5)
 
 
 def test_random_reference_kinds_and_errors():

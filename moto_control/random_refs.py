@@ -45,10 +45,11 @@ radius 1-3 times the smallest radius allowed at that speed, ``R_lo(v)``):
 
 Extra kinds (``kinds=ALL_KINDS``; not in the default suite, whose table the README shows):
 
-- ``lissajous_ratio``: ``X = A_x sin(p w t + phi)``, ``Y = A_y cos(q w t)`` with the
-  frequency ratio ``p : q`` drawn from :data:`LISSAJOUS_RATIOS` (1:1 ellipses, 2:3, 3:2,
-  1:3, 3:4, ...), any phase, aspect 0.6-1.8; curves whose speed varies more than 4:1 along
-  them (near a cusp) are redrawn.
+- ``lissajous_ratio``: the curve ``X = A_x sin(p w t + phi)``, ``Y = A_y cos(q w t)`` with
+  the frequency ratio ``p : q`` drawn from :data:`LISSAJOUS_RATIOS` (1:1 ellipses, 2:3,
+  3:2, 1:3, 3:4, ...), any phase, aspect 0.6-1.8: a ``lissajous`` reference where its speed
+  varies less than 4:1 along it, else its shape as a closed ``waypoints`` spline at one
+  speed; phases that fold the curve onto itself (a cusp) are redrawn.
 - ``course``: an open ``straights_arcs`` course: a lead-in, 3-6 arcs (radius 1.1-4
   ``R_lo(v)``, 30-200 deg, either side) with straights between some, curvature blended over
   0.3-0.9 of the shortest item.
@@ -295,23 +296,44 @@ LISSAJOUS_RATIOS = ((1, 2), (2, 1), (2, 3), (3, 2), (1, 3), (3, 4), (4, 3), (1, 
 
 
 def _lissajous_ratio(env, rng, duration, margin=MARGIN):
+    """
+    Draw a Lissajous curve of another frequency ratio.
+
+    Traced at its own parameter rate a Lissajous curve with ``p, q > 1`` changes its speed
+    4-8 fold along it (more than a bike's speed range), so the curve's shape is driven
+    instead: as a closed ``waypoints`` spline through 24 points per lobe, at one speed. A
+    ratio whose speed at the parameter rate stays within 4:1 (1:1 ellipses, some 2:1) is kept
+    as a ``lissajous`` reference, its speed varying along it.
+    """
     p, q = LISSAJOUS_RATIOS[int(rng.integers(len(LISSAJOUS_RATIOS)))]
     aspect = float(rng.uniform(0.6, 1.8))
     phase = float(rng.uniform(-math.pi, math.pi))
     unit = {'type': 'lissajous', 'A_x': 1.0, 'omega_x': float(p), 'A_y': aspect,
             'omega_y': float(q), 'phi_x': phase}
     _, sp, kap = path_samples(build_reference(unit), 3000)
-    if sp.min() < 0.25 * sp.max():      # near a cusp: the speed would leave the range
+    if sp.min() < 0.1 * sp.max():       # folds back on itself (a cusp): no smooth path
         return None
-    lo, hi = env.v_min * sp.mean() / sp.min(), env.v_max * sp.mean() / sp.max()
-    if not hi > lo:
-        return None
-    v_mean = float(rng.uniform(lo, hi))
-    v = v_mean * sp / sp.mean()
-    scale = _fit_scale(env, v, kap, rng, margin)
-    w = v_mean / (scale * sp.mean())
-    return {'type': 'lissajous', 'A_x': scale, 'omega_x': p * w, 'A_y': scale * aspect,
-            'omega_y': q * w, 'phi_x': phase}
+    if sp.min() >= 0.25 * sp.max():
+        lo, hi = env.v_min * sp.mean() / sp.min(), env.v_max * sp.mean() / sp.max()
+        if not hi > lo:
+            return None
+        v_mean = float(rng.uniform(lo, hi))
+        v = v_mean * sp / sp.mean()
+        scale = _fit_scale(env, v, kap, rng, margin)
+        w = v_mean / (scale * sp.mean())
+        return {'type': 'lissajous', 'A_x': scale, 'omega_x': p * w, 'A_y': scale * aspect,
+                'omega_y': q * w, 'phi_x': phase}
+    n = 24 * max(p, q)
+    t = 2.0 * math.pi * np.arange(n) / n
+    unit_pts = np.column_stack([np.sin(p * t + phase), aspect * np.cos(q * t)])
+    size0 = 30.0   # build at a nominal size; the spline fit scales exactly
+    traj = build_reference({'type': 'waypoints', 'points': (size0 * unit_pts).tolist(),
+                            'closed': True, 'speed': 1.0})
+    _, _, kap = path_samples(traj, 4000)
+    v = _speed(env, rng)
+    scale = _fit_scale(env, np.full_like(kap, v), kap * size0, rng, margin)
+    return {'type': 'waypoints', 'closed': True, 'speed': v,
+            'points': [[float(px), float(py)] for px, py in scale * unit_pts]}
 
 
 def _course(env, rng, duration, margin=MARGIN):

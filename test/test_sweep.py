@@ -103,9 +103,10 @@ def test_extra_kinds_up_to_the_edge_of_the_envelope():
         _check_inside(c, 1.0)
     speeds = [_samples(c['spec'])[2] for c in cases if c['kind'] == 'speed_profile']
     assert all(v.max() > 1.05 * v.min() for v in speeds)     # the speed changes along it
-    ratios = {c['spec']['omega_x'] / c['spec']['omega_y'] for c in cases
-              if c['kind'] == 'lissajous_ratio'}
-    assert len(ratios) >= 1
+    for c in cases:
+        if c['kind'] == 'lissajous_ratio':     # a Lissajous, or its shape at one speed
+            assert (c['spec']['type'] == 'lissajous'
+                    or (c['spec']['type'] == 'waypoints' and c['spec']['closed']))
     assert set(ALL_KINDS) == set(KINDS) | set(EXTRA_KINDS)
     with pytest.raises(ValueError, match='margin'):
         random_suite(ENV, 2, seed=0, margin=1.5)

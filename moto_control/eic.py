@@ -106,7 +106,8 @@ __all__ = ['EICGains', 'EICConfig', 'EIC_PRESETS', 'BikeState', 'EICState', 'EIC
            'external_control', 'U_term', 'body_jerk', 'F_phi', 'dF_phi_dphi', 'E_inverter',
            'lie_u_ext', 'lie_u_body', 'L2_phi_e', 'internal_control', 'solve_phi_e',
            'v_star', 'lock_roll', 'lock_lateral_accel', 'lateral_bound', 'Allocation',
-           'input_transformation', 'eic_init', 'eic_step', 'EICController']
+           'input_transformation', 'eic_init', 'eic_step', 'EICController', 'capsize_rate',
+           'ROLL_RATE_CAPSIZE_FRACTION']
 
 # plain-int indices of the parameter vector (an IntEnum index costs 3x a plain int)
 _P_F_z0 = int(P.F_z0)
@@ -135,6 +136,15 @@ _P_xi = int(P.xi)
 # ----------------------------------------------------------------------------------------
 # Configuration, inputs and states
 # ----------------------------------------------------------------------------------------
+
+#: the bike preset's slew limit of phi_e, as a fraction of the capsize rate [rad]
+ROLL_RATE_CAPSIZE_FRACTION = 0.25
+
+
+def capsize_rate(params) -> float:
+    """Return the bike's upright capsize rate ``sqrt(m g h / (m h^2 + I_x))`` [1/s]."""
+    return math.sqrt(params.m * params.g * params.h / (params.m * params.h ** 2 + params.I_x))
+
 
 @dataclass(frozen=True)
 class EICGains:
@@ -190,7 +200,7 @@ class EICGains:
         :param int_ratio: internal poles / capsize rate [1]
         :param beta: inverter gain [rad s / m]
         """
-        lam = math.sqrt(params.m * params.g * params.h / (params.m * params.h ** 2 + params.I_x))
+        lam = capsize_rate(params)
         return cls.from_poles(ext_ratio * lam, int_ratio * lam, beta)
 
 
@@ -252,6 +262,7 @@ class EICConfig:
     v_filter_hi: float = 0.0             #: above: no roll-off; 0: on at every speed [m/s]
     steer_filter_tau_fast: float = 0.0   #: roll-off time constant from v_filter_lo; 0: the same
     v_tau_lo: float = 0.0                #: the time constant fades over [v_tau_lo, v_filter_lo]
+    roll_rate_max: float = 0.0           #: slew limit of phi_e (0: off) [rad/s]
 
     def __post_init__(self):
         """Validate the options."""
@@ -291,6 +302,9 @@ class EICConfig:
             raise ControllerError(f'steer-rate roll-off: need 0 <= v_filter_lo < v_filter_hi '
                                   f'[m/s] (or v_filter_hi = 0: every speed), got '
                                   f'{self.v_filter_lo}, {self.v_filter_hi}')
+        if not (math.isfinite(self.roll_rate_max) and self.roll_rate_max >= 0.0):
+            raise ControllerError(f'need roll_rate_max >= 0 [rad/s] (0: off), got '
+                                  f'{self.roll_rate_max}')
         if self.v_int_hi != 0.0 and not 0.0 <= self.v_int_lo < self.v_int_hi:
             raise ControllerError(f'internal-pole boost: need 0 <= v_int_lo < v_int_hi [m/s] '
                                   f'(or v_int_hi = 0: off), got {self.v_int_lo}, '
@@ -311,7 +325,12 @@ class EICConfig:
         roll loop's rate feedback destabilises the plant's roll/side-slip mode (70-95 rad/s),
         and without the roll-off the loop sits in a steer-rate limit cycle (docs/errata.md,
         "Low speed from 1.5 v*"); the internal-pole boost (``int_boost``) is off (1): it
-        made that mode more unstable; the
+        made that mode more unstable; the equilibrium roll ``phi_e`` slewed at most
+        ``roll_rate_max`` = 0.25 rad times the capsize rate (the envelope's own cap on the
+        roll rate a reference may ask; Table 1 0.91 rad/s, pocket bike 1.22 rad/s): an
+        upright start on a curve asks a step of lean, and followed at full speed the roll
+        overshoots and the catch saturates the tyres (docs/errata.md, "Upright starts on a
+        curve"); the
         lateral bound at ``lock_fraction`` = 0.85 of the lock (above the envelope's 0.7, so
         that the loop keeps authority for corrections), no lateral jerk beyond it, and the
         speed held along the reference. ``kwargs`` override any field.
@@ -323,7 +342,8 @@ class EICConfig:
               'jerk_antiwindup': True, 'speed_axis': 'reference', 'roll_a_ry': 'physical',
               'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 1.0,
               'steer_filter_tau': 0.03, 'v_filter_lo': 3.0 * vs, 'v_filter_hi': 4.0 * vs,
-              'steer_filter_tau_fast': 0.02, 'v_tau_lo': 2.0 * vs}
+              'steer_filter_tau_fast': 0.02, 'v_tau_lo': 2.0 * vs,
+              'roll_rate_max': ROLL_RATE_CAPSIZE_FRACTION * capsize_rate(params)}
         kw.update(kwargs)
         return cls(**kw)
 
@@ -1016,6 +1036,15 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     LuX, LuY = lie_u_ext(ref, uX, uY, Xd, Yd, A_X, A_Y, g)
     _, L_ury = lie_u_body(x.psi, psi_dot, a_rx, a_ry, u_rx, u_ry, uX, uY, LuX, LuY)
     L2_phi = L2_phi_e(phi_e, sigma, v, psi_dot, a_rx, u_rx, L_ury, L_phi, p, cfg.v_min)
+    # slew limit of phi_e (roll_rate_max > 0): the roll the loop is asked to follow changes
+    # no faster than the bike can stop it again (an upright start on a tight curve asks a
+    # step of lean: followed at full speed, the roll overshoots while the steer is rate
+    # limited, and catching it saturates the tyres). The feedforward L phi_e is clipped with
+    # it, and L^2 phi_e dropped while it is
+    rr = cfg.roll_rate_max
+    if rr > 0.0 and abs(L_phi) > rr:
+        L_phi = math.copysign(rr, L_phi)
+        L2_phi = 0.0
     # 4: internal control (57)-(58), combined (59). (58) subtracts the commanded a_ry; with
     # the 'longitudinal' allocation a_ry is virtual (the tyres keep v_ry' ~ 0), and
     # roll_a_ry='physical' uses 0 instead (the roll row's actual v_ry'). 'commanded' tracks
@@ -1109,6 +1138,8 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
         A_Y = s * A_bx + c * A_by + dt * uY
     F = F_phi(phi_e, sigma, v, psi_dot, a_ry, p)
     phi_e_n = phi_e + dt * (-g.beta * F + L_phi)
+    if rr > 0.0:
+        phi_e_n = min(max(phi_e_n, phi_e - dt * rr), phi_e + dt * rr)
     phi_e_limited = abs(phi_e_n) > cfg.phi_e_max
     phi_e_n = min(max(phi_e_n, -cfg.phi_e_max), cfg.phi_e_max)
     sigma_c = st.sigma_c + dt * omega_sigma

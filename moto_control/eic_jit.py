@@ -56,7 +56,7 @@ CONFIG_FIELDS = ('allocation', 'steer_map', 'roll_a_ry', 'front_drag', 'sigma_mi
                  'v_cmd_hi', 'phi_e_max', 'a_rx_max', 'lag_slip_max', 'a_ry_max', 'u_j_max',
                  'steer_margin', 'slip_margin', 'v_int_lo', 'v_int_hi', 'int_boost',
                  'steer_filter_tau', 'v_filter_lo', 'v_filter_hi', 'steer_filter_tau_fast',
-                 'v_tau_lo')
+                 'v_tau_lo', 'roll_rate_max')
 #: The configuration as numba reads it: a named tuple of the same fields.
 EICConfigTuple = namedtuple('EICConfigTuple', CONFIG_FIELDS)
 #: :class:`~moto_control.eic.EICGains` as a named tuple.
@@ -308,6 +308,11 @@ def _step(cfg, g, p, st, x, ref, dt):
     LuX, LuY = _lie_u_ext(ref, uX, uY, Xd, Yd, A_X, A_Y, g)
     _, L_ury = _lie_u_body(x.psi, psi_dot, a_rx, a_ry, u_rx, u_ry, uX, uY, LuX, LuY)
     L2_phi = _L2_phi_e(phi_e, sigma, v, psi_dot, a_rx, u_rx, L_ury, L_phi, p, cfg.v_min)
+    # slew limit of phi_e (roll_rate_max > 0; eic.eic_step says why)
+    rr = cfg.roll_rate_max
+    if rr > 0.0 and abs(L_phi) > rr:
+        L_phi = math.copysign(rr, L_phi)
+        L2_phi = 0.0
     # 4: internal control (57)-(58), combined (59)
     w_cmd = 0.0
     if cfg.roll_a_ry == 'commanded':
@@ -383,6 +388,8 @@ def _step(cfg, g, p, st, x, ref, dt):
         A_Y = s * A_bx + c * A_by + dt * uY
     F = _F_phi(phi_e, sigma, v, psi_dot, a_ry, p)
     phi_e_n = phi_e + dt * (-g.beta * F + L_phi)
+    if rr > 0.0:
+        phi_e_n = min(max(phi_e_n, phi_e - dt * rr), phi_e + dt * rr)
     phi_e_limited = abs(phi_e_n) > cfg.phi_e_max
     phi_e_n = min(max(phi_e_n, -cfg.phi_e_max), cfg.phi_e_max)
     sigma_c = st.sigma_c + dt * omega_sigma
@@ -402,7 +409,7 @@ def _config(c):
                           _LAT_LIMIT[int(c[10])], c[11], c[12], c[13] > 0.5,
                           _SPEED_AXIS[int(c[14])], c[15], c[16], c[17], c[18], c[19], c[20],
                           c[21], c[22], c[23], c[24], c[25], c[26], c[27],
-                          c[28], c[29], c[30], c[31])
+                          c[28], c[29], c[30], c[31], c[32])
 
 
 @njit

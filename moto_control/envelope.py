@@ -49,6 +49,7 @@ from typing import Optional
 
 import numpy as np
 
+from .eic import capsize_rate, ROLL_RATE_CAPSIZE_FRACTION
 from .errors import EnvelopeError
 
 __all__ = ['EnvelopeConfig', 'Envelope', 'bike_envelope', 'steady_roll', 'steady_roll_array',
@@ -69,7 +70,8 @@ class EnvelopeConfig:
     phi_e_max: float = math.radians(45.0)     #: the controller's equilibrium-roll clamp [rad]
     phi_e_margin: float = math.radians(5.0)   #: lean kept below that clamp [rad]
     steer_rate_fraction: float = 0.3  #: share of the steer-rate limit for lean changes [1]
-    capsize_fraction: float = 0.25   #: roll rate <= this [rad] x the capsize rate [1/s]
+    #: roll rate <= this [rad] x the capsize rate [1/s]; the bike preset's phi_e slew too
+    capsize_fraction: float = ROLL_RATE_CAPSIZE_FRACTION
     a_long_cap: float = 4.0          #: longitudinal acceleration cap [m/s^2]
     v_max: float = math.inf          #: top speed of the set (its ``_envelope`` block) [m/s]
     lean_clearance: float = math.inf  #: lean at which a part touches the ground [rad]
@@ -93,11 +95,6 @@ class EnvelopeConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise EnvelopeError(f'envelope.{name}: must be finite and >= 0, got {v}')
-
-
-def capsize_rate(params) -> float:
-    """Return the upright capsize rate ``sqrt(m g h / (m h^2 + I_x))`` [1/s]."""
-    return math.sqrt(params.m * params.g * params.h / (params.m * params.h ** 2 + params.I_x))
 
 
 def _k_t(params) -> float:

@@ -477,7 +477,7 @@ class ControllerNode(Node):
                                   'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi',
                                   'v_filter_lo', 'v_filter_hi', 'v_tau_lo')
                 if v[k] > 0.0}
-        for k in ('steer_filter_tau', 'steer_filter_tau_fast'):
+        for k in ('steer_filter_tau', 'steer_filter_tau_fast', 'roll_rate_max'):
             if v[k] >= 0.0:
                 over[k] = v[k]
         try:

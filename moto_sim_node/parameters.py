@@ -147,6 +147,9 @@ CONTROLLER_PARAMETERS = (
      'steer_filter_tau throughout; -1: from eic_preset (bike 0.02)', (-1.0, 1.0)),
     ('v_tau_lo', 0.0, 'the time constant fades from steer_filter_tau to steer_filter_tau_fast '
      'over [v_tau_lo, v_filter_lo] [m/s]; 0: from eic_preset (bike 2 v*)', (0.0, 100.0)),
+    ('roll_rate_max', -1.0, 'slew limit of the equilibrium roll phi_e (an upright start on a '
+     'curve asks a step of lean) [rad/s]; 0: off; -1: from eic_preset (bike 0.25 rad x the '
+     'capsize rate, paper off)', (-1.0, 100.0)),
     ('envelope_check', True, "refuse a reference that leaves params_file's operating "
      'envelope (moto_control.envelope) at start-up', None),
     ('noise_roll', math.radians(0.3), 'estimator: IMU roll noise [rad]', (1e-6, 1.0)),
@@ -182,7 +185,8 @@ CONTROLLER_PARAMETERS = (
 CONTROLLER_LIVE_PARAMETERS = frozenset((
     'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'lock_fraction', 'v_blend_width', 'v_lat_lo',
     'v_lat_hi', 'slip_margin', 'int_boost', 'v_int_lo', 'v_int_hi', 'steer_filter_tau',
-    'v_filter_lo', 'v_filter_hi', 'steer_filter_tau_fast', 'v_tau_lo', 'beta1', 'beta2',
+    'v_filter_lo', 'v_filter_hi', 'steer_filter_tau_fast', 'v_tau_lo', 'roll_rate_max', 'beta1',
+    'beta2',
     'field_gain', 'jerk_feedforward',
     'noise_roll', 'noise_yaw', 'noise_velocity', 'noise_gyro', 'stale_timeout', 'brake_decel',
     'diagnostics_period'))

@@ -73,7 +73,7 @@ _GAINS = {'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'beta1', 'beta2', 'field_gain',
           'lock_fraction',
           'v_blend_width', 'v_lat_lo', 'v_lat_hi', 'slip_margin', 'int_boost', 'v_int_lo',
           'v_int_hi', 'steer_filter_tau', 'v_filter_lo', 'v_filter_hi',
-          'steer_filter_tau_fast', 'v_tau_lo', 'envelope_check'}
+          'steer_filter_tau_fast', 'v_tau_lo', 'roll_rate_max', 'envelope_check'}
 
 
 class ScenarioError(ValueError):

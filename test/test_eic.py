@@ -524,3 +524,59 @@ def test_command_delay_holds_the_first_commands_and_changes_the_loop():
     assert np.all(late.col('steer')[:6] == late.col('steer')[0])    # held until the 6th
     assert plain.col('steer')[2] != plain.col('steer')[0]
     assert not late.fallen
+
+
+def test_phi_e_slew_limit_of_the_bike_preset():
+    """roll_rate_max: 0.25 rad x the capsize rate in the bike preset; phi_e moves no faster."""
+    from moto_control.eic import capsize_rate
+    for name in ('pocket_bike', 'table1_racing'):
+        par = load_params(name)
+        cfg = EICConfig.preset('bike', params=par)
+        assert cfg.roll_rate_max == pytest.approx(0.25 * capsize_rate(par))
+    assert EICConfig().roll_rate_max == 0.0 and EICConfig.preset('paper').roll_rate_max == 0.0
+    with pytest.raises(ControllerError, match='roll_rate_max'):
+        EICConfig(roll_rate_max=-0.5)
+    # upright at 8 m/s on a 15 m left curve: the inverter asks a lean step
+    cfg = EICConfig.preset('bike', params=PAR)
+    v, R = 8.0, 15.0
+    x = BikeState(0.0, 0.0, 0.0, 0.0, 0.0, v, 0.0, 0.0)
+    for rr, fast in ((cfg.roll_rate_max, False), (0.0, True)):
+        c = dataclasses.replace(cfg, roll_rate_max=rr)
+        st = eic_init(c, x)
+        rates = []
+        for k in range(30):
+            t = 0.01 * k
+            th = v * t / R
+            ref = np.array([[R * math.sin(th), R * (1 - math.cos(th))],
+                            [v * math.cos(th), v * math.sin(th)],
+                            [-v * v / R * math.sin(th), v * v / R * math.cos(th)],
+                            [0.0, 0.0], [0.0, 0.0]])
+            st_n, out = eic_step(c, st, x, ref, 0.01)
+            rates.append(abs(st_n.phi_e - st.phi_e) / 0.01)
+            assert abs(out.L_phi_e) <= (rr if rr > 0 else math.inf) + 1e-12
+            st = st_n
+        if fast:
+            assert max(rates) > 1.5 * cfg.roll_rate_max      # unlimited, it steps faster
+        else:
+            assert max(rates) <= cfg.roll_rate_max * (1 + 1e-9)
+            assert max(rates) > 0.99 * cfg.roll_rate_max     # and the limit binds here
+
+
+def test_upright_start_on_a_curve_in_path_following_stays_up():
+    """Regression: a spline at 6.5 m/s (27 deg of lean) entered upright fell at 0.72 s."""
+    from moto_control.sweep import run_case
+    case = {'bike': 'pocket_bike', 'kind': 'spline', 'mode': 'path_following',
+            'entry': 'straight', 'seed': 1971161591, 'duration': 6.0, 'transient': 3.0,
+            'spec': {'type': 'waypoints', 'closed': True, 'speed': 6.542588731375194,
+                     'points': [[11.65144987572913, 14.401542792104028],
+                                [0.3085761360831054, 14.886444836962186],
+                                [-14.30219514967825, 6.715634287980998],
+                                [-15.338538942475047, -5.220602714322203],
+                                [-8.227523749309025, -12.709463714333245],
+                                [4.222002510886251, -11.060700161894303],
+                                [15.774932668873388, -2.6570729627884213]]}}
+    row = run_case(case)
+    assert not row['fallen'] and row['t_end'] >= 5.9, row
+    assert row['cross_track_max'] < 0.25, row
+    without = run_case(dict(case, controller={'roll_rate_max': 0.0}))
+    assert without['fallen'] and without['t_end'] < 1.5, without      # what it did before

@@ -281,10 +281,15 @@ def _spline(env, rng, duration, margin=MARGIN):
     x, y = r * np.cos(ang), aspect * r * np.sin(ang)
     c, s = math.cos(rot), math.sin(rot)
     unit = np.column_stack([c * x - s * y, s * x + c * y])
+    return _closed_shape(env, rng, unit, margin, 2000)
+
+
+def _closed_shape(env, rng, unit, margin, samples):
+    """Return a closed ``waypoints`` spline of the shape ``unit``, sized for a random speed."""
     size0 = 30.0   # build at a nominal size; the spline fit scales exactly
     traj = build_reference({'type': 'waypoints', 'points': (size0 * unit).tolist(),
                             'closed': True, 'speed': 1.0})
-    _, _, kap = path_samples(traj, 2000)
+    _, _, kap = path_samples(traj, samples)
     v = _speed(env, rng)
     scale = _fit_scale(env, np.full_like(kap, v), kap * size0, rng, margin)
     return {'type': 'waypoints', 'closed': True, 'speed': v,
@@ -326,14 +331,7 @@ def _lissajous_ratio(env, rng, duration, margin=MARGIN):
     n = 24 * max(p, q)
     t = 2.0 * math.pi * np.arange(n) / n
     unit_pts = np.column_stack([np.sin(p * t + phase), aspect * np.cos(q * t)])
-    size0 = 30.0   # build at a nominal size; the spline fit scales exactly
-    traj = build_reference({'type': 'waypoints', 'points': (size0 * unit_pts).tolist(),
-                            'closed': True, 'speed': 1.0})
-    _, _, kap = path_samples(traj, 4000)
-    v = _speed(env, rng)
-    scale = _fit_scale(env, np.full_like(kap, v), kap * size0, rng, margin)
-    return {'type': 'waypoints', 'closed': True, 'speed': v,
-            'points': [[float(px), float(py)] for px, py in scale * unit_pts]}
+    return _closed_shape(env, rng, unit_pts, margin, 4000)
 
 
 def _course(env, rng, duration, margin=MARGIN):

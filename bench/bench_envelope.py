@@ -133,6 +133,7 @@ def main(argv):
             df = run_sweep(cases, n_workers=2, progress=False)
         t_run = time.perf_counter() - t0
         tag = ''.join([f'_seed{a.suite_seed}' if a.suite_seed else '',
+                       f'_vmax{v_max_factor:g}vstar' if v_max_factor is not None else '',
                        f'_margin{a.margin:g}' if a.margin != MARGIN else '',
                        f'_{a.kinds}' if a.kinds in ('extra', 'all') else
                        ('_kinds' if a.kinds else '')])

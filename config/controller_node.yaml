@@ -57,7 +57,7 @@
     v_filter_hi: 0.0              # [m/s] no roll-off above (bike 4 v*)
     steer_filter_tau_fast: -1.0   # [s] roll-off time constant from v_filter_lo (-1: preset; bike 0.02)
     v_tau_lo: 0.0                 # [m/s] ... fading from steer_filter_tau over [v_tau_lo, v_filter_lo] (bike 2 v*)
-    roll_rate_max: -1.0           # [rad/s] slew limit of phi_e (0: off; -1: preset; bike 0.25 rad x capsize rate)
+    roll_rate_max: -1.0           # [rad/s] slew limit of phi_e (0: off; -1: preset, off in every preset)
     # refuse a reference outside params_file's operating envelope (python -m
     # moto_control.envelope NAME prints it); exit 2 naming where and which limit
     envelope_check: true

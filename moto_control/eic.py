@@ -137,7 +137,8 @@ _P_xi = int(P.xi)
 # Configuration, inputs and states
 # ----------------------------------------------------------------------------------------
 
-#: the bike preset's slew limit of phi_e, as a fraction of the capsize rate [rad]
+#: the roll rate a reference may ask, as a fraction of the capsize rate [rad]
+#: (moto_control.envelope); also a starting point for ``EICConfig.roll_rate_max``
 ROLL_RATE_CAPSIZE_FRACTION = 0.25
 
 
@@ -325,12 +326,9 @@ class EICConfig:
         roll loop's rate feedback destabilises the plant's roll/side-slip mode (70-95 rad/s),
         and without the roll-off the loop sits in a steer-rate limit cycle (docs/errata.md,
         "Low speed from 1.5 v*"); the internal-pole boost (``int_boost``) is off (1): it
-        made that mode more unstable; the equilibrium roll ``phi_e`` slewed at most
-        ``roll_rate_max`` = 0.25 rad times the capsize rate (the envelope's own cap on the
-        roll rate a reference may ask; Table 1 0.91 rad/s, pocket bike 1.22 rad/s): an
-        upright start on a curve asks a step of lean, and followed at full speed the roll
-        overshoots and the catch saturates the tyres (docs/errata.md, "Upright starts on a
-        curve"); the
+        made that mode more unstable; the slew limit of ``phi_e`` (``roll_rate_max``)
+        is off: it keeps some upright starts on a curve up and loses others at high speed
+        (docs/errata.md, "Upright starts on a curve"); the
         lateral bound at ``lock_fraction`` = 0.85 of the lock (above the envelope's 0.7, so
         that the loop keeps authority for corrections), no lateral jerk beyond it, and the
         speed held along the reference. ``kwargs`` override any field.
@@ -342,8 +340,7 @@ class EICConfig:
               'jerk_antiwindup': True, 'speed_axis': 'reference', 'roll_a_ry': 'physical',
               'a_ry_max': 10.0, 'v_int_lo': 1.7 * vs, 'v_int_hi': 2.5 * vs, 'int_boost': 1.0,
               'steer_filter_tau': 0.03, 'v_filter_lo': 3.0 * vs, 'v_filter_hi': 4.0 * vs,
-              'steer_filter_tau_fast': 0.02, 'v_tau_lo': 2.0 * vs,
-              'roll_rate_max': ROLL_RATE_CAPSIZE_FRACTION * capsize_rate(params)}
+              'steer_filter_tau_fast': 0.02, 'v_tau_lo': 2.0 * vs}
         kw.update(kwargs)
         return cls(**kw)
 
@@ -1036,10 +1033,10 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     LuX, LuY = lie_u_ext(ref, uX, uY, Xd, Yd, A_X, A_Y, g)
     _, L_ury = lie_u_body(x.psi, psi_dot, a_rx, a_ry, u_rx, u_ry, uX, uY, LuX, LuY)
     L2_phi = L2_phi_e(phi_e, sigma, v, psi_dot, a_rx, u_rx, L_ury, L_phi, p, cfg.v_min)
-    # slew limit of phi_e (roll_rate_max > 0): the roll the loop is asked to follow changes
-    # no faster than the bike can stop it again (an upright start on a tight curve asks a
-    # step of lean: followed at full speed, the roll overshoots while the steer is rate
-    # limited, and catching it saturates the tyres). The feedforward L phi_e is clipped with
+    # slew limit of phi_e (roll_rate_max > 0; off in every preset): the roll the loop is
+    # asked to follow changes no faster than this (an upright start on a tight curve asks a
+    # step of lean: followed at full speed, the roll can overshoot while the steer is rate
+    # limited, and the catch saturate the tyres). The feedforward L phi_e is clipped with
     # it, and L^2 phi_e dropped while it is
     rr = cfg.roll_rate_max
     if rr > 0.0 and abs(L_phi) > rr:

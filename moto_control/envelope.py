@@ -70,7 +70,7 @@ class EnvelopeConfig:
     phi_e_max: float = math.radians(45.0)     #: the controller's equilibrium-roll clamp [rad]
     phi_e_margin: float = math.radians(5.0)   #: lean kept below that clamp [rad]
     steer_rate_fraction: float = 0.3  #: share of the steer-rate limit for lean changes [1]
-    #: roll rate <= this [rad] x the capsize rate [1/s]; the bike preset's phi_e slew too
+    #: roll rate <= this [rad] x the capsize rate [1/s]
     capsize_fraction: float = ROLL_RATE_CAPSIZE_FRACTION
     a_long_cap: float = 4.0          #: longitudinal acceleration cap [m/s^2]
     v_max: float = math.inf          #: top speed of the set (its ``_envelope`` block) [m/s]

@@ -422,6 +422,11 @@ def _parse(argv):
     ap.add_argument('--workers', type=int, default=2, help='local cluster workers')
     ap.add_argument('--duration', type=float, default=30.0, help='run length per case [s]')
     ap.add_argument('--modes', nargs='+', default=list(MODES), choices=MODES)
+    ap.add_argument('--kinds', nargs='+', default=None, metavar='KIND',
+                    help="reference kinds (default the suite's six; random_refs.ALL_KINDS "
+                    'adds lissajous_ratio, course, speed_profile)')
+    ap.add_argument('--margin', type=float, default=None,
+                    help='fraction of each envelope limit a reference may use (0.8; 1: the edge)')
     ap.add_argument('--no-progress', action='store_true', help='no progress bar')
     return ap.parse_args(argv)
 
@@ -430,7 +435,7 @@ def main(argv=None) -> int:
     """Run the CLI (see the module docstring); return the exit status."""
     args = _parse(argv)
     import yaml
-    from .random_refs import random_suite
+    from .random_refs import ALL_KINDS, KINDS, MARGIN, random_suite
     from moto_control.envelope import load_envelope
     from moto_control.errors import MotoControlError
     from moto_dynamics.errors import MotoDynamicsError
@@ -439,8 +444,17 @@ def main(argv=None) -> int:
     except (MotoControlError, MotoDynamicsError) as exc:
         print(f'sweep: --bike {args.bike}: {exc}', file=sys.stderr)
         return 2
+    kinds = tuple(args.kinds) if args.kinds else KINDS
+    bad = [k for k in kinds if k not in ALL_KINDS]
+    if bad:
+        print(f'sweep: --kinds: {bad[0]!r} is not one of {", ".join(ALL_KINDS)}', file=sys.stderr)
+        return 2
+    margin = MARGIN if args.margin is None else args.margin
+    if not 0.0 < margin <= 1.0:
+        print(f'sweep: --margin: must be in (0, 1], got {margin}', file=sys.stderr)
+        return 2
     cases = random_suite(env, args.n, args.seed, modes=args.modes, duration=args.duration,
-                         bike=args.bike)
+                         bike=args.bike, kinds=kinds, margin=margin)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'cases.yaml', 'w') as fh:

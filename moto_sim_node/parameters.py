@@ -148,8 +148,8 @@ CONTROLLER_PARAMETERS = (
     ('v_tau_lo', 0.0, 'the time constant fades from steer_filter_tau to steer_filter_tau_fast '
      'over [v_tau_lo, v_filter_lo] [m/s]; 0: from eic_preset (bike 2 v*)', (0.0, 100.0)),
     ('roll_rate_max', -1.0, 'slew limit of the equilibrium roll phi_e (an upright start on a '
-     'curve asks a step of lean) [rad/s]; 0: off; -1: from eic_preset (bike 0.25 rad x the '
-     'capsize rate, paper off)', (-1.0, 100.0)),
+     'curve asks a step of lean) [rad/s]; 0: off; -1: from eic_preset (off in every preset)',
+     (-1.0, 100.0)),
     ('envelope_check', True, "refuse a reference that leaves params_file's operating "
      'envelope (moto_control.envelope) at start-up', None),
     ('noise_roll', math.radians(0.3), 'estimator: IMU roll noise [rad]', (1e-6, 1.0)),

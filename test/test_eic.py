@@ -526,18 +526,16 @@ def test_command_delay_holds_the_first_commands_and_changes_the_loop():
     assert not late.fallen
 
 
-def test_phi_e_slew_limit_of_the_bike_preset():
-    """roll_rate_max: 0.25 rad x the capsize rate in the bike preset; phi_e moves no faster."""
+def test_phi_e_slew_limit():
+    """roll_rate_max (off in every preset): phi_e and its feedforward move no faster."""
     from moto_control.eic import capsize_rate
     for name in ('pocket_bike', 'table1_racing'):
-        par = load_params(name)
-        cfg = EICConfig.preset('bike', params=par)
-        assert cfg.roll_rate_max == pytest.approx(0.25 * capsize_rate(par))
+        assert EICConfig.preset('bike', params=load_params(name)).roll_rate_max == 0.0
     assert EICConfig().roll_rate_max == 0.0 and EICConfig.preset('paper').roll_rate_max == 0.0
     with pytest.raises(ControllerError, match='roll_rate_max'):
         EICConfig(roll_rate_max=-0.5)
     # upright at 8 m/s on a 15 m left curve: the inverter asks a lean step
-    cfg = EICConfig.preset('bike', params=PAR)
+    cfg = EICConfig.preset('bike', params=PAR, roll_rate_max=0.25 * capsize_rate(PAR))
     v, R = 8.0, 15.0
     x = BikeState(0.0, 0.0, 0.0, 0.0, 0.0, v, 0.0, 0.0)
     for rr, fast in ((cfg.roll_rate_max, False), (0.0, True)):
@@ -562,8 +560,9 @@ def test_phi_e_slew_limit_of_the_bike_preset():
             assert max(rates) > 0.99 * cfg.roll_rate_max     # and the limit binds here
 
 
-def test_upright_start_on_a_curve_in_path_following_stays_up():
-    """Regression: a spline at 6.5 m/s (27 deg of lean) entered upright fell at 0.72 s."""
+def test_upright_start_on_a_curve_in_path_following_with_the_slew():
+    """A spline at 6.5 m/s (27 deg of lean) entered upright: falls at 0.72 s, slewed up."""
+    from moto_control.eic import capsize_rate
     from moto_control.sweep import run_case
     case = {'bike': 'pocket_bike', 'kind': 'spline', 'mode': 'path_following',
             'entry': 'straight', 'seed': 1971161591, 'duration': 6.0, 'transient': 3.0,
@@ -575,8 +574,9 @@ def test_upright_start_on_a_curve_in_path_following_stays_up():
                                 [-8.227523749309025, -12.709463714333245],
                                 [4.222002510886251, -11.060700161894303],
                                 [15.774932668873388, -2.6570729627884213]]}}
-    row = run_case(case)
+    rr = 0.25 * capsize_rate(load_params('pocket_bike'))     # 1.22 rad/s
+    row = run_case(dict(case, controller={'roll_rate_max': rr}))
     assert not row['fallen'] and row['t_end'] >= 5.9, row
     assert row['cross_track_max'] < 0.25, row
-    without = run_case(dict(case, controller={'roll_rate_max': 0.0}))
-    assert without['fallen'] and without['t_end'] < 1.5, without      # what it did before
+    without = run_case(case)            # the bike preset: no slew (docs/errata.md)
+    assert without['fallen'] and without['t_end'] < 1.5, without

@@ -16,10 +16,10 @@ The two runs are made alike where the scenario allows:
 
 - duration: the scenario gets the offline run's ``T_run`` (an open reference ends
   0.05 s before its end offline);
-- start: ``scenario_for`` writes ``start: from_reference``, which on a reference that curves at
-  t = 0 starts in the plant's steady turn, while the offline ``'straight'`` entry starts
-  upright there; such a case gets an explicit upright start (x, y, course, speed, roll 0) so
-  that both start the same way (``'steady'`` entries and straight leads need nothing);
+- start: ``scenario_for`` with the offline row's ``entry_used``: ``start: from_reference``
+  for a steady entry or a straight lead, an explicit upright start (x, y, course, speed,
+  roll 0) for a ``'straight'`` entry on a reference that curves at t = 0 (``from_reference``
+  would start there in the plant's steady turn);
 - cross-track error: both figures come from one function,
   :func:`moto_control.path_errors.cross_track` of the case's reference
   (``reference_polyline``, 0.2 m vertices), over the samples at least
@@ -67,7 +67,6 @@ from moto_control.random_refs import random_suite
 from moto_control.reference_spec import build_reference, SaeReference
 from moto_control.sweep import controller_for, plant_params, run_case, scenario_for
 from moto_control.sweep import start_state
-from moto_dynamics.lagrangian.steady_turn import KAPPA_MIN
 from moto_dynamics.sensors import NoiseConfig
 import numpy as np
 import yaml
@@ -130,17 +129,11 @@ def ros_scenario(case, row):
     :param case: the case
     :param row: its offline row (``T_run``, ``entry_used``)
     """
-    sc = scenario_for(case)
+    sc = scenario_for(case, entry=row['entry_used'])
     sc['duration'] = float(row['T_run'])
     start = 'steady' if row['entry_used'] == 'steady' else 'straight'
-    if row['entry_used'] == 'straight':
-        D = build_reference(case['spec']).evaluate(0.0)
-        v = float(math.hypot(D[1, 0], D[1, 1]))
-        kappa = float((D[1, 0] * D[2, 1] - D[1, 1] * D[2, 0]) / v ** 3)
-        if abs(kappa) > KAPPA_MIN:      # from_reference would start in the steady turn
-            sc['start'] = {'x': float(D[0, 0]), 'y': float(D[0, 1]),
-                           'yaw': float(math.atan2(D[1, 1], D[1, 0])), 'v': v, 'roll': 0.0}
-            start = 'upright'
+    if isinstance(sc['start'], dict):       # upright on a curve (scenario_for)
+        start = 'upright'
     return sc, start
 
 

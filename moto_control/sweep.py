@@ -158,23 +158,37 @@ def start_state(params, traj, entry: str):
     return x0, 'steady'
 
 
-def scenario_for(case: Mapping[str, Any]) -> Dict[str, Any]:
+def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[str, Any]:
     """
     Return a scenario mapping (``moto_sim_node.scenario``) that runs the case in the demo.
 
     The plant is the nominal Lagrangian set (a scenario cannot scale parameters, so
-    ``perturb`` is left out), the start is ``from_reference`` (the ``'straight'`` entry), the
-    noise the paper's, and the seed the case's.
+    ``perturb`` is left out), the noise the paper's, and the seed the case's. The start is
+    the case's entry: ``from_reference`` (in the steady turn where the reference curves at
+    t = 0, upright where it is straight) for ``'steady'``; for ``'straight'`` on a reference
+    that curves at t = 0, an explicit upright start on it (x, y, course, speed, roll 0), as
+    :func:`run_case` starts it.
 
     :param case: the case
+    :param entry: the entry to write (default the case's; e.g. the row's ``entry_used``)
     """
+    from moto_dynamics.lagrangian.steady_turn import KAPPA_MIN   # the scenario's own test
+    entry = entry or case.get('entry', 'straight')
+    start: Any = 'from_reference'
+    if entry == 'straight':
+        D = build_reference(case['spec']).evaluate(0.0)
+        v = float(math.hypot(D[1, 0], D[1, 1]))
+        kappa = float((D[1, 0] * D[2, 1] - D[1, 1] * D[2, 0]) / v ** 3)
+        if abs(kappa) > KAPPA_MIN:      # from_reference would start in the steady turn
+            start = {'x': float(D[0, 0]), 'y': float(D[0, 1]),
+                     'yaw': float(math.atan2(D[1, 1], D[1, 0])), 'v': v, 'roll': 0.0}
     return {'name': f"sweep_{case['bike']}_{int(case.get('index', 0)):03d}_{case['kind']}",
             'description': f"random {case['kind']} from moto_control.random_refs "
                            f"({case['mode']}, entry {case.get('entry', 'straight')}, "
                            f"seed {case['seed']})",
             'plant': {'model': 'lagrangian', 'params': case['bike']},
             'controller': {'mode': case['mode']},
-            'reference': case['spec'], 'start': 'from_reference',
+            'reference': case['spec'], 'start': start,
             'duration': float(case.get('duration', 30.0)), 'seed': int(case['seed'])}
 
 

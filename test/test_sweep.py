@@ -16,7 +16,7 @@ from moto_control.path_errors import cross_track
 from moto_control.random_refs import (ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN, random_reference,
                                       random_suite)
 from moto_control.reference_spec import build_reference
-from moto_control.sweep import plant_params, run_case, run_sweep, WALL_FIELDS
+from moto_control.sweep import plant_params, run_case, run_sweep, scenario_for, WALL_FIELDS
 from moto_control.trajectories import Circle
 import numpy as np
 import pytest
@@ -224,3 +224,20 @@ def test_run_case_runs_the_enu_reference_in_sae_axes():
             'seed': 3, 'duration': 2.0, 'spec': spec, 'transient': 0.0}
     row = run_case(case)
     assert not row['fallen'] and row['cross_track_max'] < 0.3
+
+
+def test_scenario_for_starts_as_the_case_enters():
+    """A straight entry on a curve is an explicit upright start; steady is from_reference."""
+    circle = {'index': 0, 'bike': 'pocket_bike', 'kind': 'circle', 'mode': 'tracking',
+              'seed': 3, 'duration': 10.0,
+              'spec': {'type': 'circle', 'radius': 8.0, 'speed': 3.0}}
+    up = scenario_for(dict(circle, entry='straight'))['start']
+    assert isinstance(up, dict) and up['roll'] == 0.0 and up['v'] == pytest.approx(3.0)
+    traj = build_reference(circle['spec'])
+    D = traj.evaluate(0.0)
+    assert (up['x'], up['y']) == pytest.approx((D[0, 0], D[0, 1]))
+    assert up['yaw'] == pytest.approx(math.atan2(D[1, 1], D[1, 0]))
+    assert scenario_for(dict(circle, entry='steady'))['start'] == 'from_reference'
+    assert scenario_for(dict(circle, entry='steady'), entry='straight')['start'] == up
+    lane = random_reference(ENV, np.random.default_rng(1), kind='lane_change')
+    assert scenario_for(dict(circle, spec=lane, entry='straight'))['start'] == 'from_reference'

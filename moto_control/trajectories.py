@@ -463,10 +463,12 @@ class SegmentPath(ArcLengthPath):
 
     def position(self, s: float) -> Tuple[float, float]:
         """
-        Return ``(X, Y)`` [m] at ``s`` (4-point Gauss-Legendre from the nearest node).
+        Return ``(X, Y)`` [m] at ``s`` (8-point Gauss-Legendre from the node before it).
 
-        Node intervals lie inside one piece (heading polynomial in s) and are short, so the
-        4-point rule is exact to rounding for |kappa| h << 1.
+        Node intervals lie inside one piece (heading polynomial in s) and are short. The rule
+        is the one that made the nodes (:func:`_nodes`), so the position is continuous at
+        every node to rounding: with the 4-point rule it jumped there by up to 3e-5 m on
+        tight arcs (|kappa| h ~ 0.3), which the C^4 check of :func:`check_reference` refused.
         """
         s = self._wrap(s)
         k = max(0, min(bisect.bisect_right(self.node_s, s) - 1, len(self.node_s) - 2))
@@ -478,7 +480,7 @@ class SegmentPath(ArcLengthPath):
         x, y = self.node_xy[k]
         h = s - a
         if h > 0.0:
-            for xg, wg in _GL4:
+            for xg, wg in _GL8:
                 th = _seg_kappa(piece, a + 0.5 * h * (xg + 1.0))[0]
                 x += 0.5 * h * wg * math.cos(th)
                 y += 0.5 * h * wg * math.sin(th)
@@ -1190,7 +1192,7 @@ class PathTrajectory(Trajectory):
         for _ in range(3):
             q = 0.0
             d = s - a
-            for xg, wg in _GL4:
+            for xg, wg in _GL8:
                 q += 0.5 * d * wg / speed(a + 0.5 * d * (xg + 1.0))
             step = (tg[k] + q - t) * speed(s)
             s -= step
@@ -1467,7 +1469,7 @@ def _mismatch(D, dt, scales):
     for k in range(4):
         lhs = D[1:, k] - D[:-1, k]
         rhs = 0.5 * dt * (D[1:, k + 1] + D[:-1, k + 1])
-        out[k] = np.max(np.abs(lhs - rhs), axis=1) / (dt * scales[k] + 1e-12)
+        out[k] = np.max(np.abs(lhs - rhs), axis=1) / (dt * scales[k])   # scales > 0
     return out
 
 
@@ -1476,9 +1478,17 @@ def _smoothness(traj, T, samples, tol):
     Return ``(worst, order, t)``: the largest mismatch that survives local refinement.
 
     A smooth reference's trapezoid mismatch is O(dt^2) (relative); a jump's does not shrink.
-    Points over ``tol`` on the coarse grids are re-checked on a 10x finer local grid.
+    One that is C^4 but not C^5 (its snap has a kink, e.g. where a smoothstep7 ramp of the
+    curvature speed profile ends) shrinks only as O(dt): at a steep kink the coarse grid, and
+    finer ones, can read it above ``tol``. Points over ``tol`` on the coarse grids are
+    re-checked on 10x, 100x and (around the worst step) 1000x finer local grids: a jump's
+    mismatch is the same on each, a kink's shrinks (10-fold once the grid resolves it; how
+    much on one level depends on where the kink falls between the nodes). A point is a jump
+    when the 100x mismatch is over ``tol``, at least half the 10x one, and the 1000x one at
+    least half the 100x one.
     """
     worst = (0.0, 0, 0.0)
+    jumps = []
     grids = []
     for frac in (1.0, 0.73):
         ts = np.linspace(0.0, T, int(samples * frac) + 1)
@@ -1497,18 +1507,26 @@ def _smoothness(traj, T, samples, tol):
             if idx.size == 0:
                 continue
             for i in idx[np.argsort(err[k, idx])[::-1][:20]]:
-                tl = np.linspace(ts[i] - dt, ts[i + 1] + dt, 31)
-                if periodic:
-                    tl = tl % traj.period
-                    tl = np.sort(tl) if tl[-1] < tl[0] else tl
-                else:
+                tl = np.linspace(ts[i] - dt, ts[i + 1] + dt, 301)
+                if not periodic:    # a periodic reference is evaluated across its wrap as is
                     tl = tl[(tl >= 0.0) & (tl <= T)]
-                if tl.size < 3 or np.any(np.diff(tl) <= 0.0):
-                    tl = np.linspace(ts[i], ts[i + 1], 31)
-                Dl = traj.evaluate_many(tl)
-                e = float(np.max(_mismatch(Dl, tl[1] - tl[0], scales)[k]))
-                if e > worst[0]:
-                    worst = (e, k, float(ts[i]))
+                if tl.size < 21:
+                    tl = np.linspace(ts[i], ts[i + 1], 301)
+                e10 = float(np.max(_mismatch(traj.evaluate_many(tl[::10]), tl[10] - tl[0],
+                                             scales)[k]))
+                e = float(np.max(_mismatch(traj.evaluate_many(tl), tl[1] - tl[0], scales)[k]))
+                if e > tol and e > 0.5 * e10:      # did not shrink: once more, 10x finer
+                    j = int(np.argmax(_mismatch(traj.evaluate_many(tl), tl[1] - tl[0],
+                                                scales)[k]))
+                    tf = np.linspace(tl[max(j - 1, 0)], tl[min(j + 2, tl.size - 1)], 31)
+                    e1000 = float(np.max(_mismatch(traj.evaluate_many(tf), tf[1] - tf[0],
+                                                   scales)[k]))
+                    if e1000 > 0.5 * e:                 # does not shrink: a jump
+                        jumps.append((k, float(ts[i]), e))
+    if jumps:       # the largest; of those within 10 % of it, the earliest
+        e_max = max(e for _, _, e in jumps)
+        t, k, e = min((t, k, e) for k, t, e in jumps if e >= 0.9 * e_max)
+        worst = (e, k, t)
     return worst
 
 
@@ -1543,7 +1561,7 @@ def check_reference(traj: Trajectory, limits: ReferenceLimits = ReferenceLimits(
         raise ReferenceNotSmoothError(
             f'{traj.name}: not C^4: the change of the {names[k]} near t = {worst[2]:.3f} s '
             f'is not the integral of the stated {names[k + 1]} (relative mismatch '
-            f'{worst[0]:.2e} > {limits.smooth_tol:.0e}, also on a 10x finer grid): one of them '
+            f'{worst[0]:.2e} > {limits.smooth_tol:.0e}, also on a 100x finer grid): one of them '
             'jumps there, or the stated derivative is wrong')
     tgrid = np.linspace(0.0, T, samples + 1)
     D = traj.evaluate_many(tgrid)

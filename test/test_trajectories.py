@@ -192,3 +192,29 @@ def test_closest_point_and_cross_track_sign():
     D = traj.evaluate_many(ts)
     trap = np.trapezoid(np.hypot(D[:, 1, 0], D[:, 1, 1]), ts)
     assert quad == pytest.approx(trap, rel=1e-8)
+
+
+def test_closed_waypoints_at_the_curvature_speed_pass_the_c4_check():
+    """
+    Closed waypoint loops at the curvature speed profile pass the C^4 check.
+
+    Regression: the controller node refused them (their snap has kinks where a speed ramp
+    ends; the check's mismatch there shrinks as O(dt) on finer grids, a jump's does not).
+    """
+    for n, R, asp, vm in ((8, 60.0, 0.6, 8.0), (9, 100.0, 0.5, 10.0), (10, 150.0, 0.7, 12.0)):
+        a = 2.0 * math.pi * np.arange(n) / n
+        pts = [(R * math.cos(t), asp * R * math.sin(t) * (1.0 + 0.2 * math.sin(3.0 * t)))
+               for t in a]
+        traj = waypoint_trajectory(pts, closed=True, v_max=vm)
+        assert traj.speed.bumps                 # the speed changes along it
+        check_reference(traj)
+
+
+def test_segment_path_position_is_continuous_at_its_nodes():
+    """The position from the node before s uses the nodes' own rule: no jump at a node."""
+    items = [Line(4.4), Arc(10.7, 2.31), Arc(7.7, 2.14), Arc(7.2, -0.73), Line(8.1)]
+    path = straights_and_arcs(items, 1.3, transition=1.86, closed=False).path
+    for s_node in path.node_s[1:-1]:
+        before = np.array(path.position(s_node - 1e-9))
+        after = np.array(path.position(s_node + 1e-9))
+        assert np.abs(after - before).max() < 1e-8, s_node

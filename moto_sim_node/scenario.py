@@ -53,6 +53,7 @@ from moto_control.eic import EIC_PRESETS
 from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import MotoControlError
 from moto_control.reference_spec import build_reference
+from moto_control.trajectories import check_reference, ReferenceLimits
 from moto_control.velocity_field import JERK_SOURCES
 from moto_dynamics import frames
 from moto_dynamics.errors import MotoDynamicsError
@@ -279,6 +280,13 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
             controller[k] = v
         else:
             controller[k] = _ranged(src, f'controller.gains.{k}', v, 'controller_node', k)
+    # the controller node's own start-up check (C^4, speed, roll, steer), so that the demo
+    # refuses before it starts anything rather than after the controller exits
+    try:
+        check_reference(traj, ReferenceLimits.from_params(load_params(ctl_params)),
+                        mode='path' if mode == 'path_following' else 'tracking')
+    except MotoControlError as exc:
+        raise ScenarioError(f'{src}: reference: refused by controller_node: {exc}') from None
     if controller.get('envelope_check', True):
         try:
             check_envelope(traj, load_envelope(ctl_params),

@@ -136,3 +136,15 @@ def test_a_duration_past_the_end_of_an_open_reference_is_refused(tmp_path):
         load_scenario(f)
     f.write_text(f.read_text().replace('duration: 20.0', 'duration: 13.5'))
     assert load_scenario(f).duration == 13.5
+
+
+def test_a_reference_the_controller_would_refuse_is_refused_before_the_demo_starts(tmp_path):
+    """Not C^4 (raw line-arc junctions): the scenario names the controller node's refusal."""
+    f = tmp_path / 'raw.yaml'
+    f.write_text('plant: {model: lagrangian, params: table1_racing}\n'
+                 'controller: {mode: tracking, gains: {envelope_check: false}}\n'
+                 'reference: {type: straights_arcs, speed: 8.0, transition: 0.0, closed: false,\n'
+                 '            items: [{line: 50}, {arc: {radius: 60, angle: 1.0}}, {line: 300}]}\n'
+                 'duration: 20.0\n')
+    with pytest.raises(ScenarioError, match=r'refused by controller_node: .*not C\^4'):
+        load_scenario(f)

@@ -261,6 +261,17 @@ def _lissajous(env, rng, duration, margin=MARGIN):
     unit = {'type': 'lissajous', 'A_x': 1.0, 'omega_x': 2.0, 'A_y': aspect, 'omega_y': 1.0,
             'phi_x': phase}
     _, sp, kap = path_samples(build_reference(unit), 2000)
+    return _lissajous_at_speed(env, rng, sp, kap, (2.0, 1.0), aspect, phase, margin)
+
+
+def _lissajous_at_speed(env, rng, sp, kap, ratio, aspect, phase, margin):
+    """
+    Return a Lissajous reference of the unit curve's shape, sized and timed for the bike.
+
+    :param sp: speeds of the unit curve along it (at w = 1)
+    :param kap: its curvatures
+    :param ratio: ``(omega_x, omega_y)`` of the unit curve [rad/s]
+    """
     lo, hi = env.v_min * sp.mean() / sp.min(), env.v_max * sp.mean() / sp.max()
     if not hi > lo:
         return None
@@ -268,8 +279,8 @@ def _lissajous(env, rng, duration, margin=MARGIN):
     v = v_mean * sp / sp.mean()
     scale = _fit_scale(env, v, kap, rng, margin)
     w = v_mean / (scale * sp.mean())
-    return {'type': 'lissajous', 'A_x': scale, 'omega_x': 2.0 * w, 'A_y': scale * aspect,
-            'omega_y': w, 'phi_x': phase}
+    return {'type': 'lissajous', 'A_x': scale, 'omega_x': ratio[0] * w, 'A_y': scale * aspect,
+            'omega_y': ratio[1] * w, 'phi_x': phase}
 
 
 def _spline(env, rng, duration, margin=MARGIN):
@@ -319,15 +330,8 @@ def _lissajous_ratio(env, rng, duration, margin=MARGIN):
     if sp.min() < 0.1 * sp.max():       # folds back on itself (a cusp): no smooth path
         return None
     if sp.min() >= 0.25 * sp.max():
-        lo, hi = env.v_min * sp.mean() / sp.min(), env.v_max * sp.mean() / sp.max()
-        if not hi > lo:
-            return None
-        v_mean = float(rng.uniform(lo, hi))
-        v = v_mean * sp / sp.mean()
-        scale = _fit_scale(env, v, kap, rng, margin)
-        w = v_mean / (scale * sp.mean())
-        return {'type': 'lissajous', 'A_x': scale, 'omega_x': p * w, 'A_y': scale * aspect,
-                'omega_y': q * w, 'phi_x': phase}
+        return _lissajous_at_speed(env, rng, sp, kap, (float(p), float(q)), aspect, phase,
+                                   margin)
     n = 24 * max(p, q)
     t = 2.0 * math.pi * np.arange(n) / n
     unit_pts = np.column_stack([np.sin(p * t + phase), aspect * np.cos(q * t)])

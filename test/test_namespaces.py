@@ -13,6 +13,8 @@ Namespaces (issue 9 item 3): every topic name is relative, so ``-r __ns:=/bikeN`
 """
 
 import math
+import os
+import signal
 import threading
 import time
 
@@ -107,9 +109,24 @@ def test_two_bikes_in_one_graph_without_cross_talk(tmp_path):
                 graph = {ns: (w.count_publishers(f'{ns}/moto/command'),
                               w.count_subscribers(f'{ns}/moto/command'),
                               w.count_publishers(f'{ns}/imu/data')) for ns in BIKES}
-                time.sleep(0.2)
                 with w.lock:
                     gt = {ns: list(v) for ns, v in w.gt.items()}
+                # the loops run on while the watcher reads, and the watcher (one executor, ten
+                # topics) can lag the two loops by hundreds of commands: stop the controllers
+                # (their sims then wait), and let the watcher take what was delivered
+                for p in procs[1::2]:
+                    os.killpg(p.pid, signal.SIGINT)
+                for p in procs[1::2]:
+                    p.wait(timeout=20)
+                last, end = None, time.monotonic() + 10.0
+                while time.monotonic() < end:
+                    with w.lock:
+                        counts = tuple(len(v) for v in w.cmd.values())
+                    if counts == last:
+                        break
+                    last = counts
+                    time.sleep(0.3)
+                with w.lock:
                     cmd = {ns: list(v) for ns, v in w.cmd.items()}
     finally:
         for p in procs:
@@ -125,9 +142,11 @@ def test_two_bikes_in_one_graph_without_cross_talk(tmp_path):
         stamps = [t for t, *_ in gt[ns]]
         assert stamps[-1] >= DURATION * NS, ns
         # lockstep: each own sample answered once with its own stamp, nothing else arrives
-        # (the loops run on while the watcher reads: the newest samples' commands may still
-        # be on their way to the watcher, whose two readers are not ordered with each other)
-        assert cmd[ns] == stamps[:len(cmd[ns])] and len(cmd[ns]) >= len(stamps) - 3, ns
+        # (commands answer samples after the ground-truth snapshot too; a command or two in
+        # flight when its controller stopped may be missing)
+        n = min(len(cmd[ns]), len(stamps))
+        assert cmd[ns][:n] == stamps[:n] and n >= len(stamps) - 3, (ns, n, len(stamps))
+        assert len(set(cmd[ns])) == len(cmd[ns]), ns
     for log in tmp_path.glob('*_ctrl.log'):       # never a stale sensor, never a safe command
         text = log.read_text()
         assert 'restarted' not in text and 'stale' not in text, (log.name, text[-2000:])

@@ -1514,10 +1514,10 @@ def _smoothness(traj, T, samples, tol):
                     tl = np.linspace(ts[i], ts[i + 1], 301)
                 e10 = float(np.max(_mismatch(traj.evaluate_many(tl[::10]), tl[10] - tl[0],
                                              scales)[k]))
-                e = float(np.max(_mismatch(traj.evaluate_many(tl), tl[1] - tl[0], scales)[k]))
+                err100 = _mismatch(traj.evaluate_many(tl), tl[1] - tl[0], scales)[k]
+                e = float(np.max(err100))
                 if e > tol and e > 0.5 * e10:      # did not shrink: once more, 10x finer
-                    j = int(np.argmax(_mismatch(traj.evaluate_many(tl), tl[1] - tl[0],
-                                                scales)[k]))
+                    j = int(np.argmax(err100))
                     tf = np.linspace(tl[max(j - 1, 0)], tl[min(j + 2, tl.size - 1)], 31)
                     e1000 = float(np.max(_mismatch(traj.evaluate_many(tf), tf[1] - tf[0],
                                                    scales)[k]))

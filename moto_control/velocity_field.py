@@ -78,14 +78,16 @@ class VelocityFieldGains:
     v_max: float = math.inf  #: cap of the path speed |P'| tau' (inf: off) [m/s]
     jerk_feedforward: float = 0.0  #: gain of X_d''', X_d'''' of the turning dV/dt [1]
     jerk_source: str = 'path'  #: X_d''', X_d'''' from the 'path' (path_jerk_snap) or 'turning'
+    v_cap: float = math.inf  #: cap of the field speed |V|, the approach included (inf: off) [m/s]
 
     def __post_init__(self):
         """Validate the gains."""
         if not (self.beta1 > 0.0 and self.beta2 >= 0.0 and self.k_f >= 0.0
                 and self.length_scale > 0.0 and self.a_lat_max > 0.0 and self.v_max > 0.0
-                and 0.0 <= self.jerk_feedforward <= 1.0):
+                and self.v_cap > 0.0 and 0.0 <= self.jerk_feedforward <= 1.0):
             raise GainError('need beta1 > 0, beta2 >= 0, k_f >= 0, length_scale > 0, '
-                            'a_lat_max > 0, v_max > 0 and 0 <= jerk_feedforward <= 1')
+                            'a_lat_max > 0, v_max > 0, v_cap > 0 and 0 <= jerk_feedforward '
+                            '<= 1')
         if self.jerk_source not in JERK_SOURCES:
             raise GainError(f"jerk_source must be 'turning' or 'path', got {self.jerk_source!r}")
 
@@ -278,6 +280,13 @@ def vf_step(path, gains: VelocityFieldGains, tau: float, X: float, Y: float, dt:
     A_x = A_y = 0.0
     if gains.feedforward:
         A_x, A_y = field_rate(fp, P, X_dot, Y_dot, gains)
+    speed = math.hypot(fp.V_x, fp.V_y)
+    if speed > gains.v_cap:
+        # far from the path the correction -lambda2 k_f L sin(e/L) asks up to 2 k_f L per
+        # axis (20 m/s with the defaults): the approach is slowed to the cap, never sped up
+        c = gains.v_cap / speed
+        fp = fp._replace(V_x=c * fp.V_x, V_y=c * fp.V_y)
+        A_x, A_y = c * A_x, c * A_y
     k_j = gains.jerk_feedforward if gains.feedforward else 0.0
     if gains.jerk_source == 'path' and k_j > 0.0:
         ref = special_trajectory(X, Y, fp.V_x, fp.V_y, A_x, A_y)

@@ -74,10 +74,11 @@ from moto_control.eic import EICGains
 from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import EnvelopeError, MotoControlError
 from moto_control.estimator import (estimator_init, estimator_update, EstimatorConfig,
-                                    SensorReading)
+                                    euler_rates, SensorReading)
 from moto_control.offline import eic_step_function
 from moto_control.reengage import acquire
 from moto_control.reference_spec import build_reference, parse_reference_text
+from moto_control.ride_references import anchored, StopLine
 from moto_control.trajectories import check_reference, ReferenceLimits
 from moto_control.velocity_field import JERK_SOURCES, VelocityFieldGains, vf_step
 from moto_dynamics import frames
@@ -89,12 +90,17 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import SetBool
 
 from . import cdr
 from .deadline_diag import deadline_monitor, deadline_status, log_deadline
 from .errors import EnvelopeRefusal, StartupError
 from .liveness import PlantStreams
+from .logic import supervisor as sv
+from .logic.health import ActuatorMonitor, ActuatorMonitorConfig, ImuMonitor
 from .node_main import refuse_undeclared, run_node
 from .parameters import (CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS,
                          CONTROLLER_READ_ONLY_NOTE)
@@ -120,6 +126,19 @@ TOPIC_REFERENCE_PATH = 'moto/reference_path'
 TOPIC_REFERENCE = 'moto/reference'
 TOPIC_CONTROLLER_STATE = 'moto/controller_state'
 TOPIC_DIAGNOSTICS = 'diagnostics'
+#: the operator's inputs (docs/interface.md): the arm service and the latched e-stop
+SERVICE_ARM = 'moto/arm'
+TOPIC_ESTOP = 'moto/estop'
+#: moto/estop: reliable, transient local, depth 1 (a late-joining controller gets it)
+ESTOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+REFERENCE_ANCHORS = ('odom', 'bike')
+#: the diagnostic level of each supervisor state (a stop for a fault is raised to ERROR)
+_STATE_LEVEL = {sv.DISARMED: DiagnosticStatus.OK, sv.ARMED: DiagnosticStatus.OK,
+                sv.ENGAGED: DiagnosticStatus.OK, sv.DEGRADED: DiagnosticStatus.WARN,
+                sv.STOPPING: DiagnosticStatus.WARN, sv.FALLEN: DiagnosticStatus.ERROR}
+#: gain of the steering centring (``straight`` and ``brake``): steer rate = -k steer [1/s]
+_CENTRE_GAIN = 5.0
 SENSOR_TOPICS = (TOPIC_IMU, TOPIC_ODOM, TOPIC_JOINT_STATES)
 #: ``/moto/controller_state`` entries, REP 103 signs (roll positive right side down, lateral
 #: and steer-like quantities positive left), reference point in ``odom``
@@ -163,6 +182,10 @@ class ControllerNodeConfig:
     brake_decel: float          #: [m/s^2]
     diagnostics_period: float   #: [s]
     wheel_radius: float         #: [m]
+    supervisor: sv.SupervisorConfig     #: arming, stop, fall, faults
+    speed_cap: float            #: [m/s]
+    stop_decel: float           #: [m/s^2]
+    stall_time: float           #: [s]
 
 
 class _SaeView:
@@ -319,9 +342,13 @@ class ControllerNode(Node):
             raise StartupError('mode', f"must be one of {list(MODES)}, got {v['mode']!r}")
         if v['sync'] not in SYNCS:
             raise StartupError('sync', f"must be one of {list(SYNCS)}, got {v['sync']!r}")
+        if v['reference_anchor'] not in REFERENCE_ANCHORS:
+            raise StartupError('reference_anchor', f'must be one of {list(REFERENCE_ANCHORS)}, '
+                                                   f"got {v['reference_anchor']!r}")
         try:
             model = load_params(v['params_file'])
-        except MotoDynamicsError as exc:
+            self._envelope = load_envelope(v['params_file'])
+        except (MotoDynamicsError, EnvelopeError) as exc:
             raise StartupError('params_file', str(exc)) from None
         self.cfg = self._configure(v, model)
         self._values, self._model, self._next_cfg = v, model, None    # for live sets
@@ -366,6 +393,22 @@ class ControllerNode(Node):
         self._v_last = None          # last estimated forward speed [m/s]
         self._safe = None            # (start time [s], speed at start [m/s]) while safe
         self._jumps = _JumpCheck(self._sensor_names[_ODOM])   # /odom plausibility
+        # the safety supervisor (moto_sim_node.logic.supervisor) and the health monitors
+        self._sup = sv.SupervisorState()
+        self._inputs = None                      # the last sv.Inputs (for moto/arm)
+        self._imu_mon = ImuMonitor()
+        self._act_mon = ActuatorMonitor(ActuatorMonitorConfig(
+            model.tau_steer, model.steer_rate_max, model.steer_max, model.tau_wheel, model.r))
+        self._anchor_bike = v['reference_anchor'] == 'bike'
+        self._traj_written = self.traj           # the reference as written (not anchored)
+        self._line = None                        # (_SaeView of the StopLine, its t0 [ns])
+        self._dr = None                          # dead-reckoned (X, Y), SAE, odometry lost
+        self._carry = None                       # carried steer angle, encoders lost
+        self._brake = None                       # (t0 [s], v0 [m/s]) of a centred brake
+        self._last_cmd = (0.0, 0.0, 0.0)         # the last command, SAE
+        self._xb = None                          # the last estimate
+        self._step_ns = None                     # node clock of the last step (stalls)
+        self._interval = [None, None, None]      # typical arrival interval per topic [s]
         # diagnostics: the standing condition, latched events, per-period limit counts
         self._cond = (_WARN, 'waiting', 'waiting for the first sample of: '
                       + ', '.join(self._sensor_names))
@@ -381,7 +424,7 @@ class ControllerNode(Node):
                         'implausible_samples': 0, 'controller_errors': 0, 'limited_steps': 0,
                         'ignored_stamps': 0, 'commands_not_published': 0, 'live_sets': 0,
                         'reengagements': 0, 'epochs': 0, 'silent_plant': 0,
-                        'mixed_streams': 0}
+                        'mixed_streams': 0, 'stalls': 0, 'imu_jumps': 0}
         # the per-step messages serialized by moto_sim_node.cdr (rclpy's conversion of message
         # objects cost more than their delivery)
         self._front_passive = bool(self.cfg.eic.params.front_passive)
@@ -411,6 +454,9 @@ class ControllerNode(Node):
                                  sensor_qos, raw=True)
         self.create_timer(min(0.25, 0.25 * v['plant_timeout']), self._on_watchdog,
                           clock=self._steady)
+        # the operator (docs/interface.md): arm / disarm, and the latched e-stop
+        self.create_service(SetBool, SERVICE_ARM, self._on_arm)
+        self.create_subscription(Bool, TOPIC_ESTOP, self._on_estop, ESTOP_QOS)
         self._publish_path()
         # sync latest steps on this timer; sync exact steps on the samples and the timer only
         # watches for stale sensors (a quarter of the rate is plenty, and cheaper in lockstep)
@@ -418,9 +464,15 @@ class ControllerNode(Node):
         self.create_timer(max(period, dt), self._on_timer)
         # live tuning (ros2 param set) of CONTROLLER_LIVE_PARAMETERS; the rest are read-only
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        sup = self.cfg.supervisor
         self.get_logger().info(
             f'{self.cfg.mode} on {self.traj.name} (sync {self.cfg.sync}, '
-            f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(self._sensor_names)}')
+            f'{self.cfg.rate_hz:g} Hz); waiting for {", ".join(self._sensor_names)}; '
+            + ('arms itself (auto_arm)' if sup.auto_arm else
+               f'disarmed: arm with the {self.resolve_service_name(SERVICE_ARM)} service '
+               '(bike_operator arm)')
+            + f'; engages at {sup.v_engage:.2f} m/s, speed cap {self.cfg.speed_cap:.2f} m/s, '
+            f'fallen past {math.degrees(sup.fall_roll):.0f} deg of roll')
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """
@@ -502,9 +554,23 @@ class ControllerNode(Node):
                                   gyro=v['noise_gyro'], velocity=v['noise_velocity'])
         except MotoControlError as exc:    # pragma: no cover - the ranges catch it first
             raise StartupError('noise_roll', str(exc)) from None
+        env = self._envelope
+        cap = v['speed_cap'] or env.v_max
+        v_engage = env.v_min if v['engage_speed'] < 0.0 else v['engage_speed']
+        fall = v['fall_roll'] or min(env.phi_cap + math.radians(10.0), model.roll_limit)
+        try:
+            sup = sv.SupervisorConfig(
+                v_engage=v_engage, v_drop=min(v_engage, env.v_star), v_end=env.v_min,
+                fall_roll=fall, stop_hold_time=v['stop_hold_time'],
+                odom_loss_timeout=v['odom_loss_timeout'],
+                encoder_loss_timeout=v['encoder_loss_timeout'], auto_arm=v['auto_arm'])
+        except ValueError as exc:     # pragma: no cover - the ranges catch it first
+            raise StartupError('engage_speed', str(exc)) from None
+        vf = dataclasses.replace(vf, v_cap=cap)
         return ControllerNodeConfig(v['mode'], v['sync'], v['rate_hz'], eic, vf, est,
                                     v['stale_timeout'], v['brake_decel'],
-                                    v['diagnostics_period'], model.r)
+                                    v['diagnostics_period'], model.r, sup, cap,
+                                    v['stop_decel'], v['stall_time'])
 
     @staticmethod
     def _gains(v: dict, preset: EICGains, model, dt: float) -> EICGains:
@@ -555,6 +621,15 @@ class ControllerNode(Node):
             check_reference(traj, ReferenceLimits.from_params(model), mode=mode)
         except MotoControlError as exc:
             raise StartupError(name, f'refused: {exc}') from None
+        if mode == 'tracking':      # path following is slowed to the cap by the field
+            ts = np.linspace(0.0, float(traj.span), 4001)
+            vel = traj.evaluate_many(ts)[:, 1, :]
+            sp = np.hypot(vel[:, 0], vel[:, 1])
+            i = int(np.argmax(sp))
+            if sp[i] > self.cfg.speed_cap * (1.0 + 1e-9):
+                raise StartupError(name, f'refused: the tracking reference asks '
+                                         f'{sp[i]:.2f} m/s at t = {ts[i]:.2f} s, over '
+                                         f'speed_cap {self.cfg.speed_cap:.2f} m/s')
         if self._envelope_check:
             try:
                 check_envelope(traj, load_envelope(self._params_file), mode,
@@ -624,8 +699,22 @@ class ControllerNode(Node):
         self._on(i, msg)
 
     def _on(self, i: int, msg) -> None:
+        now = self._clock.now().nanoseconds
+        last = self._rx_ns[i]
+        if last is not None and now > last:        # the topic's typical interval (EMA)
+            iv, d = self._interval[i], (now - last) * 1e-9
+            self._interval[i] = d if iv is None else iv + 0.05 * (min(d, 4.0 * iv) - iv)
         self._latest[i] = msg
-        self._rx_ns[i] = self._clock.now().nanoseconds
+        self._rx_ns[i] = now
+        if i == _IMU:
+            self._imu_health(msg)
+        elif i == _ODOM and self._latest[_IMU] is not None and self._xb is not None \
+                and self._xb.v_rx > self.cfg.supervisor.v_rest:
+            imu = self._latest[_IMU]
+            q, w = imu.orientation, imu.angular_velocity
+            roll, _ = frames.quaternion_to_roll_yaw((q.x, q.y, q.z, q.w))
+            self._imu_mon.odometry(now * 1e-9, w.y * math.sin(roll) + w.z * math.cos(roll),
+                                   msg.twist.twist.angular.z)
         if self.cfg.sync != 'exact':
             return
         k = _stamp_ns(msg)
@@ -650,6 +739,21 @@ class ControllerNode(Node):
             del pending[old]
         self._answered = k
         self._step(s[0], s[1], s[2])
+
+    def _imu_health(self, imu) -> None:
+        """Feed an IMU sample to the monitor (frozen, roll against gyro, jumps)."""
+        q, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
+        payload = (q.x, q.y, q.z, q.w, w.x, w.y, w.z, a.x, a.y, a.z)
+        roll, _ = frames.quaternion_to_roll_yaw((q.x, q.y, q.z, q.w))
+        moving = self._xb is not None and self._xb.v_rx > self.cfg.supervisor.v_rest
+        fault = self._imu_mon.fault
+        jump = self._imu_mon.sample(_stamp_ns(imu), payload, roll, w.x, moving)
+        if jump:
+            self._counts['imu_jumps'] += 1
+            self.get_logger().warning(jump)
+            self._event(_WARN, jump)
+        if self._imu_mon.fault and not fault:
+            self.get_logger().error(self._imu_mon.fault)
 
     def _new_epoch(self, i: int, jump: float) -> None:
         """Start a new epoch (time jumped back): forget answered stamps, restart, re-engage."""
@@ -683,7 +787,7 @@ class ControllerNode(Node):
             self._condition(_ERROR, 'mixed', self._mixed_text(self._mixed))
             self._safe_for_newest()
         gap = self._streams.silent_for(now)
-        if not gap or self._cond[1] == 'stale' or not self._counts['steps']:
+        if not gap or self._cond[1] == 'stale' or self._xb is None:
             return              # (before the first step the plant is not running yet)
         text = (f'the plant is silent: no sample on {", ".join(self._sensor_names)} for '
                 f'{gap:.1f} s wall (plant_timeout {self._streams.plant_timeout:g} s; node '
@@ -742,6 +846,9 @@ class ControllerNode(Node):
         if missing:
             self._condition(_WARN, 'waiting',
                             'waiting for the first sample of: ' + ', '.join(missing))
+        elif self.cfg.sync == 'latest':
+            # per topic (the supervisor): odometry or encoders lost degrade, the IMU stops
+            self._step(self._latest[_IMU], self._latest[_ODOM], self._latest[_JOINTS])
         elif stale:
             self._condition(_ERROR, 'stale', 'stale sensors: ' + ', '.join(stale)
                             + f' (silent for more than {self.cfg.stale_timeout:g} s); safe '
@@ -749,8 +856,6 @@ class ControllerNode(Node):
             # sync latest: the IMU stamp, as every command. sync exact: the newest sample's
             # stamp, each answered once, so a set that completes later is not answered twice
             self._safe_for_newest()
-        elif self.cfg.sync == 'latest':
-            self._step(self._latest[_IMU], self._latest[_ODOM], self._latest[_JOINTS])
         if self._wake_late:                     # no step took it (stale, waiting, safe)
             self._deadline.note_behind(self._wake_late)
             self._wake_late = 0.0
@@ -788,6 +893,19 @@ class ControllerNode(Node):
             return
         self._check_period(k)
         dt = self.cfg.est.dt
+        now = self._clock.now().nanoseconds
+        lost_imu, lost_odom, lost_enc = self._losses(now)
+        if (self.cfg.sync == 'latest' and self._step_ns is not None and self._est is not None
+                and (now - self._step_ns) * 1e-9 > max(self.cfg.stall_time, 2.5 * dt)):
+            # the process stalled while the bike rode on: the filters and the EIC's states
+            # are stale; restart both from the measured state (never catch up at full rate)
+            self._counts['stalls'] += 1
+            self.get_logger().warning(
+                f'no control step for {(now - self._step_ns) * 1e-9:.3f} s (the process '
+                'stalled): estimator and controller restart from the measured state')
+            self._est = None
+        self._step_ns = now
+        z = self._substitute(z, lost_odom, lost_enc, dt)
         try:
             stamps = (k, _stamp_ns(odom), _stamp_ns(js))
             if self._est is None or self._safe is not None:
@@ -796,57 +914,259 @@ class ControllerNode(Node):
                 self._est, xb = estimator_update(self.cfg.est, self._est, z)
             else:       # sensors at their own rates: a held part only predicts (estimator)
                 used = self._used
-                self._est, xb = estimator_update(
-                    self.cfg.est, self._est, z, tuple(a != b for a, b in zip(stamps, used)),
-                    (0.0, max(k - stamps[1], 0) * 1e-9, max(k - stamps[2], 0) * 1e-9))
+                fresh = [a != b for a, b in zip(stamps, used)]
+                ages = [0.0, max(k - stamps[1], 0) * 1e-9, max(k - stamps[2], 0) * 1e-9]
+                for j, lost in ((1, lost_odom), (2, lost_enc)):
+                    if lost:            # substituted (dead reckoning, carried steer): fresh
+                        fresh[j], ages[j] = True, 0.0
+                self._est, xb = estimator_update(self.cfg.est, self._est, z, tuple(fresh),
+                                                 tuple(ages))
             self._used = stamps
-            if self.cfg.mode == 'path_following':
-                c, s = math.cos(xb.psi), math.sin(xb.psi)
-                Xd, Yd = c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry
-                tau_next, ref, fp = vf_step(self.ref_sae, self.cfg.vf, self._tau, xb.X, xb.Y,
-                                            dt, Xd, Yd)
-                tau_dot = fp.lambda1
-            else:
-                self._tau = (k - self._t0_ns) * 1e-9
-                ref = self.ref_sae.evaluate(self._tau)
-                tau_next, tau_dot = self._tau + dt, 1.0
-            ref_pt = self.ref_sae.point_enu(self._tau)
-            self._st, out = self._eic_step(self.cfg.eic, self._st, xb, ref, dt)
         except MotoControlError as exc:
             self._counts['controller_errors'] += 1
             self._condition(_ERROR, 'controller', f'controller: {exc}; safe command (steering '
                             'held, braking)')
             self._publish_safe(imu.header.stamp)
             return
+        self._xb = xb
+        imu_fault = self._imu_mon.fault or (
+            f'{self._sensor_names[_IMU]} stale (silent for more than '
+            f'{self._timeout(_IMU):.2g} s)' if lost_imu else '')
+        inp = sv.Inputs(now * 1e-9, xb.v_rx, xb.phi, imu_fault, lost_odom, lost_enc,
+                        self._act_mon.fault)
+        self._inputs = inp
+        old = self._sup
+        self._sup, dec = sv.supervise(self.cfg.supervisor, self._sup, inp)
+        if dec.changed:
+            self._transition(old, dec, xb, k)
+        action = dec.action
+        self._condition(self._state_level(), dec.state, f'{dec.state}: {dec.reason}')
+        if action == sv.IDLE:                   # disarmed: nothing is commanded
+            self._act_mon.reset()
+            self._maybe_diag()
+            return
+        out = ref_pt = None
+        tau_now, tau_dot = self._tau, 0.0
+        if action in (sv.STRAIGHT, sv.BRAKE, sv.ZERO):
+            cmd = self._simple_command(action, xb, now * 1e-9)
+        else:
+            self._brake = None
+            try:
+                if action == sv.RIDE and self.cfg.mode == 'path_following':
+                    c, s = math.cos(xb.psi), math.sin(xb.psi)
+                    Xd, Yd = c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry
+                    tau_next, ref, fp = vf_step(self.ref_sae, self.cfg.vf, self._tau, xb.X,
+                                                xb.Y, dt, Xd, Yd)
+                    tau_dot = fp.lambda1
+                    view, t_ref = self.ref_sae, self._tau
+                elif action == sv.RIDE:
+                    self._tau = (k - self._t0_ns) * 1e-9
+                    ref = self.ref_sae.evaluate(self._tau)
+                    tau_next, tau_dot = self._tau + dt, 1.0
+                    view, t_ref = self.ref_sae, self._tau
+                else:                           # stop, slow: the line from the bike
+                    view, t0 = self._line
+                    t_ref = (k - t0) * 1e-9
+                    ref = view.evaluate(t_ref)
+                    tau_next = self._tau
+                tau_now = self._tau
+                ref_pt = view.point_enu(t_ref)
+                self._st, out = self._eic_step(self.cfg.eic, self._st, xb, ref, dt)
+            except MotoControlError as exc:
+                self._counts['controller_errors'] += 1
+                self._condition(_ERROR, 'controller', f'controller: {exc}; safe command '
+                                '(steering held, braking)')
+                self._publish_safe(imu.header.stamp)
+                return
+            self._tau = tau_next
+            cmd = (out.steer_rate, out.omega_f, out.omega_r)
+        w_cap = self.cfg.speed_cap / self.cfg.wheel_radius      # the hard speed cap
+        cmd = (cmd[0], min(cmd[1], w_cap), min(cmd[2], w_cap))
+        self._last_cmd = cmd
         step_us = (time.perf_counter() - t_start) * 1e6
         stamp = imu.header.stamp
-        self._publish_cmd(stamp, frames.command_from_sae((out.steer_rate, out.omega_f,
-                                                          out.omega_r)))
-        self._deadline.step(time.perf_counter() - t_start,     # moto_sim_node.deadlines
-                            max((self._clock.now().nanoseconds - k) * 1e-9, self._wake_late))
+        self._publish_cmd(stamp, frames.command_from_sae(cmd))
+        if (out is not None and self.cfg.sync == 'latest' and self._values['actuator_check']
+                and not lost_enc):
+            self._act_mon.step(now * 1e-9, dt, xb.steer, z.omega_r, cmd[0], cmd[2])
+        else:
+            self._act_mon.reset()
+        # sync latest: how late this wake-up came is the loop's lag (the samples' age is
+        # the plant's, and stale samples are the supervisor's); sync exact: the sample's age
+        behind = self._wake_late if self.cfg.sync == 'latest' else max(
+            (self._clock.now().nanoseconds - k) * 1e-9, self._wake_late)
+        self._deadline.step(time.perf_counter() - t_start, behind)
         self._wake_late = 0.0
-        tau_now = self._tau
-        self._tau = tau_next
         self._v_last = xb.v_rx
         self._counts['steps'] += 1
         self._period_steps += 1
-        flags = out.flags
         mask = 0
-        for j, f in enumerate(_LIMIT_INDEX):
-            if flags[f]:
-                mask |= 1 << j
-                self._period_flags[j] += 1
-        if mask:
-            self._counts['limited_steps'] += 1
-            self._period_limited += 1
-        self._condition(_OK, 'running', f'{self.cfg.mode} running')
-        if self._counts['steps'] % self._eval_every == 0:     # evaluation_rate_hz
-            self._publish_evaluation(stamp, out, xb, ref_pt, tau_now, tau_dot, mask, step_us)
+        if out is not None:
+            flags = out.flags
+            for j, f in enumerate(_LIMIT_INDEX):
+                if flags[f]:
+                    mask |= 1 << j
+                    self._period_flags[j] += 1
+            if mask:
+                self._counts['limited_steps'] += 1
+                self._period_limited += 1
+            if self._counts['steps'] % self._eval_every == 0:     # evaluation_rate_hz
+                self._publish_evaluation(stamp, out, xb, ref_pt, tau_now, tau_dot, mask,
+                                         step_us)
         if (mask and (self._pub_level is None or self._pub_level < _WARN)) \
                 or self._deadline.fresh:
             self._publish_diag(periodic=False)      # a limit started binding: say so now
         else:
             self._maybe_diag()
+
+    # ------------------------------------------------------------------ supervisor
+    def _timeout(self, i: int) -> float:
+        """Return how long topic ``i`` may be silent before it is lost [s]."""
+        iv = self._interval[i]
+        return max(self.cfg.stale_timeout, 3.5 * iv) if iv is not None else \
+            self.cfg.stale_timeout
+
+    def _losses(self, now: int) -> tuple:
+        """Return ``(imu, odom, encoders)`` lost (sync latest; sync exact: never here)."""
+        if self.cfg.sync != 'latest':
+            return False, False, False
+        return tuple(self._rx_ns[i] is not None
+                     and (now - self._rx_ns[i]) * 1e-9 > self._timeout(i) for i in range(3))
+
+    def _substitute(self, z: SensorReading, lost_odom: bool, lost_enc: bool,
+                    dt: float) -> SensorReading:
+        """Replace a lost odometry (dead reckoning) or lost encoders (carried steer angle)."""
+        xb = self._xb
+        if lost_odom and xb is not None:
+            X, Y = self._dr if self._dr is not None else (xb.X, xb.Y)
+            c, s = math.cos(xb.psi), math.sin(xb.psi)
+            X += dt * (c * xb.v_rx - s * xb.v_ry)
+            Y += dt * (s * xb.v_rx + c * xb.v_ry)
+            self._dr = (X, Y)
+            v = xb.v_rx if lost_enc else z.omega_r * self.cfg.wheel_radius
+            z = z._replace(X=X, Y=Y, psi_odom=z.psi_imu, v_rx=v, v_ry=0.0,
+                           psi_dot_odom=euler_rates(xb.phi, z.w_y, z.w_z))
+        else:
+            self._dr = None
+        if lost_enc and xb is not None:
+            carry = self._carry if self._carry is not None else xb.steer
+            lim = self.cfg.eic.params.steer_max
+            carry = max(-lim, min(lim, carry + dt * self._last_cmd[0]))
+            self._carry = carry
+            w = z.v_rx / self.cfg.wheel_radius
+            z = z._replace(steer=carry, steer_rate=self._last_cmd[0], omega_f=w, omega_r=w)
+        else:
+            self._carry = None
+        return z
+
+    def _state_level(self) -> int:
+        """Return the diagnostic level of the supervisor's state (a fault stop: ERROR)."""
+        s = self._sup
+        level = _STATE_LEVEL[s.state]
+        cause = s.stop_latched or s.reason
+        if s.state in (sv.STOPPING, sv.DISARMED, sv.DEGRADED) and not cause.startswith((
+                'e-stop', 'disarmed', 'not armed', 'armed', 'stopped (e-stop', 'stopped (dis',
+                'odometry lost: balancing', 'encoders lost: balancing', 'sensors back')):
+            level = _ERROR if s.state == sv.STOPPING else max(level, _WARN)
+        return level
+
+    def _course(self, xb: BikeState):
+        """Return the bike's ENU position and course (its velocity's direction) [m, rad]."""
+        c, s = math.cos(xb.psi), math.sin(xb.psi)
+        x, y = frames.position_to_ros(xb.X, xb.Y)
+        vx, vy = frames.position_to_ros(c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry)
+        course = math.atan2(vy, vx) if math.hypot(vx, vy) > 0.05 else \
+            frames.yaw_to_ros(xb.psi)
+        return x, y, course
+
+    def _transition(self, old: sv.SupervisorState, dec: sv.Decision, xb: BikeState,
+                    k: int) -> None:
+        """Log a state change; anchor, re-engage or lay the stop line as the action asks."""
+        eic_actions = (sv.RIDE, sv.STOP, sv.SLOW)
+        if dec.state != old.state or dec.action != old.action:
+            self._log_state(old.state, dec.state, dec.reason)
+        if dec.action == sv.RIDE and old.action not in eic_actions:       # engage
+            if self._anchor_bike and old.state in (sv.ARMED, sv.DISARMED):
+                x, y, course = self._course(xb)
+                self.traj = anchored(self._traj_written, x, y, course)
+                self.ref_sae = _SaeView(self.traj)
+                self._t0_ns, self._tau = k, 0.0
+                self._publish_path()
+                self.get_logger().info(
+                    f'reference anchored at the bike: starts at ({x:.2f}, {y:.2f}) m, heading '
+                    f'{math.degrees(course):.1f} deg')
+            else:
+                if self._t0_ns is None:
+                    self._t0_ns = k
+                self._reengage(xb, k)
+            self._st = eic_init(self.cfg.eic, xb)
+            self._act_mon.reset()
+        elif dec.action == sv.RIDE and old.action == sv.SLOW:            # re-join
+            self._reengage(xb, k)
+        elif dec.action in (sv.STOP, sv.SLOW) and old.action != dec.action:
+            x, y, course = self._course(xb)
+            line = StopLine(x, y, course, max(xb.v_rx, 0.0), self.cfg.supervisor.v_end,
+                            self.cfg.stop_decel)
+            self._line = (_SaeView(line), k)
+            if old.action not in eic_actions:
+                self._st = eic_init(self.cfg.eic, xb)
+        self._publish_diag(periodic=False)
+
+    def _log_state(self, old: str, new: str, reason: str) -> None:
+        """Log a state change to the terminal (the level of the new state)."""
+        text = f'state {old} -> {new}: {reason}'
+        log = self.get_logger()
+        if new == sv.FALLEN or (new == sv.STOPPING and self._state_level() >= _ERROR):
+            log.error(text)
+        elif new in (sv.DEGRADED, sv.STOPPING):
+            log.warning(text)
+        else:
+            log.info(text)
+
+    def _simple_command(self, action: str, xb: BikeState, now: float) -> tuple:
+        """Return the SAE command of ``straight``, ``brake`` or ``zero``."""
+        if action == sv.ZERO:
+            self._brake = None
+            return (0.0, 0.0, 0.0)
+        lim = self.cfg.eic.params.steer_rate_max
+        rate = max(-lim, min(lim, -_CENTRE_GAIN * xb.steer))
+        if action == sv.STRAIGHT:
+            self._brake = None
+            w = max(xb.v_rx, 0.0) / self.cfg.wheel_radius
+        else:
+            if self._brake is None:
+                self._brake = (now, max(xb.v_rx, 0.0))
+            t0, v0 = self._brake
+            w = max(v0 - self.cfg.brake_decel * max(now - t0, 0.0), 0.0) / self.cfg.wheel_radius
+        return (rate, w, w)
+
+    def _on_arm(self, request, response):
+        """Serve ``moto/arm`` (std_srvs/SetBool): true arms, false disarms (the safe stop)."""
+        old = self._sup
+        self._sup, ok, message = sv.arm(self.cfg.supervisor, self._sup, bool(request.data),
+                                        self._inputs)
+        response.success, response.message = ok, message
+        what = 'arm' if request.data else 'disarm'
+        self.get_logger().info(f'{self.resolve_service_name(SERVICE_ARM)} {what}: {message}')
+        if self._sup.state != old.state:
+            self._log_state(old.state, self._sup.state, self._sup.reason)
+        self._cond = (self._state_level(), self._sup.state,
+                      f'{self._sup.state}: {self._sup.reason}')
+        self._publish_diag(periodic=False)
+        return response
+
+    def _on_estop(self, msg) -> None:
+        """Take ``moto/estop`` (std_msgs/Bool): true latches the stop, false releases it."""
+        on = bool(msg.data)
+        if on == self._sup.estop:
+            return
+        self._sup = sv.estop(self._sup, on)
+        if on:
+            self.get_logger().warning(f'e-stop ({self.resolve_topic_name(TOPIC_ESTOP)}): '
+                                      'stopping (balancing while braking)')
+        else:
+            self.get_logger().info('e-stop released: arm again to ride')
+        self._publish_diag(periodic=False)
 
     def _check_period(self, k: int) -> None:
         """In sync exact, warn when the samples do not come every 1/rate_hz (estimator dt)."""
@@ -868,7 +1188,8 @@ class ControllerNode(Node):
         self._est, xb = estimator_update(self.cfg.est, self._est, z)
         if self._t0_ns is None:
             self._t0_ns = k
-        self._reengage(xb, k)
+        if self._sup.state in (sv.ENGAGED, sv.DEGRADED):    # else: at the engagement
+            self._reengage(xb, k)
         self._st = eic_init(self.cfg.eic, xb)
         if self._safe is not None:
             self.get_logger().info('sensor data good again: controller restarted')
@@ -983,6 +1304,8 @@ class ControllerNode(Node):
         st.message = '; '.join(parts)
         st.values = [KeyValue(key=k, value=str(n)) for k, n in self._counts.items()]
         st.values += [KeyValue(key=k, value=v) for k, v in self._guard.values()]
+        st.values = [KeyValue(key='state', value=self._sup.state),
+                     KeyValue(key='state_reason', value=self._sup.reason)] + st.values
         st.values += [KeyValue(key='mode', value=self.cfg.mode),
                       KeyValue(key='sync', value=self.cfg.sync),
                       KeyValue(key='reference', value=self.traj.name),

@@ -260,8 +260,10 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
            'x0': st['x'], 'y0': st['y'], 'yaw0': st['yaw'], 'v0': st['v'], 'roll0': st['roll'],
            'curvature0': curvature0}
     sim.update({f'noise_{k}': v for k, v in full_noise.items()})
+    # a simulated run arms itself and rides from its start speed (the EIC starts the bike
+    # from any speed); on the bike the operator arms and the engage speed applies
     controller = {'mode': mode, 'params_file': ctl_params, 'reference_file': str(path.resolve()),
-                  'use_sim_time': True}
+                  'use_sim_time': True, 'auto_arm': True, 'engage_speed': 0.0}
     for k, v in gains.items():
         if k == 'eic_preset':             # the one named (not numeric) entry
             if not isinstance(v, str) or v not in EIC_PRESETS:

@@ -173,6 +173,33 @@ CONTROLLER_PARAMETERS = (
     ('evaluation_rate_hz', 0.0, 'rate of the evaluation-only moto/reference and '
      'moto/controller_state: every round(rate_hz / evaluation_rate_hz)-th step; 0: every step '
      '(the default) [Hz]', (0.0, 1000.0)),
+    # the safety supervisor (moto_sim_node.logic.supervisor; docs/controller_node.md)
+    ('auto_arm', False, 'arm at the first good sample set (a simulated bike); false: the '
+     'controller commands nothing until armed through the moto/arm service', None),
+    ('speed_cap', 0.0, 'hard speed cap [m/s]: wheel-speed commands and the velocity field '
+     'speed never ask more, a tracking reference faster than it is refused; 0: the envelope '
+     'top speed of params_file', (0.0, 100.0)),
+    ('reference_anchor', 'odom', "odom: the reference's numbers as written in odom; bike: "
+     "the reference moved rigidly so that its start lies at the bike's position and heading "
+     'when the controller engages', None),
+    ('engage_speed', -1.0, 'armed: engage (ride the reference) from this speed on [m/s]; '
+     'below it the steering is centred and the rear wheel follows the push; -1: the envelope '
+     'v_min (1.5 v*); 0: at once (the EIC starts the bike from any speed)', (-1.0, 100.0)),
+    ('fall_roll', 0.0, '|roll| past which the bike has fallen: zero commands [rad]; 0: the '
+     "envelope's lean cap plus 10 deg (within the parameter set's roll_limit)", (0.0, 1.5)),
+    ('stop_decel', 1.0, 'the stop (e-stop, disarm, fault): peak deceleration while balancing '
+     'down to the lowest balancing speed [m/s^2]', (0.05, 10.0)),
+    ('stop_hold_time', 5.0, 'the stop: time at the lowest balancing speed, straight, for the '
+     'catch, before the steering is centred and the wheel brakes to rest [s]', (0.0, 600.0)),
+    ('odom_loss_timeout', 2.0, 'odometry stale: dead reckoning on the reference this long, '
+     'then straight and slow until it returns [s]', (0.0, 600.0)),
+    ('encoder_loss_timeout', 0.5, 'encoders stale: the steer angle carried by the command '
+     'this long, then the stop [s]', (0.0, 600.0)),
+    ('stall_time', 0.05, 'a gap this long between two control steps (a stalled process) '
+     'restarts the estimator and the EIC from the measured state [s]', (0.0, 60.0)),
+    ('actuator_check', True, 'sync latest: compare the steer encoder and the rear-wheel '
+     'speed with the commands; an actuator that does not follow is an ERROR and a stop',
+     None),
 )
 
 #: controller_node parameters that are safe to change while it runs (``ros2 param set``): gains,
@@ -189,7 +216,8 @@ CONTROLLER_LIVE_PARAMETERS = frozenset((
     'beta2',
     'field_gain', 'jerk_feedforward',
     'noise_roll', 'noise_yaw', 'noise_velocity', 'noise_gyro', 'stale_timeout', 'brake_decel',
-    'diagnostics_period'))
+    'diagnostics_period', 'stop_decel', 'stop_hold_time', 'odom_loss_timeout',
+    'encoder_loss_timeout'))
 #: why a controller_node parameter outside :data:`CONTROLLER_LIVE_PARAMETERS` is read-only
 CONTROLLER_READ_ONLY_NOTE = ' (read-only: set at start-up; restart the node to change it)'
 
@@ -273,6 +301,16 @@ DRIVER_EMULATOR_PARAMETERS = (
      'at v0 (lagrangian)', (-10.0, 10.0), True),
     ('seed', 0, 'seed of the sensor noise, the jitter and the drops [1]', (0, 2 ** 31 - 1),
      True),
+    ('push_off_speed', 0.0, 'forward speed at which the stand releases the bike, as if pushed '
+     'off [m/s]; 0: the plant starts from v0 (held rolling at v0 on the stand); > 0: the bike '
+     'stands still on its stand and, at the first command, restarts from x0, y0, yaw0 '
+     '(curvature0) at this speed (v0 unused)', (0.0, 100.0), True),
+    ('faults', '', 'injected faults: a YAML flow list, e.g. "[{kind: dropout, topic: odom, '
+     'at: 3.0, duration: 3.0}, {kind: stuck, actuator: steering, at: 4.0}]"; kinds dropout, '
+     'freeze (topic imu|odom|encoders), bias (topic, field, value [unit of the field]), stuck '
+     '(actuator steering|front_wheel|rear_wheel), slow (actuator, tau [s]); at [s] plant time '
+     'since the stand released the bike, duration [s] optional (absent: to the end); empty: '
+     'none (moto_sim_node.logic.fault_injection)', None, True),
 ) + tuple((f'noise_{f.name}', float(f.default), f'noise standard deviation of '
            f'{f.metadata["doc"]} [{f.metadata["unit"]}]', (0.0, 100.0), True)
           for f in fields(NoiseConfig))

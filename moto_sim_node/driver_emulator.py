@@ -17,11 +17,13 @@ effort, KEEP_LAST 5, what rclcpp drivers use):
   ``sensor_jitter``) later; with probability ``drop_probability`` it is never published.
 - ``ground_truth/odom``, ``ground_truth/state`` (as ``sim_node``'s, at ``odom_rate``, not
   delayed; reliable KEEP_LAST 100): for evaluation only, never on a driver topic.
-- ``diagnostics``: ``driver_emulator: drivers`` once a second: fallen (ERROR), the motor
-  watchdog active (WARN), the counts per sensor (published, dropped), commands (received,
-  applied, rejected), ``command_age`` (median, p99, max over the last 1000 commands: the wall
-  time from the stamp of the sensor sample a command answers to its arrival here, the sensor
-  to command round trip) and pacing overruns.
+- ``diagnostics``: ``driver_emulator: drivers`` once a second and at each start and end of
+  an injected fault: fallen (ERROR), the motor watchdog active (WARN), injected faults active
+  (WARN ``faults injected: <labels>``), the counts per sensor (published, dropped, withheld
+  by a dropout fault), commands (received, applied, rejected), ``command_age`` (median, p99,
+  max over the last 1000 commands: the wall time from the stamp of the sensor sample a
+  command answers to its arrival here, the sensor to command round trip), pacing overruns,
+  ``faults_active`` (the labels, or ``none``) and ``faults_scheduled``.
 
 No ``/clock``, no ``tf``: on the bike the localisation broadcasts ``odom -> base_footprint``
 and robot_state_publisher the rest (``launch/hardware.launch.py``).
@@ -31,8 +33,32 @@ command reaches the motors ``command_latency`` + U(0, ``command_jitter``) after 
 (never before an earlier one) and is checked as ``sim_node`` checks it. The motor driver's
 own watchdog: no good command for ``motor_timeout`` and it holds the steering and brakes at
 ``brake_decel`` (the Simulator's failsafe, in plant time = wall time x ``rate_factor``).
-Until the first command the bike is held on its stand (the plant does not integrate; the
-drivers already publish), so the controller can come up first.
+
+The stand. Until the first accepted command the bike is held on its stand: upright, the plant
+not integrating (plant time runs, the state does not change), the drivers already publishing
+the state it is held in, so the controller can come up first. With ``push_off_speed`` 0 (the
+default) that state is the initial one, frozen: rolling at ``v0`` (leaning in the plant's
+steady turn if ``curvature0`` is nonzero), and the plant goes on from it when released. With
+``push_off_speed`` > 0 the bike stands still on its stand (``v = 0``: the sensors show it at
+rest) and, when released, the plant restarts from its initial pose (``x0``, ``y0``, ``yaw0``;
+``curvature0``: the plant's steady turn at that speed) at the forward speed
+``push_off_speed``, as if a person pushed it off; ``v0`` is then unused.
+What releases it: the first command the motor driver accepts (the one log line ``the stand
+releases the bike ...``). A fall is logged once (ERROR ``the bike has fallen ...``).
+
+Fault injection (parameter ``faults``, :mod:`moto_sim_node.logic.fault_injection`): a YAML
+flow list, e.g. ``"[{kind: dropout, topic: odom, at: 3.0, duration: 3.0}, {kind: stuck,
+actuator: steering, at: 4.0, duration: 1.0}]"``, with ``at`` and ``duration`` in plant time
+since the stand released the bike (before the release nothing is injected). Sensor faults
+(``dropout``, ``freeze``, ``bias`` of ``imu``, ``odom``, ``encoders``) act on what the driver
+publishes, before the drops, latency and jitter; the ``ground_truth/*`` topics are never
+faulted. Actuator faults (``stuck``, ``slow`` of ``steering``, ``front_wheel``,
+``rear_wheel``) act on the accepted command before it reaches the plant, every plant step;
+the motor watchdog's hold-and-brake, when it acts, replaces the command as before.
+``ground_truth/state``'s ``applied_*`` values are what the plant got (after the actuator
+faults). Each fault's start and end is a WARN log line (``fault starts: ...``, ``fault ends:
+...``). A bad schedule is refused at start-up: one line ``cannot start: parameter 'faults':
+entry N {...}: ...``, exit code 1.
 """
 
 import heapq
@@ -53,6 +79,8 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 
 from .errors import StartupError
+from .logic.fault_injection import (active_faults, actuate, ActuatorState, apply_bias,
+                                    bias_offsets, FaultScheduleError, parse_faults, sensor_mode)
 from .node_main import refuse_undeclared, run_node
 from .node_params import declare_table
 from .parameters import DRIVER_EMULATOR_PARAMETERS
@@ -116,11 +144,21 @@ class DriverEmulator(Node):
                        'odom': _every(base_hz, v['odom_rate'], 'odom_rate')}
         noise = NoiseConfig(**{f: v[f'noise_{f}'] for f in NoiseConfig.__dataclass_fields__})
         try:
-            initial = InitialState(v['x0'], v['y0'], v['yaw0'], v['v0'], 0.0, v['curvature0'])
-            self.sim = Simulator(plant, initial, noise, v['seed'], base_hz,
+            self._faults = parse_faults(v['faults'])
+        except FaultScheduleError as exc:
+            raise StartupError('faults', str(exc)) from None
+        push = v['push_off_speed']
+        # the state the stand releases the bike in (built first: a bad one is refused now)
+        self._release_initial = InitialState(v['x0'], v['y0'], v['yaw0'],
+                                             push if push > 0.0 else v['v0'], 0.0,
+                                             v['curvature0'])
+        try:
+            self.sim = Simulator(plant, self._release_initial, noise, v['seed'], base_hz,
                                  FailsafeConfig(v['motor_timeout'], v['brake_decel']))
         except ValueError as exc:
             raise StartupError('curvature0', str(exc)) from None
+        if push > 0.0:              # standing still on the stand until pushed off
+            self.sim.reset(InitialState(v['x0'], v['y0'], v['yaw0'], 0.0))
         self.sim.sample()           # compiles the plant's outputs now, not in the first tick
         self._rng = np.random.default_rng(v['seed'] + 1)     # jitter and drops
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -144,9 +182,18 @@ class DriverEmulator(Node):
         self._ref = None            # (steady ns, system ns, k) of the pacing reference
         self._period_wall = self.sim.period_ns / v['rate_factor']   # [ns wall per step]
         self._held = True           # on the stand until the first command
+        self._release_ns = None     # plant time the stand released the bike [ns]
+        self._commanded = None      # the last accepted command triple (before the faults)
+        self._active = ()           # the faults active now (schedule order)
+        self._active_idx = ()       # their indices in the schedule
+        self._actuator_faults = any(f.kind in ('stuck', 'slow') for f in self._faults)
+        self._act_state = ActuatorState()
+        self._last_sample = {}      # per sensor: the last payload published (for a freeze)
+        self._fall_logged = False
         self._ages = []             # command ages [s]
         self._counts = {f'{s}_published': 0 for s in SENSORS}
         self._counts.update({f'{s}_dropped': 0 for s in SENSORS})
+        self._counts.update({f'{s}_withheld': 0 for s in SENSORS})   # by a dropout fault
         self._counts.update(commands_received=0, commands_applied=0, commands_rejected=0,
                             overruns=0)
         self._last_reason = ''
@@ -159,7 +206,11 @@ class DriverEmulator(Node):
             f"U(0, {v['sensor_jitter'] * 1e3:g}) ms, drops {v['drop_probability']:g}; "
             f"command latency {v['command_latency'] * 1e3:g} ms + U(0, "
             f"{v['command_jitter'] * 1e3:g}) ms; watchdog {v['motor_timeout']:g} s; held "
-            'until the first command')
+            'on its stand until the first command'
+            + (f', then pushed off at {push:g} m/s' if push > 0.0 else ''))
+        for f in self._faults:
+            self.get_logger().warning(f'fault scheduled: {f.describe()} (plant time since '
+                                      'the release)')
 
     # ------------------------------------------------------------------ commands
     def _on_command(self, msg: JointState) -> None:
@@ -183,11 +234,58 @@ class DriverEmulator(Node):
             if result.accepted:
                 self._counts['commands_applied'] += 1
                 if self._held:
-                    self._held = False
-                    self.get_logger().info('first command: the bike leaves its stand')
+                    self._release(names, velocity)
+                self._commanded = self.sim.held.copy()
             else:
                 self._counts['commands_rejected'] += 1
                 self._last_reason = result.reason
+
+    def _release(self, names, velocity) -> None:
+        """Take the bike off its stand (the first accepted command); push it off if set."""
+        self._held = False
+        push = self.v['push_off_speed']
+        if push > 0.0:
+            self.sim.reset(self._release_initial)   # keeps the time and the noise stream
+            self.sim.command(names, velocity)       # the reset dropped the held command
+        self._release_ns = self.sim.t_ns
+        how = f'pushed off at {push:g} m/s' if push > 0.0 else \
+            f"rolling at v0 {self.v['v0']:g} m/s"
+        self.get_logger().info(f'the stand releases the bike (first command) at plant time '
+                               f'{self.sim.t:.3f} s: {how}')
+        if self._faults:
+            self._update_faults()
+
+    # ------------------------------------------------------------------ faults
+    def _since_release(self) -> float:
+        """Return the plant time since the stand released the bike [s] (None: on it)."""
+        if self._release_ns is None:
+            return None
+        return (self.sim.t_ns - self._release_ns) / _NS
+
+    def _update_faults(self) -> None:
+        """Find the faults active now; log each start and end, and report the change."""
+        t = self._since_release()
+        idx = tuple(i for i, f in enumerate(self._faults) if f.active(t))
+        if idx == self._active_idx:
+            return
+        log = self.get_logger()
+        for i in idx:
+            if i not in self._active_idx:
+                log.warning(f'fault starts: {self._faults[i].describe()} (at {t:.3f} s since '
+                            'the release)')
+        for i in self._active_idx:
+            if i not in idx:
+                log.warning(f'fault ends: {self._faults[i].label} (at {t:.3f} s since the '
+                            'release)')
+        self._active_idx = idx
+        self._active = active_faults(self._faults, t)
+        self._publish_diag()
+
+    def _actuate(self) -> None:
+        """Give the plant the accepted command as the faulty actuators follow it, one step."""
+        u, self._act_state = actuate(self._active, self.sim.period, self._commanded,
+                                     self._act_state, self.sim.model.wheel_rates())
+        self.sim.held = u
 
     # ------------------------------------------------------------------ pacing
     def _on_tick(self) -> None:
@@ -206,7 +304,17 @@ class DriverEmulator(Node):
             if self._held:
                 self.sim.skip_period()      # on the stand: time runs, the plant does not
             else:
+                if self._actuator_faults:
+                    self._actuate()
                 self.sim.advance()
+                if self._faults:
+                    self._update_faults()
+                if not self._fall_logged and self.sim.fallen:
+                    self._fall_logged = True
+                    self.get_logger().error(
+                        f'the bike has fallen at plant time {self.sim.t:.3f} s '
+                        f'({self._since_release():.3f} s after the release); the plant '
+                        'stops integrating')
             self._emit()
         publish = self._guard.publish
         out = self._out
@@ -230,14 +338,26 @@ class DriverEmulator(Node):
         stamp = self._stamp(stamp_ns)
         wall = self._wall_of(k)
         v = self.v
+        active = self._active
         for name in due:
+            mode = sensor_mode(active, name) if active else ''
+            if mode == 'dropout':
+                self._counts[f'{name}_withheld'] += 1
+                continue
             if self._rng.random() < v['drop_probability']:
                 self._counts[f'{name}_dropped'] += 1
                 continue
             self._counts[f'{name}_published'] += 1
             delay = v['sensor_latency'] + v['sensor_jitter'] * self._rng.random()
+            if mode == 'freeze' and name in self._last_sample:
+                sample = self._last_sample[name]    # a hung driver: the last payload again
+            else:
+                sample = self._sample(name)
+                if active:
+                    sample = apply_bias(name, sample, bias_offsets(active, name))
+                self._last_sample[name] = sample
             self._queue(wall + delay * _NS, self._pub[name],
-                        self._message(name, self._sample(name), stamp))
+                        self._message(name, sample, stamp))
         if 'odom' in due:           # ground truth: evaluation only, not delayed
             m = self.sim.model
             gt = _new_odometry(FRAME_BASE_LINK)
@@ -306,6 +426,9 @@ class DriverEmulator(Node):
         if self._held:
             level = max(level, _WARN)
             parts.append('on the stand: waiting for the first command')
+        if self._active:
+            level = max(level, _WARN)
+            parts.append('faults injected: ' + ', '.join(f.label for f in self._active))
         if self._last_reason:
             level = max(level, _WARN)
             parts.append(f'command rejected: {self._last_reason}')
@@ -324,7 +447,10 @@ class DriverEmulator(Node):
                          value=f'{ages[min(len(ages) - 1, int(0.99 * len(ages)))]:.6f}'),
                 KeyValue(key='command_age_max [s]', value=f'{ages[-1]:.6f}')]
         st.values += [KeyValue(key='plant_time [s]', value=f'{self.sim.t:.3f}'),
-                      KeyValue(key='failsafe', value=str(self.sim.failsafe))]
+                      KeyValue(key='failsafe', value=str(self.sim.failsafe)),
+                      KeyValue(key='faults_active',
+                               value=', '.join(f.label for f in self._active) or 'none'),
+                      KeyValue(key='faults_scheduled', value=str(len(self._faults)))]
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = self._system.now().to_msg()
         self._guard.reported()

@@ -103,3 +103,16 @@
     deadline_budget: 0.005        # [s] wall: a step (sample -> command) longer: WARN
     deadline_behind_limit: 0.1    # [s] node clock: the sample answered older than this: ERROR
     evaluation_rate_hz: 0.0       # [Hz] moto/reference, moto/controller_state rate; 0: every step
+
+    # --- the safety supervisor (docs/controller_node.md, "Arming, stopping, falls and faults")
+    auto_arm: false               # true: arm at the first good sample set (a simulated bike)
+    speed_cap: 0.0                # [m/s] hard cap of every wheel command and the field speed; 0: envelope top speed
+    reference_anchor: odom        # odom: as written; bike: the reference starts where the bike engages
+    engage_speed: -1.0            # [m/s] armed: engage from this ground speed; -1: envelope v_min; 0: at once
+    fall_roll: 0.0                # [rad] fallen past this |roll|; 0: envelope lean cap + 10 deg
+    stop_decel: 1.0               # [m/s^2] the stop: balancing down to the lowest speed
+    stop_hold_time: 5.0           # [s] the stop: straight at the lowest speed, for the catch
+    odom_loss_timeout: 2.0        # [s] odometry lost: dead reckoning, then straight and slow
+    encoder_loss_timeout: 0.5     # [s] encoders lost: carried steer angle, then the stop
+    stall_time: 0.05              # [s] no control step this long: restart from the measured state
+    actuator_check: true          # sync latest: an actuator that does not follow is an ERROR

@@ -25,3 +25,5 @@
     v0: 0.1                       # [m/s]
     curvature0: 0.0               # [1/m]; nonzero: the plant's own steady turn at v0
     seed: 0                       # noise, jitter and drops [1]
+    push_off_speed: 0.0           # [m/s] > 0: at rest on the stand, pushed off at this speed when released
+    faults: ''                    # injected faults (YAML flow list; moto_sim_node.logic.fault_injection)

@@ -408,6 +408,7 @@ class ControllerNode(Node):
         self._last_cmd = (0.0, 0.0, 0.0)         # the last command, SAE
         self._xb = None                          # the last estimate
         self._step_ns = None                     # node clock of the last step (stalls)
+        self._transition_s = 0.0                 # wall time of the last transition [s]
         self._interval = [None, None, None]      # typical arrival interval per topic [s]
         # diagnostics: the standing condition, latched events, per-period limit counts
         self._cond = (_WARN, 'waiting', 'waiting for the first sample of: '
@@ -706,7 +707,9 @@ class ControllerNode(Node):
             self._interval[i] = d if iv is None else iv + 0.05 * (min(d, 4.0 * iv) - iv)
         self._latest[i] = msg
         self._rx_ns[i] = now
-        if i == _IMU:
+        if self.cfg.sync != 'latest':
+            pass            # a simulator's samples (a noise-free one repeats payloads)
+        elif i == _IMU:
             self._imu_health(msg)
         elif i == _ODOM and self._latest[_IMU] is not None and self._xb is not None \
                 and self._xb.v_rx > self.cfg.supervisor.v_rest:
@@ -932,13 +935,19 @@ class ControllerNode(Node):
         imu_fault = self._imu_mon.fault or (
             f'{self._sensor_names[_IMU]} stale (silent for more than '
             f'{self._timeout(_IMU):.2g} s)' if lost_imu else '')
-        inp = sv.Inputs(now * 1e-9, xb.v_rx, xb.phi, imu_fault, lost_odom, lost_enc,
+        # the speed the supervisor goes by: the odometry's ground speed as measured (no
+        # filter lag at a push-off; a wheel spinning on the stand is not speed); while the
+        # odometry is lost the rear wheel's (the dead reckoning's)
+        speed = z.v_rx
+        inp = sv.Inputs(now * 1e-9, speed, xb.phi, imu_fault, lost_odom, lost_enc,
                         self._act_mon.fault)
         self._inputs = inp
         old = self._sup
         self._sup, dec = sv.supervise(self.cfg.supervisor, self._sup, inp)
         if dec.changed:
-            self._transition(old, dec, xb, k)
+            t_tr = time.perf_counter()
+            xb = self._transition(old, dec, xb, z, k)
+            self._transition_s = time.perf_counter() - t_tr
         action = dec.action
         self._condition(self._state_level(), dec.state, f'{dec.state}: {dec.reason}')
         if action == sv.IDLE:                   # disarmed: nothing is commanded
@@ -1080,12 +1089,19 @@ class ControllerNode(Node):
         return x, y, course
 
     def _transition(self, old: sv.SupervisorState, dec: sv.Decision, xb: BikeState,
-                    k: int) -> None:
-        """Log a state change; anchor, re-engage or lay the stop line as the action asks."""
+                    z: SensorReading, k: int) -> BikeState:
+        """
+        Log a state change; anchor, re-engage or lay the stop line as the action asks.
+
+        :returns: the estimate to run this step on (at an engagement: the filters restarted
+            from this reading, so a push-off's speed step is not lagged by them)
+        """
         eic_actions = (sv.RIDE, sv.STOP, sv.SLOW)
-        if dec.state != old.state or dec.action != old.action:
+        if dec.state != old.state or dec.reason != old.reason:
             self._log_state(old.state, dec.state, dec.reason)
         if dec.action == sv.RIDE and old.action not in eic_actions:       # engage
+            self._est = estimator_init(self.cfg.est, z)
+            self._est, xb = estimator_update(self.cfg.est, self._est, z)
             if self._anchor_bike and old.state in (sv.ARMED, sv.DISARMED):
                 x, y, course = self._course(xb)
                 self.traj = anchored(self._traj_written, x, y, course)
@@ -1111,6 +1127,7 @@ class ControllerNode(Node):
             if old.action not in eic_actions:
                 self._st = eic_init(self.cfg.eic, xb)
         self._publish_diag(periodic=False)
+        return xb
 
     def _log_state(self, old: str, new: str, reason: str) -> None:
         """Log a state change to the terminal (the level of the new state)."""
@@ -1131,8 +1148,9 @@ class ControllerNode(Node):
         lim = self.cfg.eic.params.steer_rate_max
         rate = max(-lim, min(lim, -_CENTRE_GAIN * xb.steer))
         if action == sv.STRAIGHT:
+            # the launch: the rear wheel driven at the engage speed, or faster when a push is
             self._brake = None
-            w = max(xb.v_rx, 0.0) / self.cfg.wheel_radius
+            w = max(xb.omega_r, self.cfg.supervisor.v_engage / self.cfg.wheel_radius, 0.0)
         else:
             if self._brake is None:
                 self._brake = (now, max(xb.v_rx, 0.0))

@@ -157,7 +157,9 @@ def controller(overrides, sim_time=False):
     rclpy.init(context=ctx)
     node = feeder = thread = None
     executor = SingleThreadedExecutor(context=ctx)
-    params = dict(overrides, use_sim_time=sim_time)
+    # a simulated feed: armed at start and riding from any speed (the supervisor's own tests
+    # are test_supervisor.py and test_first_ride.py)
+    params = {'auto_arm': True, 'engage_speed': 0.0, **overrides, 'use_sim_time': sim_time}
     try:
         node = ControllerNode(context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
@@ -439,8 +441,10 @@ def test_stale_sensor_gives_safe_command_and_error():
 
 
 def test_sync_latest_steps_on_its_timer_with_unsynchronised_sensors():
-    """Step on the timer in sync latest (hardware): on latest samples, IMU stamps; stale: safe."""
-    with controller({'sync': 'latest', 'stale_timeout': 0.5}) as (node, feeder):
+    """Step on the timer in sync latest (hardware): latest samples, IMU stamps; IMU stale: stop."""
+    # the feed is no plant (its steering never follows): no actuator check
+    with controller({'sync': 'latest', 'stale_timeout': 0.5, 'actuator_check': False}) as (
+            node, feeder):
         k = 0
         end = time.monotonic() + 20.0
 
@@ -448,6 +452,7 @@ def test_sync_latest_steps_on_its_timer_with_unsynchronised_sensors():
             return sum(1 for _, c in feeder.commands() if c[0] != 0.0)
         while steering() < 20 and time.monotonic() < end:   # odometry at half rate
             imu, odom, js = sample_set(k)
+            imu.linear_acceleration.x = 1e-6 * (k % 5)      # a driver's noise: not frozen
             odom.header.stamp = _stamp(k + 1000)             # its own stamps
             feeder.send((imu, odom if k % 2 == 0 else None, js))
             k += 1
@@ -457,13 +462,15 @@ def test_sync_latest_steps_on_its_timer_with_unsynchronised_sensors():
         # the sensors stop: the timer holds the latest samples, then they go stale
         wait_until(lambda: any(s.level == DiagnosticStatus.ERROR and 'stale' in s.message
                                for s in feeder.statuses()[n_diag:]), 5.0, 'the stale error')
-        wait_until(lambda: feeder.commands()[-1][1][0] == 0.0, 2.0, 'a safe command')
+        # no roll measurement: the steering centred (its angle 0 here) and braking
+        wait_until(lambda: abs(feeder.commands()[-1][1][0]) < 1e-3, 2.0, 'a safe command')
         time.sleep(0.05)
         all_cmds = feeder.commands()
     imu_stamps = {i * PERIOD_NS for i in range(k)}
     assert sum(1 for _, c in running if c[0] != 0.0) >= 20
     assert all(t in imu_stamps for t, _ in all_cmds)       # stamped with the latest IMU
-    assert all(c[0] == 0.0 and c[1] == c[2] for _, c in all_cmds[-3:]), all_cmds[-5:]
+    assert all(abs(c[0]) < 1e-3 and c[1] == c[2] for _, c in all_cmds[-3:]), all_cmds[-5:]
+    assert all_cmds[-1][1][2] < all_cmds[-30][1][2]        # the wheels brake
 
 
 @pytest.mark.parametrize('reference,first', [
@@ -587,8 +594,8 @@ def closed_loop(sim, ctrl, duration, timeout=120.0):
     try:
         procs['sim'] = _spawn('sim_node', dict(sim, mode='lockstep',
                                                lockstep_min_subscribers=2), tmp / 'sim.log')
-        procs['ctrl'] = _spawn('controller_node', dict(ctrl, use_sim_time=True),
-                               tmp / 'ctrl.log')
+        procs['ctrl'] = _spawn('controller_node', dict(ctrl, use_sim_time=True, auto_arm=True,
+                                                       engage_speed=0.0), tmp / 'ctrl.log')
         wait_until(lambda: all(rec.count_publishers(t) for t in Recorder.RECORDED), 60.0,
                    'the publishers of both nodes')
         time.sleep(0.5)                 # let both nodes match the recorder's readers

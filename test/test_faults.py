@@ -51,8 +51,10 @@ NS = 1_000_000_000
 EQ68_SIM = ('-p', 'mode:=lockstep', '-p', 'x0:=0.0', '-p', 'y0:=40.0', '-p', 'v0:=0.1',
             '-p', 'seed:=1', '-p', 'lockstep_min_subscribers:=2',
             '-p', 'lockstep_wall_timeout:=4.0')
+# a simulated bike: armed at start, riding from any speed (as a scenario's controller)
+SIM_ARMED = ('-p', 'auto_arm:=true', '-p', 'engage_speed:=0.0')
 EQ68_CTRL = ('-p', 'use_sim_time:=true', '-p', 'reference:=eq68', '-p', 'eic_preset:=paper',
-             '-p', 'jerk_feedforward:=0.0')
+             '-p', 'jerk_feedforward:=0.0') + SIM_ARMED
 IX, IY = STATE_NAMES.index('ref_x [m]'), STATE_NAMES.index('ref_y [m]')
 ITAU = STATE_NAMES.index('tau [s]')
 
@@ -178,7 +180,7 @@ CIRCLE_SIM = ('-p', 'mode:=lockstep', '-p', 'x0:=40.0', '-p', 'y0:=0.0', '-p', '
               '-p', 'v0:=8.0', '-p', 'seed:=2', '-p', 'lockstep_min_subscribers:=2',
               '-p', 'lockstep_wall_timeout:=4.0')
 CIRCLE_CTRL = ('-p', 'use_sim_time:=true', '-p', 'mode:=tracking',
-               '-p', 'reference:="{type: circle, radius: 40.0, speed: 8.0}"')
+               '-p', 'reference:="{type: circle, radius: 40.0, speed: 8.0}"') + SIM_ARMED
 
 
 @pytest.mark.parametrize('sim_args, ctrl_args, t_restart', [

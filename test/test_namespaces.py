@@ -90,7 +90,8 @@ def test_two_bikes_in_one_graph_without_cross_talk(tmp_path):
             procs.append(_start('sim_node', dict(sim, mode='lockstep',
                                                  lockstep_min_subscribers=2),
                                 tmp_path / f'{name}_sim.log', ros_args))
-            procs.append(_start('controller_node', dict(ctrl, use_sim_time='true'),
+            procs.append(_start('controller_node', dict(ctrl, use_sim_time='true',
+                                                        auto_arm='true', engage_speed=0.0),
                                 tmp_path / f'{name}_ctrl.log', ros_args))
         with ros_context() as ctx:
             w = _Watcher(ctx)

@@ -265,7 +265,8 @@ def test_best_effort_drivers_get_commands_from_sync_latest():
     """Fake drivers with qos_profile_sensor_data (best effort): sync latest commands them."""
     with ros_context() as ctx:
         ctrl = ControllerNode(context=ctx, parameter_overrides=[
-            Parameter('sync', value='latest'), Parameter('stale_timeout', value=5.0)])
+            Parameter('sync', value='latest'), Parameter('stale_timeout', value=5.0),
+            Parameter('auto_arm', value=True), Parameter('engage_speed', value=0.0)])
         drivers = Node('fake_drivers', context=ctx)
         pubs = [drivers.create_publisher(t, n, qos_profile_sensor_data)
                 for t, n in ((Imu, 'imu/data'), (Odometry, 'odom'),
@@ -334,7 +335,8 @@ def test_controller_survives_a_stalled_keep_all_reader_of_its_commands(tmp_path)
     """
     env = stall_profile_env(tmp_path)
     proc = _start('controller_node', {'sync': 'exact', 'stale_timeout': 60.0,
-                                      'diagnostics_period': 0.5}, tmp_path / 'ctrl.log',
+                                      'diagnostics_period': 0.5, 'auto_arm': 'true',
+                                      'engage_speed': 0.0}, tmp_path / 'ctrl.log',
                   env=env)
     try:
         with ros_context() as ctx, \

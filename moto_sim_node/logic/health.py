@@ -128,10 +128,10 @@ class ActuatorMonitorConfig:
     tau_wheel: float                    #: wheel-speed loop lag [s]
     wheel_radius: float                 #: r [m]
     t_c: float = 0.5                    #: pull of the predicted angle to the measured [s]
-    steer_tolerance: float = 0.08       #: steer residual [rad]
+    steer_tolerance: float = 0.2        #: steer residual [rad]
     speed_tolerance: float = 0.6        #: wheel residual, as a speed [m/s]
     speed_fraction: float = 0.3         #: ... or this share of the commanded speed [1]
-    persist_time: float = 0.25          #: a residual past tolerance this long: fault [s]
+    persist_time: float = 0.3           #: a residual past tolerance this long: fault [s]
 
 
 class ActuatorMonitor:

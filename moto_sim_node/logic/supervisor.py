@@ -11,8 +11,10 @@ States (:data:`STATES`; ``/diagnostics`` key ``state``, a terminal line on each 
 - ``disarmed``: nothing is commanded (the drivers' own watchdog holds the bike). The start
   state; a stop that has come to rest ends here.
 - ``armed``: the operator armed it and the bike is below the engage speed (on its stand,
-  being pushed off): steering centred, the rear wheel follows the push (neither drives nor
-  brakes). At ``v_engage`` it engages.
+  being launched): steering centred, the rear wheel driven at the engage speed (faster when a
+  push is faster), so the bike, steadied upright by a person or pushed off, comes up to the
+  speed it balances at in a straight line. At ``v_engage`` (ground speed, from the odometry:
+  a wheel spinning on the stand is no speed) it engages.
 - ``engaged``: riding the reference (the EIC, the velocity field). Below ``v_drop`` (the
   controller cannot balance there) it goes back to ``armed``: steering centred, no fight.
 - ``degraded``: riding on what is left: odometry lost (dead reckoning from the IMU yaw and
@@ -227,7 +229,7 @@ def _next(cfg: SupervisorConfig, s: SupervisorState,
             s = _to(s, STOPPING, s.stop_latched, t)
         if inp.imu_fault or s.state == ARMED:
             s = replace(s, braking=True)
-        if not _moving(cfg, inp) and (s.braking or inp.speed < cfg.v_drop):
+        if not _moving(cfg, inp):                   # at rest: the stop is over
             return _to(s, DISARMED, f'stopped ({s.stop_latched}); disarmed', t,
                        stop_latched='', braking=False, disarm_requested=False,
                        lost_since=None), IDLE

@@ -78,7 +78,9 @@ class VelocityFieldGains:
     v_max: float = math.inf  #: cap of the path speed |P'| tau' (inf: off) [m/s]
     jerk_feedforward: float = 0.0  #: gain of X_d''', X_d'''' of the turning dV/dt [1]
     jerk_source: str = 'path'  #: X_d''', X_d'''' from the 'path' (path_jerk_snap) or 'turning'
-    v_cap: float = math.inf  #: cap of the field speed |V|, the approach included (inf: off) [m/s]
+    #: cap of the field speed |V|, the approach included; when finite, |V| also stays within
+    #: APPROACH_FACTOR of the path speed (inf: off) [m/s]
+    v_cap: float = math.inf
 
     def __post_init__(self):
         """Validate the gains."""
@@ -90,6 +92,11 @@ class VelocityFieldGains:
                             '<= 1')
         if self.jerk_source not in JERK_SOURCES:
             raise GainError(f"jerk_source must be 'turning' or 'path', got {self.jerk_source!r}")
+
+
+#: with ``v_cap``, the field speed far from the path stays within this factor of the path
+#: speed (the approach to a path far away never speeds the bike up past the path's own) [1]
+APPROACH_FACTOR = 1.5
 
 
 class FieldPoint(NamedTuple):
@@ -281,10 +288,16 @@ def vf_step(path, gains: VelocityFieldGains, tau: float, X: float, Y: float, dt:
     if gains.feedforward:
         A_x, A_y = field_rate(fp, P, X_dot, Y_dot, gains)
     speed = math.hypot(fp.V_x, fp.V_y)
-    if speed > gains.v_cap:
+    cap = gains.v_cap
+    if math.isfinite(cap):
         # far from the path the correction -lambda2 k_f L sin(e/L) asks up to 2 k_f L per
-        # axis (20 m/s with the defaults): the approach is slowed to the cap, never sped up
-        c = gains.v_cap / speed
+        # axis (20 m/s with the defaults): with a cap the approach from far away
+        # (lambda1 -> 0) goes at most APPROACH_FACTOR times the path's own (re-timed)
+        # speed; near the path (lambda1 -> 1) the bound, 10 lambda1^2 more, does not bind
+        cap = min(cap, (APPROACH_FACTOR + 10.0 * fp.lambda1 ** 2)
+                  * math.hypot(P[1][0], P[1][1]))
+    if speed > cap:
+        c = cap / speed
         fp = fp._replace(V_x=c * fp.V_x, V_y=c * fp.V_y)
         A_x, A_y = c * A_x, c * A_y
     k_j = gains.jerk_feedforward if gains.feedforward else 0.0

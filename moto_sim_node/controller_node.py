@@ -76,7 +76,7 @@ from moto_control.errors import EnvelopeError, MotoControlError
 from moto_control.estimator import (estimator_init, estimator_update, EstimatorConfig,
                                     euler_rates, SensorReading)
 from moto_control.offline import eic_step_function
-from moto_control.reengage import acquire
+from moto_control.reengage import acquire, KEEP_RADIUS
 from moto_control.reference_spec import build_reference, parse_reference_text
 from moto_control.ride_references import anchored, StopLine
 from moto_control.trajectories import check_reference, ReferenceLimits
@@ -850,8 +850,11 @@ class ControllerNode(Node):
             self._condition(_WARN, 'waiting',
                             'waiting for the first sample of: ' + ', '.join(missing))
         elif self.cfg.sync == 'latest':
-            # per topic (the supervisor): odometry or encoders lost degrade, the IMU stops
-            self._step(self._latest[_IMU], self._latest[_ODOM], self._latest[_JOINTS])
+            # per topic (the supervisor): odometry or encoders lost degrade, the IMU stops.
+            # A wake-up after a stall steps on the next tick: the samples that arrived
+            # meanwhile are taken first (else they would all look stale)
+            if self._wake_late <= self.cfg.stall_time or self._step_ns is None:
+                self._step(self._latest[_IMU], self._latest[_ODOM], self._latest[_JOINTS])
         elif stale:
             self._condition(_ERROR, 'stale', 'stale sensors: ' + ', '.join(stale)
                             + f' (silent for more than {self.cfg.stale_timeout:g} s); safe '
@@ -884,7 +887,8 @@ class ControllerNode(Node):
             self._publish_safe(imu.header.stamp)
             return
         k = _stamp_ns(imu)
-        problem, rebased = self._jumps.check(odom, k)
+        # the odometry's own stamp (sync latest: a held sample is not a new position)
+        problem, rebased = self._jumps.check(odom, _stamp_ns(odom))
         if rebased:
             self.get_logger().warning(f'{problem}, but {_JUMP_REBASE} samples since agree: '
                                       'accepted as the new track; the controller restarts')
@@ -997,7 +1001,11 @@ class ControllerNode(Node):
         self._publish_cmd(stamp, frames.command_from_sae(cmd))
         if (out is not None and self.cfg.sync == 'latest' and self._values['actuator_check']
                 and not lost_enc):
-            self._act_mon.step(now * 1e-9, dt, xb.steer, z.omega_r, cmd[0], cmd[2])
+            was = self._act_mon.fault
+            if self._act_mon.step(now * 1e-9, dt, xb.steer, z.omega_r, cmd[0], cmd[2]) \
+                    and not was:            # said even when a stop is already under way
+                self.get_logger().error(self._act_mon.fault)
+                self._event(_ERROR, self._act_mon.fault)
         else:
             self._act_mon.reset()
         # sync latest: how late this wake-up came is the loop's lag (the samples' age is
@@ -1100,8 +1108,9 @@ class ControllerNode(Node):
         if dec.state != old.state or dec.reason != old.reason:
             self._log_state(old.state, dec.state, dec.reason)
         if dec.action == sv.RIDE and old.action not in eic_actions:       # engage
-            self._est = estimator_init(self.cfg.est, z)
-            self._est, xb = estimator_update(self.cfg.est, self._est, z)
+            if old.state == sv.ARMED:   # after a launch (auto_arm: restarted at sample 0)
+                self._est = estimator_init(self.cfg.est, z)
+                self._est, xb = estimator_update(self.cfg.est, self._est, z)
             if self._anchor_bike and old.state in (sv.ARMED, sv.DISARMED):
                 x, y, course = self._course(xb)
                 self.traj = anchored(self._traj_written, x, y, course)
@@ -1118,7 +1127,10 @@ class ControllerNode(Node):
             self._st = eic_init(self.cfg.eic, xb)
             self._act_mon.reset()
         elif dec.action == sv.RIDE and old.action == sv.SLOW:            # re-join
-            self._reengage(xb, k)
+            # at the bike's own projection (a point kept 2 m ahead would make the field
+            # speed the bike up to catch it)
+            self._reengage(xb, k, keep_radius=0.0)
+            self._st = eic_init(self.cfg.eic, xb)
         elif dec.action in (sv.STOP, sv.SLOW) and old.action != dec.action:
             x, y, course = self._course(xb)
             line = StopLine(x, y, course, max(xb.v_rx, 0.0), self.cfg.supervisor.v_end,
@@ -1131,7 +1143,7 @@ class ControllerNode(Node):
 
     def _log_state(self, old: str, new: str, reason: str) -> None:
         """Log a state change to the terminal (the level of the new state)."""
-        text = f'state {old} -> {new}: {reason}'
+        text = f'state {old} -> {new}: {reason}' if old != new else f'{new}: {reason}'
         log = self.get_logger()
         if new == sv.FALLEN or (new == sv.STOPPING and self._state_level() >= _ERROR):
             log.error(text)
@@ -1214,7 +1226,7 @@ class ControllerNode(Node):
         self._safe = None
         return xb
 
-    def _reengage(self, xb: BikeState, k: int) -> None:
+    def _reengage(self, xb: BikeState, k: int, keep_radius: float = KEEP_RADIUS) -> None:
         """Acquire the reference from the bike's state (moto_control.reengage)."""
         tracking = self.cfg.mode == 'tracking'
         tau = (k - self._t0_ns) * 1e-9 if tracking else self._tau
@@ -1222,7 +1234,7 @@ class ControllerNode(Node):
         x, y = frames.position_to_ros(xb.X, xb.Y)       # the reference is in ENU numbers
         vx, vy = frames.position_to_ros(c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry)
         try:
-            acq = acquire(self.traj, x, y, vx, vy, tau)
+            acq = acquire(self.traj, x, y, vx, vy, tau, keep_radius=keep_radius)
         except (ValueError, MotoControlError) as exc:   # pragma: no cover - checked before
             self.get_logger().warning(f're-engagement: {exc}; reference kept')
             return

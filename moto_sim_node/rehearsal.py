@@ -41,6 +41,12 @@ REPO = Path(__file__).resolve().parent.parent
 FIRST_RIDE_FILE = REPO / 'config' / 'first_ride.yaml'
 #: the emulated bike: the pocket bike on its stand, pushed off at 2 m/s (a jog)
 EMULATOR = {'params_file': 'pocket_bike', 'push_off_speed': 2.0}
+#: the fault cases' ride: a 5 m circle at 3 m/s, the bike started in its steady turn (the
+#: emulator's stand holds it rolling there until the first command); speed cap 3.5 m/s
+CIRCLE_EMULATOR = {'params_file': 'pocket_bike', 'push_off_speed': 0.0, 'v0': 3.0,
+                   'curvature0': 0.2}
+CIRCLE_CONTROLLER = {'reference': '"{type: circle, radius: 5.0, speed: 3.0}"',
+                     'speed_cap': 3.5}
 #: when a case's fault starts, after the arm [s wall]
 FAULT_AT = 6.0
 _LOG = re.compile(r'^\[(\w+)\] \[(\d+\.\d+)\] \[([\w./]+)\]: (.*)$')
@@ -55,7 +61,7 @@ class Case:
     stall: float = 0.0                  #: SIGSTOP the controller this long at FAULT_AT [s]
     estop: bool = False                 #: publish moto/estop true at FAULT_AT
     duration: float = 14.0              #: wall time after the arm [s]
-    reference: str = ''                 #: '' the first ride's; else a reference parameter
+    circle: bool = True                 #: the 5 m circle at 3 m/s; False: the first ride
     words: Tuple[str, ...] = ()         #: what the controller should say (a regex each)
     stays_up: bool = True               #: expected to stay up
 
@@ -68,18 +74,26 @@ def _fault(kind: str, what: str, extra: str = '', duration: float = 1.0) -> str:
 
 #: the cases of the fault table (bench/bench_faults.py)
 CASES = (
-    Case('first ride', duration=16.0, words=('engaged',)),
+    Case('first ride (push-off 2 m/s, 15 m circle anchored at the bike)', duration=16.0,
+         circle=False, words=('engaged', 'anchored')),
+    Case('e-stop on the first ride', estop=True, duration=16.0, circle=False,
+         words=('e-stop', r'-> stopping', r'catch the bike', r'-> disarmed')),
+    Case('odometry silent 3 s, first ride', _fault('dropout', 'odom', duration=3.0),
+         circle=False, words=('odometry lost', 'straight and slow', 're-joined')),
+    # the re-join from the straight line onto the 5 m circle is an upright start on a curve
+    # of 10 deg of lean: the EIC does not hold it (docs/controller_node.md)
     Case('odometry silent 3 s', _fault('dropout', 'odom', duration=3.0),
-         words=('odometry lost', 're-joined')),
-    Case('IMU frozen 1 s', _fault('freeze', 'imu'), words=('frozen',), stays_up=False),
-    Case('encoders silent 1 s', _fault('dropout', 'encoders'), words=('encoders lost',)),
+         words=('odometry lost', 'straight and slow', 're-joined'), stays_up=False),
+    Case('IMU frozen 1 s', _fault('freeze', 'imu'), words=('frozen', 'stopping'),
+         stays_up=False),
+    Case('encoders silent 1 s', _fault('dropout', 'encoders'),
+         words=('encoders lost', 'stopping')),
     Case('steering stuck 1 s', _fault('stuck', 'steering'),
          words=('steering does not follow',), stays_up=False),
-    Case('rear wheel slow (1 s lag)', _fault('slow', 'rear_wheel', ', tau: 1.0', 4.0),
-         words=('rear wheel does not follow',)),
-    Case('controller stalled 0.5 s, 5 m circle at 3 m/s', stall=0.5,
-         reference='{type: circle, radius: 5.0, speed: 3.0}', words=('stalled',)),
-    Case('e-stop', estop=True, duration=16.0, words=('e-stop', 'stopping', 'disarmed')),
+    Case('rear wheel stuck 4 s, with the e-stop', _fault('stuck', 'rear_wheel', duration=4.0),
+         estop=True, words=('rear wheel does not follow',)),
+    Case('controller stalled 0.2 s', stall=0.2, words=('stalled',)),
+    Case('controller stalled 0.5 s', stall=0.5, words=('stalled',)),
 )
 
 
@@ -95,6 +109,7 @@ class RideResult:
     said: List[Tuple[float, str]] = field(default_factory=list)  #: (s after the fault, line)
     states: List[str] = field(default_factory=list)  #: the controller's states, in order
     fault_t: Optional[float] = None     #: wall time of the fault (epoch) [s]
+    fell: Optional[float] = None        #: when the emulated bike fell, after the fault [s]
     log_dir: str = ''
 
     def first(self, pattern: str) -> Optional[Tuple[float, str]]:
@@ -160,10 +175,9 @@ def ride(case: Case, out_dir: Optional[Path] = None, controller_overrides=None) 
     env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + [
         p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
     res = RideResult(case.name, log_dir=str(out_dir))
-    ctrl = dict(controller_overrides or {})
-    if case.reference:
-        ctrl['reference'] = f'"{case.reference}"'
-    emu = dict(EMULATOR, faults=f'"{case.faults}"' if case.faults else '""')
+    ctrl = dict(CIRCLE_CONTROLLER if case.circle else {}, **(controller_overrides or {}))
+    emu = dict(CIRCLE_EMULATOR if case.circle else EMULATOR,
+               faults=f'"{case.faults}"' if case.faults else '""')
     ctx = Context()
     rclpy.init(context=ctx)
     node = executor = thread = None
@@ -227,16 +241,27 @@ def ride(case: Case, out_dir: Optional[Path] = None, controller_overrides=None) 
         m = re.match(r'state \w+ -> (\w+)', text)
         if m:
             res.states.append(m.group(1))
-    falls = [text for _, _, text in emu_lines if 'has fallen' in text]
+    falls = [t for t, _, text in emu_lines if 'has fallen' in text]
     speeds, rolls = [], []
     for m in gt:
         tw, q = m.twist.twist.linear, m.pose.pose.orientation
         speeds.append(math.hypot(tw.x, tw.y))
         rolls.append(abs(math.atan2(2.0 * (q.w * q.x + q.y * q.z),
                                     1.0 - 2.0 * (q.x * q.x + q.y * q.y))))
+    with (out_dir / 'ground_truth.csv').open('w') as f:     # t [s after the fault], ...
+        f.write('t,x,y,speed,roll\n')
+        for m, v, r in zip(gt, speeds, rolls):
+            st = m.header.stamp
+            f.write(f'{st.sec + st.nanosec * 1e-9 - (res.fault_t or 0.0):.3f},'
+                    f'{m.pose.pose.position.x:.3f},{m.pose.pose.position.y:.3f},{v:.3f},'
+                    f'{r:.4f}\n')
     res.v_max = max(speeds, default=0.0)
     res.roll_max = max(rolls, default=0.0)
-    res.up = bool(gt) and not falls
+    # up: it never fell while moving (a bike brought to rest by the stop falls unless
+    # someone catches it: nobody does here)
+    fell_moving = [v for v, r in zip(speeds, rolls) if r > math.radians(40.0)][:1]
+    res.up = bool(gt) and (not falls or (bool(fell_moving) and fell_moving[0] < 0.5))
+    res.fell = (falls[0] - (res.fault_t or falls[0])) if falls else None
     return res
 
 
@@ -245,7 +270,9 @@ def _row(case: Case, r: RideResult) -> str:
     for w in case.words:
         hit = r.first(w)
         words.append(f'{hit[1][:90]} (+{hit[0]:.2f} s)' if hit else f'NOT SAID: {w}')
-    up = 'up' if r.up else 'fell'
+    up = 'up' if r.up and r.fell is None else (
+        f'up, at rest after the stop; fell uncaught at +{r.fell:.1f} s' if r.up
+        else f'fell at +{r.fell:.2f} s' if r.fell is not None else 'fell')
     return (f'| {case.name} | {up} | {r.v_max:.2f} m/s | {"; ".join(words)} | '
             f'{" -> ".join(r.states)} |')
 

@@ -9,8 +9,8 @@ wall clock), armed through moto/arm as bike_operator does. Ground truth decides 
   than speed_cap (3 m/s) although the 15 m circle of the file is written around the odom
   origin (anchored at the bike); then the e-stop: stopping, balancing down to the lowest
   balancing speed, and no further ride.
-- Faults in one ride: odometry silent 3 s (degraded on dead reckoning, then straight and
-  slow, re-joined: stays up), then the IMU frozen (ERROR naming it: the stop).
+- Faults in one first ride: odometry silent 3 s (degraded on dead reckoning, then straight
+  and slow, re-joined: stays up), then the IMU frozen (ERROR naming it: the stop).
 """
 
 import math
@@ -19,8 +19,8 @@ from moto_sim_node.rehearsal import Case, FAULT_AT, ride
 
 
 def test_first_ride_holds_the_speed_cap_and_the_estop_stops_it(tmp_path):
-    r = ride(Case('first ride, then the e-stop', estop=True, duration=FAULT_AT + 5.0),
-             tmp_path)
+    r = ride(Case('first ride, then the e-stop', estop=True, duration=FAULT_AT + 5.0,
+                  circle=False), tmp_path)
     log = (tmp_path / 'controller.log').read_text()
     assert r.armed == 'armed', log
     assert r.up, (r.said, log)
@@ -35,7 +35,8 @@ def test_first_ride_holds_the_speed_cap_and_the_estop_stops_it(tmp_path):
 def test_odometry_dropout_degrades_and_a_frozen_imu_stops(tmp_path):
     faults = ('[{kind: dropout, topic: odom, at: 4.0, duration: 3.0}, '
               '{kind: freeze, topic: imu, at: 9.0, duration: 1.0}]')
-    r = ride(Case('odometry, then the IMU', faults=faults, duration=12.5), tmp_path)
+    r = ride(Case('odometry, then the IMU', faults=faults, duration=12.5, circle=False),
+             tmp_path)
     log = (tmp_path / 'controller.log').read_text()
     degraded = r.first(r'-> degraded: odometry lost: balancing, dead reckoning')
     assert degraded is not None and degraded[0] < 0.6, (r.said, log)

@@ -270,3 +270,24 @@ def test_path_jerk_is_the_paths_own_curvature_rate_not_the_turning_approximation
     X = [path.evaluate(s_at(k * d))[0] for k in (-2, -1, 1, 2)]
     J_fd = (-X[0] + 2 * X[1] - 2 * X[2] + X[3]) / (2 * d ** 3)
     np.testing.assert_allclose(J, J_fd, rtol=0.02, atol=0.02)
+
+
+@pytest.mark.parametrize('offset', [15.0, 40.0, 200.0])
+def test_the_approach_from_far_away_never_speeds_the_bike_past_the_caps(offset):
+    """Far from the path the field asks 2 k_f L per axis; with v_cap it asks <= 1.5 |P'|."""
+    from moto_control.trajectories import Circle
+    from moto_control.velocity_field import APPROACH_FACTOR
+    path = Circle(15.0, 2.5)
+    X, Y = 15.0 + offset, -offset                  # outside the circle, far off
+    free = vf_step(path, VelocityFieldGains(), 0.0, X, Y, 0.01)[1]
+    assert math.hypot(*free[1]) > 10.0             # what the printed field asks
+    for cap in (3.0, 100.0):
+        ref = vf_step(path, VelocityFieldGains(v_cap=cap), 0.0, X, Y, 0.01)[1]
+        speed = math.hypot(*ref[1])
+        assert speed <= min(cap, APPROACH_FACTOR * 2.5) * (1 + 1e-12)
+        # the direction is the field's: the cap scales the velocity, it does not turn it
+        assert ref[1][0] * free[1][1] - ref[1][1] * free[1][0] == pytest.approx(0.0, abs=1e-9)
+    # on the path the cap does not bind: the same reference
+    near = [vf_step(path, VelocityFieldGains(v_cap=v), 1.0, 15.0 * math.cos(2.5 / 15.0),
+                    15.0 * math.sin(2.5 / 15.0), 0.01)[1] for v in (3.0, math.inf)]
+    np.testing.assert_allclose(np.asarray(near[0]), np.asarray(near[1]), rtol=0, atol=0)

@@ -129,8 +129,8 @@ class ActuatorMonitorConfig:
     wheel_radius: float                 #: r [m]
     t_c: float = 0.5                    #: pull of the predicted angle to the measured [s]
     steer_tolerance: float = 0.2        #: steer residual [rad]
-    speed_tolerance: float = 0.6        #: wheel residual, as a speed [m/s]
-    speed_fraction: float = 0.3         #: ... or this share of the commanded speed [1]
+    speed_tolerance: float = 0.2        #: wheel residual, as a speed [m/s]
+    speed_fraction: float = 0.05        #: ... or this share of the commanded speed [1]
     persist_time: float = 0.3           #: a residual past tolerance this long: fault [s]
 
 

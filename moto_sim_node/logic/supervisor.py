@@ -123,7 +123,7 @@ class Decision:
     action: str                 #: one of :data:`ACTIONS`
     state: str                  #: one of :data:`STATES`
     reason: str                 #: why (for the diagnostics and the terminal)
-    changed: bool               #: the state or the action changed this step
+    changed: bool               #: the state, the action or the reason changed this step
 
 
 def _moving(cfg: SupervisorConfig, inp: Inputs) -> bool:
@@ -187,7 +187,7 @@ def supervise(cfg: SupervisorConfig, s: SupervisorState,
     :param inp: this step's estimate and sensor health
     """
     n, action = _next(cfg, s, inp)
-    changed = n.state != s.state or action != s.action
+    changed = n.state != s.state or action != s.action or n.reason != s.reason
     if action != n.action:
         n = replace(n, action=action)
     return n, Decision(action, n.state, n.reason, changed)

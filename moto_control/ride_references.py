@@ -33,9 +33,9 @@ __all__ = ['Anchored', 'anchored', 'start_pose', 'StopLine', 'SMOOTHSTEP7_PEAK']
 SMOOTHSTEP7_PEAK = 35.0 / 16.0
 
 
-def start_pose(traj: Trajectory):
-    """Return ``(X, Y, heading [rad])`` of a reference at ``t = 0``."""
-    D = traj.evaluate(0.0)
+def start_pose(traj: Trajectory, t_0: float = 0.0):
+    """Return ``(X, Y, heading [rad])`` of a reference at ``t_0`` (default its start)."""
+    D = traj.evaluate(t_0)
     vx, vy = float(D[1, 0]), float(D[1, 1])
     if math.hypot(vx, vy) <= 1e-12:
         raise TrajectoryError(f'{traj.name}: no start heading (zero velocity at t = 0)')
@@ -48,9 +48,10 @@ class Anchored(Trajectory):
 
     base: Trajectory
     angle: float            #: rotation [rad], counter-clockwise in the reference's numbers
-    X_0: float              #: where the start goes [m]
-    Y_0: float              #: where the start goes [m]
+    X_0: float              #: where the anchor point goes [m]
+    Y_0: float              #: where the anchor point goes [m]
     name: str = 'anchored'
+    t_0: float = 0.0        #: the anchor point: the base's point at this t [s]
 
     def _rotation(self) -> np.ndarray:
         c, s = math.cos(self.angle), math.sin(self.angle)
@@ -73,24 +74,27 @@ class Anchored(Trajectory):
     def evaluate_many(self, ts) -> np.ndarray:
         """Return (n, 5, 2) derivatives at every ``t`` in ``ts``."""
         D = np.asarray(self.base.evaluate_many(ts), dtype=float)
-        p0 = self.base.evaluate(0.0)[0]
+        p0 = self.base.evaluate(self.t_0)[0]
         out = D @ self._rotation().T
         out[:, 0, :] += np.array([self.X_0, self.Y_0]) - self._rotation() @ p0
         return out
 
 
-def anchored(traj: Trajectory, X: float, Y: float, heading: float) -> Anchored:
+def anchored(traj: Trajectory, X: float, Y: float, heading: float,
+             t_0: float = 0.0) -> Anchored:
     """
-    Return ``traj`` moved so that it starts at ``(X, Y)`` heading along ``heading``.
+    Return ``traj`` moved so that its point at ``t_0`` is ``(X, Y)``, heading along ``heading``.
 
     :param traj: the reference as written
     :param X: the bike's position [m]
     :param Y: the bike's position [m]
     :param heading: the bike's course, counter-clockwise from +X [rad]
+    :param t_0: the reference's point to put there (default its start) [s]
     """
-    _, _, h0 = start_pose(traj)
-    return Anchored(traj, heading - h0, float(X), float(Y),
-                    name=f'{traj.name} (anchored at the bike)')
+    _, _, h0 = start_pose(traj, t_0)
+    name = traj.name if traj.name.endswith('(anchored at the bike)') else \
+        f'{traj.name} (anchored at the bike)'
+    return Anchored(traj, heading - h0, float(X), float(Y), name=name, t_0=float(t_0))
 
 
 @dataclass(frozen=True)

@@ -889,9 +889,16 @@ class ControllerNode(Node):
         k = _stamp_ns(imu)
         # the odometry's own stamp (sync latest: a held sample is not a new position)
         problem, rebased = self._jumps.check(odom, _stamp_ns(odom))
+        implausible = False
         if rebased:
             self.get_logger().warning(f'{problem}, but {_JUMP_REBASE} samples since agree: '
                                       'accepted as the new track; the controller restarts')
+        elif problem and self.cfg.sync == 'latest' and self._xb is not None:
+            # the drivers: an implausible GNSS fix is an odometry lost for this step (the
+            # bike keeps balancing on dead reckoning), never steering held on a moving bike
+            self._counts['implausible_samples'] += 1
+            self._event(_WARN, f'implausible odometry rejected ({problem}); dead reckoning')
+            implausible = True
         elif problem:
             self._counts['implausible_samples'] += 1
             self._condition(_WARN, 'implausible', f'implausible sample set rejected ({problem}); '
@@ -902,6 +909,7 @@ class ControllerNode(Node):
         dt = self.cfg.est.dt
         now = self._clock.now().nanoseconds
         lost_imu, lost_odom, lost_enc = self._losses(now)
+        lost_odom = lost_odom or implausible
         if (self.cfg.sync == 'latest' and self._step_ns is not None and self._est is not None
                 and (now - self._step_ns) * 1e-9 > max(self.cfg.stall_time, 2.5 * dt)):
             # the process stalled while the bike rode on: the filters and the EIC's states
@@ -1130,7 +1138,14 @@ class ControllerNode(Node):
             # at the bike's own projection (a point kept 2 m ahead would make the field
             # speed the bike up to catch it)
             self._reengage(xb, k, keep_radius=0.0)
-            self._st = eic_init(self.cfg.eic, xb)
+            if self.cfg.mode == 'path_following':
+                # the path from the acquired point on, moved rigidly onto the bike's pose
+                # and course (the dead reckoning's drift and the straight line's heading
+                # are taken out: the re-join is the engagement's straight start)
+                x, y, course = self._course(xb)
+                self.traj = anchored(self.traj, x, y, course, t_0=self._tau)
+                self.ref_sae = _SaeView(self.traj)
+                self._publish_path()
         elif dec.action in (sv.STOP, sv.SLOW) and old.action != dec.action:
             x, y, course = self._course(xb)
             line = StopLine(x, y, course, max(xb.v_rx, 0.0), self.cfg.supervisor.v_end,
@@ -1279,6 +1294,8 @@ class ControllerNode(Node):
 
     def _publish_safe(self, stamp) -> None:
         """Hold the steering (zero rate), ramp both wheel speeds down (gentle brake)."""
+        if self._sup.state == sv.DISARMED:
+            return                      # disarmed: nothing is commanded, not even this
         now = self._clock.now().nanoseconds * 1e-9
         if self._safe is None:
             v = self._v_last

@@ -130,8 +130,8 @@ def _moving(cfg: SupervisorConfig, inp: Inputs) -> bool:
     return inp.speed > cfg.v_rest
 
 
-def arm(cfg: SupervisorConfig, s: SupervisorState, on: bool,
-        inp: Optional[Inputs]) -> Tuple[SupervisorState, bool, str]:
+def arm(cfg: SupervisorConfig, s: SupervisorState, on: bool, inp: Optional[Inputs],
+        check_lean: bool = True) -> Tuple[SupervisorState, bool, str]:
     """
     Answer an arming (``on``) or disarming request: ``(state, success, message)``.
 
@@ -139,6 +139,8 @@ def arm(cfg: SupervisorConfig, s: SupervisorState, on: bool,
     e-stop. Disarming a bike at rest disarms it; a moving one stops first (``stopping``).
 
     :param inp: the latest :class:`Inputs` (None: no sensor sample set yet)
+    :param check_lean: refuse a bike leaning more than :data:`ARM_ROLL` (the operator's
+        arm; the auto-arm of a simulated bike, which may start leaning, does not check)
     """
     t = inp.t if inp is not None else s.since
     if on:
@@ -152,7 +154,7 @@ def arm(cfg: SupervisorConfig, s: SupervisorState, on: bool,
             return s, False, 'refused: no sensor data yet (imu/data, odom, joint_states)'
         if inp.imu_fault:
             return s, False, f'refused: {inp.imu_fault}'
-        if abs(inp.roll) > ARM_ROLL:
+        if check_lean and abs(inp.roll) > ARM_ROLL:
             return s, False, (f'refused: the bike leans {math.degrees(abs(inp.roll)):.0f} deg '
                               f'(stand it up: at most {math.degrees(ARM_ROLL):.0f} deg)')
         return (replace(s, state=ARMED, reason='armed by the operator', since=t,
@@ -197,7 +199,7 @@ def _next(cfg: SupervisorConfig, s: SupervisorState,
           inp: Inputs) -> Tuple[SupervisorState, str]:
     t = inp.t
     if s.state == DISARMED and cfg.auto_arm and not s.auto_armed and not s.estop:
-        s2, ok, _ = arm(cfg, s, True, inp)
+        s2, ok, _ = arm(cfg, s, True, inp, check_lean=False)
         if ok:
             s = replace(s2, reason='armed at start (auto_arm)', auto_armed=True)
     if s.state == DISARMED:

@@ -13,6 +13,9 @@ Every topic name of the nodes is relative, so ``namespace`` moves the whole bike
 in the same graph needs its own (``clock_topic:=/bike1/clock``, remapped for every node of
 the bike). The parameter files are keyed ``/**`` and so apply in any namespace. The sim is the
 time source: the controller and the recorder run with ``use_sim_time`` (default true).
+A simulated bike arms itself: the controller gets ``auto_arm: true`` after its parameter file
+(on the bike, ``hardware.launch.py`` never arms it: an operator does, with ``bike_operator
+arm``).
 """
 
 from launch import LaunchDescription
@@ -70,7 +73,7 @@ def generate_launch_description():
     controller = Node(package=PACKAGE, executable='controller_node', name='controller_node',
                       namespace=namespace, output='screen',
                       parameters=[LaunchConfiguration('controller_params_file'),
-                                  {'use_sim_time': use_sim_time}],
+                                  {'use_sim_time': use_sim_time, 'auto_arm': True}],
                       remappings=clock_remap)
     recorder = Node(package=PACKAGE, executable='bag_recorder', name='bag_recorder',
                     namespace=namespace, output='screen',

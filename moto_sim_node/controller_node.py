@@ -938,10 +938,7 @@ class ControllerNode(Node):
                                                  tuple(ages))
             self._used = stamps
         except MotoControlError as exc:
-            self._counts['controller_errors'] += 1
-            self._condition(_ERROR, 'controller', f'controller: {exc}; safe command (steering '
-                            'held, braking)')
-            self._publish_safe(imu.header.stamp)
+            self._controller_error(exc, imu.header.stamp)
             return
         self._xb = xb
         imu_fault = self._imu_mon.fault or (
@@ -994,10 +991,7 @@ class ControllerNode(Node):
                 ref_pt = view.point_enu(t_ref)
                 self._st, out = self._eic_step(self.cfg.eic, self._st, xb, ref, dt)
             except MotoControlError as exc:
-                self._counts['controller_errors'] += 1
-                self._condition(_ERROR, 'controller', f'controller: {exc}; safe command '
-                                '(steering held, braking)')
-                self._publish_safe(imu.header.stamp)
+                self._controller_error(exc, imu.header.stamp)
                 return
             self._tau = tau_next
             cmd = (out.steer_rate, out.omega_f, out.omega_r)
@@ -1043,6 +1037,13 @@ class ControllerNode(Node):
             self._publish_diag(periodic=False)      # a limit started binding: say so now
         else:
             self._maybe_diag()
+
+    def _controller_error(self, exc: MotoControlError, stamp) -> None:
+        """Report a controller error (estimator or EIC): ERROR and the safe command."""
+        self._counts['controller_errors'] += 1
+        self._condition(_ERROR, 'controller', f'controller: {exc}; safe command (steering '
+                        'held, braking)')
+        self._publish_safe(stamp)
 
     # ------------------------------------------------------------------ supervisor
     def _timeout(self, i: int) -> float:

@@ -288,6 +288,10 @@ def main(argv=None) -> int:
         for c in CASES:
             print(c.name)
         return 0
+    if not FIRST_RIDE_FILE.is_file():
+        print(f'rehearsal: {FIRST_RIDE_FILE} not found: run it from the source tree '
+              '(python -m moto_sim_node.rehearsal in the repository)', file=sys.stderr)
+        return 2
     chosen = [c for c in CASES if not a.cases or any(n in c.name for n in a.cases)]
     if not chosen:
         print(f'rehearsal: no case matches {a.cases}', file=sys.stderr)

@@ -853,7 +853,9 @@ class ControllerNode(Node):
             # per topic (the supervisor): odometry or encoders lost degrade, the IMU stops.
             # A wake-up after a stall steps on the next tick: the samples that arrived
             # meanwhile are taken first (else they would all look stale)
-            if self._wake_late <= self.cfg.stall_time or self._step_ns is None:
+            # (a silent plant is the watchdog's: nothing new to step on)
+            if (self._wake_late <= self.cfg.stall_time or self._step_ns is None) \
+                    and not self._streams.silent:
                 self._step(self._latest[_IMU], self._latest[_ODOM], self._latest[_JOINTS])
         elif stale:
             self._condition(_ERROR, 'stale', 'stale sensors: ' + ', '.join(stale)

@@ -1,6 +1,8 @@
 """The demo end to end: three processes, a bag, the report; a fall still writes both."""
 
 import json
+import os
+import signal
 import subprocess
 import sys
 
@@ -12,10 +14,23 @@ pytestmark = pytest.mark.timeout(240)
 
 
 def _demo(tmp_path, *args):
+    """Run the demo in a process group of its own; kill the whole group if it hangs."""
     out = tmp_path / 'run'
-    proc = subprocess.run([sys.executable, '-m', 'moto_sim_node.demo', '--out', str(out),
-                           *args], capture_output=True, text=True, timeout=220)
-    return proc, out
+    cmd = [sys.executable, '-m', 'moto_sim_node.demo', '--out', str(out), *args]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        stdout, stderr = p.communicate(timeout=220)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)     # the demo and the nodes it started
+        p.communicate()
+        raise
+    finally:
+        try:
+            os.killpg(p.pid, signal.SIGKILL)  # nothing of the run may outlive the test
+        except ProcessLookupError:
+            pass
+    return subprocess.CompletedProcess(cmd, p.returncode, stdout, stderr), out
 
 
 def test_short_default_run_writes_bag_report_and_summary(tmp_path):

@@ -368,3 +368,12 @@ class CircleRun:
                         message='fallen: |roll| beyond the roll limit'))
                 out.append(('/diagnostics', ns, diag))
         return out
+
+
+def emulator_status(diags, name='driver_emulator: drivers'):
+    """Return ``(message, {key: value})`` of the newest ``name`` status in ``diags``."""
+    for msg in reversed(diags):
+        for st in msg.status:
+            if st.name == name:
+                return st.message, {kv.key: kv.value for kv in st.values}
+    return '', {}

@@ -22,7 +22,8 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
-from test_bag_helpers import param_args, RosNode, start_tool, stop_group, wait_for
+from test_bag_helpers import (emulator_status, param_args, RosNode, start_tool,
+                              stop_group, wait_for)
 
 TIMEOUT = 40.0
 LATENCY = 0.02
@@ -60,11 +61,7 @@ def test_driver_emulator_rates_qos_clock_and_closed_loop(tmp_path):
                               log=tmp_path / 'emulator.log', new_session=True)
 
         def status():
-            for msg in reversed(diags):
-                for st in msg.status:
-                    if st.name == 'driver_emulator: drivers':
-                        return st.message, {kv.key: kv.value for kv in st.values}
-            return '', {}
+            return emulator_status(diags)
 
         # the loop closes: commands applied, off the stand
         assert wait_for(lambda: int(status()[1].get('commands_applied', 0)) > 50, TIMEOUT), (

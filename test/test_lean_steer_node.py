@@ -19,7 +19,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
-from test_bag_helpers import param_args, RosNode, start_tool, stop_group, wait_for
+from test_bag_helpers import (emulator_status, param_args, RosNode, start_tool,
+                              stop_group, wait_for)
 
 TIMEOUT = 40.0
 JOINTS = ['steering', 'front_wheel', 'rear_wheel']
@@ -139,11 +140,7 @@ def test_latest_closes_the_loop_with_driver_emulator(tmp_path):
             new_session=True)
 
         def status():
-            for msg in reversed(diags):
-                for st in msg.status:
-                    if st.name == 'driver_emulator: drivers':
-                        return st.message, {kv.key: kv.value for kv in st.values}
-            return '', {}
+            return emulator_status(diags)
 
         assert wait_for(lambda: int(status()[1].get('commands_applied', 0)) > 100, TIMEOUT), (
             status(), (tmp_path / 'emulator.log').read_text(),

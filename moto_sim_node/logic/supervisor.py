@@ -275,4 +275,4 @@ def _next(cfg: SupervisorConfig, s: SupervisorState,
         return replace(s, lost_since=lost_since), RIDE
     if s.state == DEGRADED:
         s = _to(s, ENGAGED, 'sensors back: re-joined the reference', t)
-    return replace(s, lost_since=None), RIDE
+    return (replace(s, lost_since=None) if s.lost_since is not None else s), RIDE

@@ -42,7 +42,7 @@ import time
 
 from moto_control.trajectories import eq68
 from moto_dynamics import frames
-from moto_sim_node import qos
+from moto_sim_node.runtime import qos
 from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy

@@ -31,8 +31,8 @@ import time
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from moto_sim_node.parameters import DRIVER_EMULATOR_PARAMETERS  # noqa: E402
-from moto_sim_node.scenario import load_scenario  # noqa: E402
+from moto_sim_node.logic.scenario import load_scenario  # noqa: E402
+from moto_sim_node.runtime.parameters import DRIVER_EMULATOR_PARAMETERS  # noqa: E402
 
 #: what the report needs (the 200 Hz driver topics are left out: on a 2-core machine shared
 #: with other jobs the recorder's CPU is the controller's)
@@ -92,7 +92,7 @@ class _Monitor:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
-        from moto_sim_node.qos import COMMAND_NEWEST_QOS, STREAM_REALTIME_QOS
+        from moto_sim_node.runtime.qos import COMMAND_NEWEST_QOS, STREAM_REALTIME_QOS
         rclpy.init()
         self.rclpy = rclpy
         self.node = None

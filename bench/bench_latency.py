@@ -20,7 +20,7 @@ import subprocess
 import sys
 import time
 
-from moto_sim_node.qos import COMMAND_QOS, SENSOR_QOS
+from moto_sim_node.runtime.qos import COMMAND_QOS, SENSOR_QOS
 import rclpy
 from sensor_msgs.msg import Imu, JointState
 

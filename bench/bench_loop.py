@@ -1,5 +1,5 @@
 """
-The ROS loop side by side: rclpy's executor against moto_sim_node.event_loop, in one run.
+The ROS loop side by side: rclpy's executor against moto_sim_node.runtime.event_loop, in one run.
 
 Prints, with the date and the machine's ``uptime`` load at each measurement:
 
@@ -79,7 +79,7 @@ def realtime_latency(loop: str, seconds: float) -> dict:
     """IMU receipt -> command receipt in realtime with the recorder; return the figures."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from moto_sim_node.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
+    from moto_sim_node.runtime.qos import COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
     from sensor_msgs.msg import Imu, JointState
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     tmp = Path(tempfile.mkdtemp(prefix='bench_loop_rt_'))
@@ -159,7 +159,7 @@ def offline_rtf(duration: float) -> dict:
     from moto_dynamics.lagrangian.model import initial_state
     from moto_dynamics.params import load_params
     from moto_dynamics.sensors import NoiseConfig
-    from moto_sim_node.scenario import load_scenario
+    from moto_sim_node.logic.scenario import load_scenario
     sc = load_scenario('figure8_path_following')
     ctl = sc.controller_parameters
     p = load_params('table1_racing')

@@ -8,9 +8,9 @@ the median over ``repeats`` runs after one warm-up run (numba caches, trajectory
 and the same over the process's CPU time (``time.process_time``) for a loaded machine.
 ``bench/bench_loop.py`` calls it for its "offline RTF" column.
 
-The scenario maps onto the offline loop as the nodes read it (:mod:`moto_sim_node.scenario`
+The scenario maps onto the offline loop as the nodes read it (:mod:`moto_sim_node.logic.scenario`
 validates it and gives the controller's parameter overrides): plant and controller model
-sets, ``eic_preset`` and gain overrides (:mod:`moto_sim_node.parameters` defaults, 0 = from
+sets, ``eic_preset`` and gain overrides (:mod:`moto_sim_node.runtime.parameters` defaults, 0 = from
 the preset), the velocity field's gains, the estimator's noise levels, the sim's noise
 levels and seed. The start is ``start:`` (upright) or, for ``from_reference``, the plant's
 steady turn on the reference (:func:`moto_dynamics.lagrangian.steady_turn.start_state`).
@@ -44,8 +44,8 @@ from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.lagrangian.steady_turn import start_state
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig
-from moto_sim_node.parameters import CONTROLLER_PARAMETERS
-from moto_sim_node.scenario import load_scenario
+from moto_sim_node.logic.scenario import load_scenario
+from moto_sim_node.runtime.parameters import CONTROLLER_PARAMETERS
 import numpy as np
 import yaml
 

@@ -8,7 +8,7 @@ Usage::
 Two runs, each a ``bag_recorder`` subprocess recording a publisher subprocess that publishes
 the simulator's topic set (/clock, /imu/data, /odom, /joint_states, /ground_truth/odom,
 /ground_truth/state with 40 named values, /diagnostics every 100th step), with the QoS of
-:mod:`moto_sim_node.qos` (reliable; KEEP_ALL, diagnostics KEEP_LAST 100):
+:mod:`moto_sim_node.runtime.qos` (reliable; KEEP_ALL, diagnostics KEEP_LAST 100):
 
 1. **burst**: the publisher steps as fast as it can for ``--burst`` seconds (default 8). KEEP_ALL
    makes a slow reader hold the writer back, so this is the sustained rate of the pair. It
@@ -63,7 +63,7 @@ def _rss_kib(pid, key='VmRSS'):
 def publisher(mode, seconds, rate):
     """Publish the simulator's topic set; print the published counts as JSON."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from moto_sim_node.qos import CLOCK_QOS, DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, SENSOR_QOS
+    from moto_sim_node.runtime.qos import CLOCK_QOS, DIAGNOSTICS_QOS, GROUND_TRUTH_QOS, SENSOR_QOS
     from nav_msgs.msg import Odometry
     import rclpy
     from rclpy.duration import Duration

@@ -123,7 +123,7 @@ class Monitor:
         """Create the node and its subscriptions (best effort, as a viewer would)."""
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-        from moto_sim_node import qos
+        from moto_sim_node.runtime import qos
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions

@@ -1,6 +1,6 @@
 # Parameters of driver_emulator (moto_sim_node/driver_emulator.py): the plant as the bike's
 # drivers present it. SI units. Every parameter is read-only (read once at start-up). Table
-# with ranges: DRIVER_EMULATOR_PARAMETERS in moto_sim_node/parameters.py. Keyed '/**' so it
+# with ranges: DRIVER_EMULATOR_PARAMETERS in moto_sim_node/runtime/parameters.py. Keyed '/**' so it
 # applies in any namespace; keep it for this node only (each node refuses parameters it does
 # not declare).
 # Use: ros2 run moto_sim_node driver_emulator --ros-args --params-file config/driver_emulator.yaml

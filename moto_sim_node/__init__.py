@@ -6,12 +6,12 @@ Each executable (README, "Topic contract") is one module with a ``main()``, star
 The plant and the controllers live in the ROS-free packages moto_dynamics and moto_control.
 
 Importing the package installs the Ctrl-C hooks of
-:func:`moto_sim_node.cli.install_interrupt_hooks` (no traceback when Ctrl-C lands in an
+:func:`moto_sim_node.runtime.cli.install_interrupt_hooks` (no traceback when Ctrl-C lands in an
 executable's imports or in numba's compiler); they act only when the running program is one
 of this package's executables.
 """
 
-from .cli import install_interrupt_hooks
+from .runtime.cli import install_interrupt_hooks
 
 __all__ = []
 

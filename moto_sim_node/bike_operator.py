@@ -60,10 +60,10 @@ from rclpy.validate_namespace import validate_namespace
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
-from .bag.recorder import split_ros_args
-from .cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED
-from .node_main import ros_init
-from .qos import DIAGNOSTICS_QOS, LATCHED_QOS
+from .msgs.contract import TOPIC_DIAGNOSTICS, TOPIC_ESTOP
+from .runtime.cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED, split_ros_args
+from .runtime.qos import DIAGNOSTICS_QOS, LATCHED_QOS
+from .runtime.start import ros_init
 
 __all__ = ['COMMANDS', 'format_status', 'LINGER', 'main', 'PROG']
 
@@ -71,8 +71,6 @@ PROG = 'bike_operator'
 #: the service that arms (true) and disarms (false) the controller
 SERVICE_ARM = 'moto/arm'
 #: the e-stop topic (true: stop now; false: release)
-TOPIC_ESTOP = 'moto/estop'
-TOPIC_DIAGNOSTICS = 'diagnostics'
 #: the controller's node name: estop / release wait until it subscribes
 CONTROLLER_NODE = 'controller_node'
 #: the e-stop's QoS: reliable, transient local, depth 1 (a late-joining controller gets it)

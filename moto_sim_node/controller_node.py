@@ -15,7 +15,7 @@ the controller with its bike). QoS (docs/qos.md): ``sync: exact`` is lossless (r
 KEEP_ALL subscriptions and command); ``sync: latest``, the hardware mode, subscribes the
 sensors best effort (so best-effort and reliable drivers both match) and publishes KEEP_LAST.
 A publication that fails (a KEEP_ALL reader that stopped taking) is counted and reported as a
-WARN naming the topic (:class:`~moto_sim_node.publish_guard.PublishGuard`); the loop goes on.
+WARN naming the topic (:class:`~.runtime.publish_guard.PublishGuard`); the loop goes on.
 
 The control law is :mod:`moto_control` (no ROS): the sensor-only estimator, the velocity
 field (65)-(67) in ``path_following`` mode, and the EIC step (43)-(61), exactly as the
@@ -40,7 +40,7 @@ zero steer rate; both wheel speeds ramping down from the last estimated speed at
 ``brake_decel``) and an ERROR diagnostic; the controller restarts from the estimate with the
 next good sample set. An ``/odom`` position step that the measured speed cannot make
 (:class:`_JumpCheck`) rejects the set the same way, with a WARN naming the jump. Liveness
-(:mod:`moto_sim_node.liveness`): a steady-clock watchdog reports a plant silent for
+(:mod:`moto_sim_node.runtime.liveness`): a steady-clock watchdog reports a plant silent for
 ``plant_timeout`` wall seconds (also on sim time, whose clock stops with a dead sim); a
 sample stamped well before the newest of its topic starts a new epoch (a restarted sim:
 restart at once); samples of one topic from two live writers are refused (safe commands, an
@@ -50,7 +50,7 @@ from the point of the reference nearest the bike, ahead. A reference
 that is not C^4 or is infeasible for the bike, or a bad gain, stops the node at start-up
 with a message naming the parameter (exit code 1).
 
-Live tuning: the parameters of :data:`~moto_sim_node.parameters.CONTROLLER_LIVE_PARAMETERS`
+Live tuning: the parameters of :data:`~moto_sim_node.runtime.parameters.CONTROLLER_LIVE_PARAMETERS`
 (gains, limits, estimator noises, timeouts) can be set while the node runs (``ros2 param
 set``); :meth:`ControllerNode._on_set_parameters` validates the set through the start-up
 validation (:meth:`ControllerNode._configure`) and the new configuration is swapped in
@@ -95,18 +95,21 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
-from . import cdr
-from .deadline_diag import deadline_monitor, deadline_status, log_deadline
 from .errors import EnvelopeRefusal, StartupError
-from .liveness import PlantStreams
 from .logic import supervisor as sv
 from .logic.health import ActuatorMonitor, ActuatorMonitorConfig, ImuMonitor
-from .node_main import refuse_undeclared, run_node
-from .parameters import (CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS,
-                         CONTROLLER_READ_ONLY_NOTE)
-from .publish_guard import PublishGuard
-from .qos import (command_publisher, DIAGNOSTICS_QOS, LATCHED_QOS, sensor_subscription,
-                  stream_publisher)
+from .msgs import cdr
+from .msgs.contract import (TOPIC_COMMAND, TOPIC_CONTROLLER_STATE, TOPIC_DIAGNOSTICS, TOPIC_ESTOP,
+                            TOPIC_IMU, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_REFERENCE,
+                            TOPIC_REFERENCE_PATH)
+from .runtime.diagnostics import deadline_monitor, deadline_status, log_deadline
+from .runtime.liveness import PlantStreams
+from .runtime.parameters import (CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS,
+                                 CONTROLLER_READ_ONLY_NOTE)
+from .runtime.publish_guard import PublishGuard
+from .runtime.qos import (command_publisher, DIAGNOSTICS_QOS, LATCHED_QOS, sensor_subscription,
+                          stream_publisher)
+from .runtime.start import refuse_undeclared, run_node
 
 __all__ = ['ControllerNode', 'ControllerNodeConfig', 'main', 'NODE_NAME', 'STATE_NAMES',
            'LIMIT_FLAGS']
@@ -118,17 +121,8 @@ COMMAND_NAMES = ['steering', 'front_wheel', 'rear_wheel']
 #: ``/moto/command`` names of a bike with a passive front wheel (no front actuator).
 ACTUATED_NAMES = ['steering', 'rear_wheel']
 # relative names, resolved in the node's namespace (-r __ns:=/bike1 moves the whole bike)
-TOPIC_IMU = 'imu/data'
-TOPIC_ODOM = 'odom'
-TOPIC_JOINT_STATES = 'joint_states'
-TOPIC_COMMAND = 'moto/command'
-TOPIC_REFERENCE_PATH = 'moto/reference_path'
-TOPIC_REFERENCE = 'moto/reference'
-TOPIC_CONTROLLER_STATE = 'moto/controller_state'
-TOPIC_DIAGNOSTICS = 'diagnostics'
 #: the operator's inputs (docs/interface.md): the arm service and the latched e-stop
 SERVICE_ARM = 'moto/arm'
-TOPIC_ESTOP = 'moto/estop'
 #: moto/estop: reliable, transient local, depth 1 (a late-joining controller gets it)
 ESTOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -359,7 +353,7 @@ class ControllerNode(Node):
         self.traj = self._build_reference(v['reference'], v['reference_file'], model)
         self.ref_sae = _SaeView(self.traj)
 
-        # QoS by role (moto_sim_node.qos, docs/qos.md): sync exact answers a lockstep sim and
+        # QoS by role (runtime.qos, docs/qos.md): sync exact answers a lockstep sim and
         # must lose nothing (reliable KEEP_ALL); sync latest is the hardware mode: best-effort
         # sensor subscriptions match reliable and best-effort drivers, and the command is
         # KEEP_LAST with a small depth, so no reader can hold the controller up
@@ -426,7 +420,7 @@ class ControllerNode(Node):
                         'ignored_stamps': 0, 'commands_not_published': 0, 'live_sets': 0,
                         'reengagements': 0, 'epochs': 0, 'silent_plant': 0,
                         'mixed_streams': 0, 'stalls': 0, 'imu_jumps': 0}
-        # the per-step messages serialized by moto_sim_node.cdr (rclpy's conversion of message
+        # the per-step messages serialized by moto_sim_node.msgs.cdr (rclpy's conversion of message
         # objects cost more than their delivery)
         self._front_passive = bool(self.cfg.eic.params.front_passive)
         self._cmd_w = cdr.JointStateWriter(
@@ -436,13 +430,13 @@ class ControllerNode(Node):
 
         self._eic_step = self._compiled_eic_step(dt)
         sensor_qos = sensor_subscription(lossless)
-        # liveness (moto_sim_node.liveness): a wall-clock watchdog, epochs, two plants.
+        # liveness (moto_sim_node.runtime.liveness): a wall-clock watchdog, epochs, two plants.
         # The callbacks take rclpy's MessageInfo (the writers' sequence numbers)
         self._streams = PlantStreams(self._sensor_names, v['plant_timeout'])
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._mixed = None               # [(topic, publishers)] while two plants interleave
         self._silent_diag_ns = None      # steady time of the last diagnostic while silent
-        # taken serialized and read by moto_sim_node.cdr into light objects with the same
+        # taken serialized and read by moto_sim_node.msgs.cdr into light objects with the same
         # fields (rclpy's conversion to message objects cost more than the delivery)
         cb = self._on_serialized
         self.create_subscription(Imu, TOPIC_IMU, functools.partial(cb, _IMU, cdr.read_imu),
@@ -679,7 +673,7 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ samples
     def _on_serialized(self, i: int, read, data: bytes, info) -> None:
-        """Read a serialized sensor sample (``read``: a moto_sim_node.cdr reader), then on."""
+        """Read a serialized sensor sample (``read``: a moto_sim_node.msgs.cdr reader), then on."""
         try:
             msg = read(data)
         except (struct.error, IndexError, UnicodeDecodeError, ValueError) as exc:

@@ -34,7 +34,7 @@ import subprocess
 import sys
 import time
 
-from .cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED
+from .runtime.cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED
 
 __all__ = ['main']
 
@@ -158,7 +158,7 @@ def _print_timing(summary: dict) -> None:
 
 
 class _GlobalSpin:
-    """The monitor's loop before moto_sim_node.event_loop: ``rclpy.spin_once`` (for benches)."""
+    """The monitor's loop before runtime.event_loop: ``rclpy.spin_once`` (for benches)."""
 
     def __init__(self, node):
         self._node = node
@@ -227,7 +227,7 @@ def main(argv=None) -> int:
 
 def _run(argv) -> int:
     # the heavy imports (numpy, rclpy, the messages) come here, under main's Ctrl-C guard
-    from .scenario import list_scenarios, load_scenario, ScenarioError
+    from .logic.scenario import list_scenarios, load_scenario, ScenarioError
     ap = ArgumentParser(prog='demo', description='Run a scenario: sim_node, '
                         'controller_node and bag_recorder, then bag_report.')
     ap.add_argument('--scenario', default='figure8_path_following',
@@ -247,7 +247,7 @@ def _run(argv) -> int:
                     help="the recorder's min_wake_interval [s] (default 0.005; 0: wake at "
                          'once)')
     ap.add_argument('--event-loop', choices=('waitset', 'executor'), default='waitset',
-                    help="the processes' event loop (moto_sim_node.event_loop): 'waitset' "
+                    help="the processes' event loop (moto_sim_node.runtime.event_loop): 'waitset' "
                          "(default) or rclpy's 'executor'")
     a = ap.parse_args(argv)
     try:
@@ -284,8 +284,8 @@ def _run(argv) -> int:
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from .demo_monitor import Monitor, spin_until
-    from .event_loop import EventLoop
+    from .runtime.demo_monitor import Monitor, spin_until
+    from .runtime.event_loop import EventLoop
     # Python's own SIGINT handler, not rclpy's: Ctrl-C is a KeyboardInterrupt wherever it
     # lands, not a context shut down under a node being built
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)

@@ -81,24 +81,19 @@ from sensor_msgs.msg import Imu, JointState
 from .errors import StartupError
 from .logic.fault_injection import (active_faults, actuate, ActuatorState, apply_bias,
                                     bias_offsets, FaultScheduleError, parse_faults, sensor_mode)
-from .node_main import refuse_undeclared, run_node
-from .node_params import declare_table
-from .parameters import DRIVER_EMULATOR_PARAMETERS
-from .publish_guard import PublishGuard
-from .qos import COMMAND_NEWEST_QOS, DIAGNOSTICS_QOS, STREAM_REALTIME_QOS
-from .sim_node import (_fill_odometry, _new_odometry, _set_quat, _set_vec, FRAME_BASE_FOOTPRINT,
-                       FRAME_BASE_LINK, FRAME_IMU, FRAME_ODOM)
+from .msgs.builders import fill_odometry, new_odometry, set_quat, set_vec
+from .msgs.contract import (FRAME_BASE_FOOTPRINT, FRAME_BASE_LINK, FRAME_IMU, FRAME_ODOM,
+                            TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_GT_ODOM, TOPIC_GT_STATE,
+                            TOPIC_IMU, TOPIC_JOINT_STATES, TOPIC_ODOM)
+from .runtime.declare import declare_table
+from .runtime.parameters import DRIVER_EMULATOR_PARAMETERS
+from .runtime.publish_guard import PublishGuard
+from .runtime.qos import COMMAND_NEWEST_QOS, DIAGNOSTICS_QOS, STREAM_REALTIME_QOS
+from .runtime.start import refuse_undeclared, run_node
 
 __all__ = ['DriverEmulator', 'main', 'NODE_NAME']
 
 NODE_NAME = 'driver_emulator'
-TOPIC_IMU = 'imu/data'
-TOPIC_ODOM = 'odom'
-TOPIC_JOINT_STATES = 'joint_states'
-TOPIC_COMMAND = 'moto/command'
-TOPIC_GT_ODOM = 'ground_truth/odom'
-TOPIC_GT_STATE = 'ground_truth/state'
-TOPIC_DIAGNOSTICS = 'diagnostics'
 SENSORS = ('imu', 'encoders', 'odom')
 #: pacing timer period [s wall]; the plant advances in its own steps (dt) to catch up
 TICK = 0.001
@@ -360,8 +355,8 @@ class DriverEmulator(Node):
                         self._message(name, sample, stamp))
         if 'odom' in due:           # ground truth: evaluation only, not delayed
             m = self.sim.model
-            gt = _new_odometry(FRAME_BASE_LINK)
-            _fill_odometry(gt, m.odom_truth(full_attitude=True), stamp)
+            gt = new_odometry(FRAME_BASE_LINK)
+            fill_odometry(gt, m.odom_truth(full_attitude=True), stamp)
             self._queue(wall, self._pub_gt_odom, gt)
             truth = np.concatenate([m.ground_truth(), self.sim.applied_command(),
                                     [1.0 if self.sim.failsafe else 0.0]])
@@ -393,16 +388,16 @@ class DriverEmulator(Node):
         if name == 'imu':
             m = Imu()
             m.header.stamp, m.header.frame_id = stamp, FRAME_IMU
-            _set_quat(m.orientation, s.orientation)
+            set_quat(m.orientation, s.orientation)
             m.orientation_covariance = s.orientation_covariance
-            _set_vec(m.angular_velocity, s.angular_velocity)
+            set_vec(m.angular_velocity, s.angular_velocity)
             m.angular_velocity_covariance = s.angular_velocity_covariance
-            _set_vec(m.linear_acceleration, s.linear_acceleration)
+            set_vec(m.linear_acceleration, s.linear_acceleration)
             m.linear_acceleration_covariance = s.linear_acceleration_covariance
             return m
         if name == 'odom':
-            m = _new_odometry(FRAME_BASE_FOOTPRINT)
-            _fill_odometry(m, s, stamp)
+            m = new_odometry(FRAME_BASE_FOOTPRINT)
+            fill_odometry(m, s, stamp)
             return m
         e = s
         m = JointState(name=list(COMMAND_NAMES),

@@ -19,11 +19,11 @@ Synchronisation (``sync``), as ``controller_node``'s:
   one answered has arrived, or while either topic has been silent for more than
   ``stale_timeout`` (node clock): then no command goes out, and the motor driver's own
   watchdog stops the bike. QoS: best-effort sensor subscriptions (they match best-effort and
-  reliable drivers, REP 2003) and a reliable KEEP_LAST command (:mod:`moto_sim_node.qos`).
+  reliable drivers, REP 2003) and a reliable KEEP_LAST command (:mod:`moto_sim_node.runtime.qos`).
 
 Topic names are relative (``-r __ns:=/bike1`` moves the node with its bike). A reader of
 ``moto/command`` that stops taking cannot stop the node
-(:class:`~moto_sim_node.publish_guard.PublishGuard`): the failure is reported as a WARN
+(:class:`~moto_sim_node.runtime.publish_guard.PublishGuard`): the failure is reported as a WARN
 ``lean_steer_node: publish`` status on ``diagnostics``, at once and then every second while it
 lasts.
 
@@ -44,18 +44,15 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
 from .errors import StartupError
-from .node_main import run_node
-from .publish_guard import PublishGuard
-from .qos import command_publisher, DIAGNOSTICS_QOS, sensor_subscription
+from .msgs.contract import (TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_IMU, TOPIC_JOINT_STATES,
+                            TOPIC_ODOM)
+from .runtime.publish_guard import PublishGuard
+from .runtime.qos import command_publisher, DIAGNOSTICS_QOS, sensor_subscription
+from .runtime.start import run_node
 
 __all__ = ['LeanSteerConfig', 'LeanSteerNode', 'main', 'SYNCS']
 
 NODE_NAME = 'lean_steer_node'
-TOPIC_IMU = 'imu/data'
-TOPIC_ODOM = 'odom'
-TOPIC_JOINT_STATES = 'joint_states'
-TOPIC_COMMAND = 'moto/command'
-TOPIC_DIAGNOSTICS = 'diagnostics'
 #: the values of the ``sync`` parameter
 SYNCS = ('exact', 'latest')
 _NS = 1_000_000_000

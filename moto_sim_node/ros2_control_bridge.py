@@ -47,20 +47,17 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from .errors import StartupError
-from .node_main import refuse_undeclared, run_node
-from .node_params import declare_table
-from .parameters import BRIDGE_PARAMETERS
-from .publish_guard import PublishGuard
-from .qos import COMMAND_NEWEST_QOS, DIAGNOSTICS_QOS, SENSOR_BEST_EFFORT_QOS
+from .msgs.contract import (TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_STEERING,
+                            TOPIC_WHEELS)
+from .runtime.declare import declare_table
+from .runtime.parameters import BRIDGE_PARAMETERS
+from .runtime.publish_guard import PublishGuard
+from .runtime.qos import COMMAND_NEWEST_QOS, DIAGNOSTICS_QOS, SENSOR_BEST_EFFORT_QOS
+from .runtime.start import refuse_undeclared, run_node
 
 __all__ = ['NODE_NAME', 'Ros2ControlBridge', 'main']
 
 NODE_NAME = 'ros2_control_bridge'
-TOPIC_COMMAND = 'moto/command'
-TOPIC_JOINT_STATES = 'joint_states'
-TOPIC_STEERING = 'steering_controller/commands'
-TOPIC_WHEELS = 'wheel_velocity_controller/commands'
-TOPIC_DIAGNOSTICS = 'diagnostics'
 INTERFACES = ('position', 'velocity')
 WHEELS = ('front_wheel', 'rear_wheel')
 #: forward_command_controller subscribes with rclcpp::SystemDefaultsQoS (reliable, depth 10)

@@ -10,14 +10,14 @@ messages and paces the simulation.
 
 Topic names are relative (shown here resolved in the root namespace), so ``-r __ns:=/bike1``
 moves the whole bike; ``/clock`` is global by ROS convention. QoS by role and mode
-(:mod:`moto_sim_node.qos`, docs/qos.md): lockstep is lossless (reliable KEEP_ALL); realtime
+(:mod:`moto_sim_node.runtime.qos`, docs/qos.md): lockstep is lossless (reliable KEEP_ALL); realtime
 publishes reliable KEEP_LAST (no reader can hold the sim up) and subscribes the command best
 effort, drained at each take: the newest command whose stamp is neither older than
 ``command_max_age`` nor in the future holds; late ones are counted (``commands_late``), as are
 superseded and lost ones (``commands_dropped``). A second publisher on the sim's own topics or
-two on the command topic is reported (:mod:`moto_sim_node.liveness`). Every publication goes
+two on the command topic is reported (:mod:`~.runtime.liveness`). Every publication goes
 through
-:class:`~moto_sim_node.publish_guard.PublishGuard`: a reader that stops taking a KEEP_ALL
+:class:`~moto_sim_node.runtime.publish_guard.PublishGuard`: a reader that stops taking a KEEP_ALL
 stream is reported in a third diagnostic status, ``sim_node: publish`` (WARN naming the
 topic), and the stream goes on for the other readers.
 
@@ -63,7 +63,7 @@ Published:
 
 - ``tf`` (every sample: ``odom`` -> ``base_footprint`` -> ``base_link`` and the joint links),
   ``tf_static`` (``base_link`` -> ``imu_link``) and ``robot_description`` (the parameter set's
-  URDF): :mod:`moto_sim_node.tf_publisher`, with tf2_ros's QoS.
+  URDF): :mod:`moto_sim_node.msgs.tf_publisher`, with tf2_ros's QoS.
 
 Subscribed: ``/moto/command`` (sensor_msgs/JointState): names [``steering``,
 ``front_wheel``, ``rear_wheel``] or only the actuated [``steering``, ``rear_wheel``] (a bike
@@ -121,14 +121,19 @@ from moto_dynamics.errors import ParameterError
 from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import (COMMAND_NAMES, FailsafeConfig, InitialState, make_plant,
                                      MODELS, SimSample, Simulator, steps_per_period)
-from moto_sim_node import cdr, qos
-from moto_sim_node.deadline_diag import deadline_monitor, deadline_status, log_deadline
 from moto_sim_node.errors import StartupError
-from moto_sim_node.liveness import command_age_problem, extra_publishers
-from moto_sim_node.node_main import refuse_undeclared, run_node
-from moto_sim_node.parameters import SIM_PARAMETERS
-from moto_sim_node.publish_guard import PublishGuard
-from moto_sim_node.tf_publisher import TfPublisher
+from moto_sim_node.msgs import cdr
+from moto_sim_node.msgs.contract import (FRAME_BASE_FOOTPRINT, FRAME_BASE_LINK, FRAME_IMU,
+                                         FRAME_ODOM, TOPIC_CLOCK, TOPIC_COMMAND, TOPIC_DIAGNOSTICS,
+                                         TOPIC_GT_ODOM, TOPIC_GT_STATE, TOPIC_IMU,
+                                         TOPIC_JOINT_STATES, TOPIC_ODOM)
+from moto_sim_node.msgs.tf_publisher import TfPublisher
+from moto_sim_node.runtime import qos
+from moto_sim_node.runtime.diagnostics import deadline_monitor, deadline_status, log_deadline
+from moto_sim_node.runtime.liveness import command_age_problem, extra_publishers
+from moto_sim_node.runtime.parameters import SIM_PARAMETERS
+from moto_sim_node.runtime.publish_guard import PublishGuard
+from moto_sim_node.runtime.start import refuse_undeclared, run_node
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -147,19 +152,7 @@ __all__ = ['SimNode', 'SimNodeConfig', 'main', 'NODE_NAME', 'TOPIC_IMU', 'TOPIC_
 NODE_NAME = 'sim_node'
 # relative names (resolved in the node's namespace: -r __ns:=/bike1 moves the whole bike);
 # /clock is global by ROS convention
-TOPIC_IMU = 'imu/data'
-TOPIC_ODOM = 'odom'
-TOPIC_JOINT_STATES = 'joint_states'
-TOPIC_COMMAND = 'moto/command'
-TOPIC_CLOCK = '/clock'
-TOPIC_GT_ODOM = 'ground_truth/odom'
-TOPIC_GT_STATE = 'ground_truth/state'
-TOPIC_DIAGNOSTICS = 'diagnostics'
 SENSOR_TOPICS = (TOPIC_IMU, TOPIC_ODOM, TOPIC_JOINT_STATES)
-FRAME_ODOM = 'odom'
-FRAME_BASE_FOOTPRINT = 'base_footprint'
-FRAME_BASE_LINK = 'base_link'
-FRAME_IMU = 'imu_link'
 
 #: default parameter set of each model (``params_file`` left empty)
 DEFAULT_PARAMS = {'lagrangian': 'table1_racing', 'multibody': 'nehaoua_2013'}
@@ -298,7 +291,7 @@ class SimNode(Node):
             self.get_logger().info(f'compiled the plant in {time.perf_counter() - started:.1f} '
                                    's (the numba cache was empty)')
 
-        # QoS by role (moto_sim_node.qos, docs/qos.md): lockstep is lossless (reliable
+        # QoS by role (moto_sim_node.runtime.qos, docs/qos.md): lockstep is lossless (reliable
         # KEEP_ALL); realtime publishes KEEP_LAST, so no reader can hold the sim up, and
         # applies the newest command only
         lossless = cfg.mode == 'lockstep'
@@ -318,7 +311,7 @@ class SimNode(Node):
         self._sub_cmd = self.create_subscription(JointState, TOPIC_COMMAND,
                                                  self._on_command_serialized,
                                                  qos.command_subscription(lossless), raw=True)
-        # tf, tf_static, robot_description (moto_sim_node.tf_publisher)
+        # tf, tf_static, robot_description (moto_sim_node.msgs.tf_publisher)
         self._tf = TfPublisher(self, self._plant_params, Path(params_file).stem,
                                self.get_parameter('publish_joint_tf').value)
         self._tf.publish_static(self._stamp(int(round(cfg.start_time * _NS))))
@@ -411,7 +404,7 @@ class SimNode(Node):
 
     def _new_messages(self) -> None:
         """
-        Build the sample's messages once, serialized (moto_sim_node.cdr); :meth:`_messages` packs.
+        Build the sample's messages once, serialized (msgs.cdr); :meth:`_messages` packs.
 
         Published as bytes: rclpy's conversion of message objects cost more than the delivery
         (same types on the wire; test_cdr.py reads the writers' bytes back with rclpy).
@@ -517,7 +510,7 @@ class SimNode(Node):
         for _ in range(max(n, 0)):
             self.sim.advance()
             self._publish_sample()
-            # pacing (moto_sim_node.deadlines): lateness past this sample's wall time, and
+            # pacing (moto_sim_node.runtime.deadlines): lateness past this sample's wall time, and
             # the samples still due
             done = self._steady.now().nanoseconds
             due = self._wall_ref_ns + (self.sim.k - self._k_ref) * period_wall_ns
@@ -592,7 +585,7 @@ class SimNode(Node):
         self._graph_timer = self.create_timer(1.0, self._on_graph_check, clock=self._steady)
 
     def _on_graph_check(self) -> None:
-        """Say so when another node publishes on the sim's topics (moto_sim_node.liveness)."""
+        """Say so when another node publishes on the sim's topics (runtime.liveness)."""
         extra = extra_publishers(self, self._own_topics, self.command_topic)
         for topic, n, what in extra:
             text = (f'{topic} has {n} publishers ({what}?); a second one mixes the streams '
@@ -632,7 +625,7 @@ class SimNode(Node):
                 self._guard.publish(pub, msg)
 
     def _read_command(self, data: bytes):
-        """Return the command read from its serialized bytes (moto_sim_node.cdr), or None."""
+        """Return the command read from its serialized bytes (moto_sim_node.msgs.cdr), or None."""
         try:
             return cdr.read_joint_state(data)
         except (struct.error, IndexError, UnicodeDecodeError, ValueError) as exc:
@@ -941,40 +934,6 @@ def _status(name: str, conditions: list, ok_message: str, values: list) -> Diagn
         st.level, st.message = _OK, ok_message
     st.values = [KeyValue(key=k, value=v) for k, v in values]
     return st
-
-
-def _set_quat(q, xyzw) -> None:
-    """Copy a quaternion (x, y, z, w) into a geometry_msgs/Quaternion."""
-    q.x, q.y, q.z, q.w = (float(c) for c in xyzw)
-
-
-def _set_vec(v, xyz) -> None:
-    """Copy a 3-vector into a geometry_msgs/Vector3."""
-    v.x, v.y, v.z = (float(c) for c in xyz)
-
-
-def _new_odometry(child_frame: str) -> Odometry:
-    """Return an Odometry message from ``odom`` to ``child_frame``."""
-    msg = Odometry()
-    msg.header.frame_id = FRAME_ODOM
-    msg.child_frame_id = child_frame
-    return msg
-
-
-def _fill_odometry(msg: Odometry, o, stamp: Time) -> None:
-    """Copy an OdomSample and its stamp into ``msg``."""
-    msg.header.stamp = stamp
-    pose = msg.pose.pose
-    pose.position.x = float(o.x)
-    pose.position.y = float(o.y)
-    _set_quat(pose.orientation, o.orientation)
-    msg.pose.covariance = o.pose_covariance
-    twist = msg.twist.twist
-    twist.linear.x = float(o.v_x)
-    twist.linear.y = float(o.v_y)
-    twist.angular.x = float(o.roll_rate)
-    twist.angular.z = float(o.yaw_rate)
-    msg.twist.covariance = o.twist_covariance
 
 
 def main(args=None) -> int:

@@ -8,8 +8,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from moto_sim_node.bag import storage as bagio
 from moto_sim_node.bag.player import publisher_qos
-from moto_sim_node.bag.recorder import qos_to_rosbags, split_ros_args, subscription_qos
-from moto_sim_node.qos import LATCHED_QOS, SENSOR_QOS
+from moto_sim_node.bag.recorder import qos_to_rosbags, subscription_qos
+from moto_sim_node.runtime.cli import split_ros_args
+from moto_sim_node.runtime.qos import LATCHED_QOS, SENSOR_QOS
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu

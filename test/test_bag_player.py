@@ -17,7 +17,7 @@ import time
 
 from moto_sim_node.bag import storage as bagio
 from moto_sim_node.bag.player import BagPlayer
-from moto_sim_node.qos import COMMAND_QOS, SENSOR_QOS
+from moto_sim_node.runtime.qos import COMMAND_QOS, SENSOR_QOS
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.parameter import Parameter

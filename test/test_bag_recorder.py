@@ -20,7 +20,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader, NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 from moto_sim_node.bag import storage as bagio
-from moto_sim_node.qos import CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, SENSOR_QOS
+from moto_sim_node.runtime.qos import CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, SENSOR_QOS
 from nav_msgs.msg import Odometry, Path as PathMsg
 import pytest
 from rclpy.duration import Duration

@@ -15,7 +15,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import moto_sim_node.bike_operator as operator
-from moto_sim_node.qos import DIAGNOSTICS_QOS, LATCHED_QOS
+from moto_sim_node.runtime.qos import DIAGNOSTICS_QOS, LATCHED_QOS
 import pytest
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool

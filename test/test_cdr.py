@@ -1,5 +1,5 @@
 """
-moto_sim_node.cdr against rclpy's own serialization (the independent reader and writer).
+moto_sim_node.msgs.cdr against rclpy's own serialization (the independent reader and writer).
 
 Every writer's bytes must read back with ``rclpy.serialization.deserialize_message`` as the
 message built with rclpy (and be no longer than ``serialize_message`` makes it; rclpy leaves
@@ -13,7 +13,7 @@ import random
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped, TransformStamped
-from moto_sim_node import cdr
+from moto_sim_node.msgs import cdr
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message

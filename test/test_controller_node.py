@@ -33,9 +33,9 @@ from moto_dynamics import frames
 from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import NoiseConfig
-from moto_sim_node import qos
 from moto_sim_node.controller_node import ControllerNode, STATE_NAMES
 from moto_sim_node.errors import StartupError
+from moto_sim_node.runtime import qos
 from nav_msgs.msg import Odometry, Path as PathMsg
 import numpy as np
 import pytest

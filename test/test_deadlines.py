@@ -1,9 +1,9 @@
-"""moto_sim_node.deadlines: quantiles against numpy, overruns, behind, levels (no ROS)."""
+"""moto_sim_node.runtime.deadlines: quantiles against numpy, overruns, behind, levels (no ROS)."""
 
 import math
 
-from moto_sim_node.deadlines import (DeadlineConfig, DeadlineMonitor, ERROR, LatencyStats, OK,
-                                     WARN)
+from moto_sim_node.runtime.deadlines import (DeadlineConfig, DeadlineMonitor, ERROR,
+                                             LatencyStats, OK, WARN)
 import numpy as np
 import pytest
 

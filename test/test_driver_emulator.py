@@ -17,7 +17,7 @@ import statistics
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from moto_sim_node.scenario import load_scenario
+from moto_sim_node.logic.scenario import load_scenario
 from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState

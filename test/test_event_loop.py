@@ -1,5 +1,5 @@
 """
-moto_sim_node.event_loop on real DDS: lockstep lossless, sim-time timers, services, stop, signals.
+runtime.event_loop on real DDS: lockstep lossless, sim-time timers, services, stop, signals.
 
 The sim runs in an :class:`EventLoop` beside the probe of ``test_sim_node`` (each test in its
 own ``Context``, CONVENTIONS.md item 14); the signal tests start ``sim_node`` as a process,
@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 
-from moto_sim_node.event_loop import EventLoop
+from moto_sim_node.runtime.event_loop import EventLoop
 from moto_sim_node.sim_node import SimNode
 import pytest
 import rclpy

@@ -38,8 +38,8 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from moto_sim_node import qos
 from moto_sim_node.controller_node import STATE_NAMES
+from moto_sim_node.runtime import qos
 from nav_msgs.msg import Odometry
 import pytest
 from rcl_interfaces.msg import Log

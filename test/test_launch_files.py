@@ -34,7 +34,7 @@ import sys
 import types
 import xml.etree.ElementTree as ET
 
-from moto_sim_node.parameters import CONTROLLER_PARAMETERS, SIM_PARAMETERS
+from moto_sim_node.runtime.parameters import CONTROLLER_PARAMETERS, SIM_PARAMETERS
 import pytest
 from test_bag_helpers import executable_module
 import yaml
@@ -162,7 +162,7 @@ def _declared_parameters(exe):
     if exe in tables:
         names = {row[0] for row in tables[exe]}
     elif exe == 'driver_emulator':
-        from moto_sim_node.parameters import DRIVER_EMULATOR_PARAMETERS
+        from moto_sim_node.runtime.parameters import DRIVER_EMULATOR_PARAMETERS
         names = {row[0] for row in DRIVER_EMULATOR_PARAMETERS}
     elif exe == 'bag_recorder':
         names = set(yaml.safe_load((REPO / 'config' / 'bag_recorder.yaml').read_text())

@@ -14,7 +14,7 @@ lean_steer_node: one answer per stamp (sync exact), or a timer on the newest sam
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from moto_sim_node.lean_steer_node import LeanSteerNode
-from moto_sim_node.qos import COMMAND_QOS, SENSOR_QOS
+from moto_sim_node.runtime.qos import COMMAND_QOS, SENSOR_QOS
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState

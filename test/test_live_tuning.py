@@ -14,7 +14,7 @@ runs, which is where a set is applied) and an rclpy ``AsyncParameterClient`` in 
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
-from moto_sim_node.parameters import CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS
+from moto_sim_node.runtime.parameters import CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient

@@ -304,7 +304,7 @@ def test_sim_node_lockstep_with_the_multibody_plant_publishes_every_topic():
 
 def test_figure8_multibody_scenario_loads(tmp_path):
     """The shipped scenario selects the multibody plant, which needs a controller.params set."""
-    from moto_sim_node.scenario import load_scenario, ScenarioError
+    from moto_sim_node.logic.scenario import load_scenario, ScenarioError
     sc = load_scenario('figure8_multibody')
     assert sc.sim_parameters['model'] == 'multibody'
     assert sc.sim_parameters['params_file'] == 'nehaoua_2013'

@@ -19,9 +19,9 @@ import threading
 import time
 
 from moto_control.trajectories import eq68
-from moto_sim_node import qos
 from moto_sim_node.bag.report import find_namespace, in_namespace
 from moto_sim_node.bag.storage import normalise_topic
+from moto_sim_node.runtime import qos
 from moto_sim_node.sim_node import SimNode
 from nav_msgs.msg import Odometry
 import pytest

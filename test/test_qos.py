@@ -31,8 +31,8 @@ import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from moto_sim_node import qos
 from moto_sim_node.controller_node import ControllerNode
+from moto_sim_node.runtime import qos
 from nav_msgs.msg import Odometry
 import pytest
 import rclpy
@@ -174,7 +174,7 @@ _STALLED_READER = """
 import importlib, sys, time
 import rclpy
 from rclpy.node import Node
-from moto_sim_node import qos
+from moto_sim_node.runtime import qos
 ready, topics = sys.argv[1], sys.argv[2:]
 rclpy.init()
 node = Node('stalled_reader')

@@ -5,7 +5,7 @@ import signal
 import subprocess
 import sys
 
-from moto_sim_node.scenario import load_scenario
+from moto_sim_node.logic.scenario import load_scenario
 import pytest
 
 pytestmark = pytest.mark.timeout(240)

@@ -1,7 +1,8 @@
 """
 The robot model: shipped URDFs are the generated ones, parse, and carry the contract's joints.
 
-ROS-free: :mod:`moto_sim_node.robot_model` and ``tools/make_urdf.py``. The URDF is parsed twice,
+ROS-free: :mod:`~moto_sim_node.msgs.robot_model`
+and ``tools/make_urdf.py``. The URDF is parsed twice,
 with xml.etree (names, types, axes, limits against the parameter set) and with yourdfpy, an
 independent URDF library, whose forward kinematics must equal :func:`joint_transforms` (what
 sim_node broadcasts on tf in place of a robot_state_publisher).
@@ -14,8 +15,8 @@ import sys
 import xml.etree.ElementTree as ET
 
 from moto_dynamics.params import load_params
-from moto_sim_node.robot_model import (axis_angle_quat, joint_transforms, JOINTS,
-                                       quat_multiply, RobotGeometry, urdf)
+from moto_sim_node.msgs.robot_model import (axis_angle_quat, joint_transforms, JOINTS,
+                                            quat_multiply, RobotGeometry, urdf)
 import numpy as np
 import pytest
 

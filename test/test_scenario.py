@@ -2,7 +2,7 @@
 
 import math
 
-from moto_sim_node.scenario import list_scenarios, load_scenario, ScenarioError
+from moto_sim_node.logic.scenario import list_scenarios, load_scenario, ScenarioError
 import pytest
 
 REQUIRED = {'figure8_path_following', 'agile_figure8', 'general_track_tracking',
@@ -82,7 +82,7 @@ def test_missing_scenario_lists_the_shipped_ones():
     ('noise: {velocity: 20.0}\n', "noise.velocity (as the controller's noise_velocity)"),
 ])
 def test_numbers_no_bike_can_have_are_refused_with_the_nodes_ranges(tmp_path, text, field):
-    """The ranges the nodes check (moto_sim_node.parameters) refuse the field at load time."""
+    """The ranges the nodes check (runtime.parameters) refuse the field at load time."""
     f = tmp_path / 'bad.yaml'
     f.write_text('reference: {type: eq68}\n' + text)
     with pytest.raises(ScenarioError) as info:
@@ -101,7 +101,8 @@ def test_a_start_taken_from_the_reference_is_checked_too(tmp_path):
 
 def test_scenario_ranges_are_the_node_descriptors_ranges():
     """One source: the nodes declare their descriptors from the tables the scenario checks."""
-    from moto_sim_node import controller_node, parameters, sim_node
+    from moto_sim_node import controller_node, sim_node
+    from moto_sim_node.runtime import parameters
     assert controller_node._PARAMS is parameters.CONTROLLER_PARAMETERS
     declared = {row[0]: row[3] for row in sim_node._parameter_table()}
     for name, _, _, rng, _ in parameters.SIM_PARAMETERS:
@@ -118,8 +119,9 @@ def test_the_tables_and_the_scenario_check_need_no_ros():
     code = ('import sys\n'
             "for m in ('rclpy', 'rcl_interfaces', 'sensor_msgs', 'nav_msgs', 'std_msgs'):\n"
             '    sys.modules[m] = None\n'
-            'import moto_sim_node.cli, moto_sim_node.parameters, moto_sim_node.scenario\n'
-            "moto_sim_node.scenario.load_scenario('figure8_path_following')\n")
+            'import moto_sim_node.runtime.cli, moto_sim_node.runtime.parameters\n'
+            'import moto_sim_node.logic.scenario\n'
+            "moto_sim_node.logic.scenario.load_scenario('figure8_path_following')\n")
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 0, r.stderr

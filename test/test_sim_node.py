@@ -20,8 +20,8 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.units import G_STANDARD
-from moto_sim_node import qos
 from moto_sim_node.errors import StartupError
+from moto_sim_node.runtime import qos
 from moto_sim_node.sim_node import SimNode
 from nav_msgs.msg import Odometry
 import pytest

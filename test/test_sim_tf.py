@@ -18,9 +18,9 @@ import threading
 import time
 
 from moto_dynamics.params import load_params
-from moto_sim_node.robot_model import joint_transforms, RobotGeometry
+from moto_sim_node.msgs.robot_model import joint_transforms, RobotGeometry
+from moto_sim_node.msgs.tf_publisher import ROBOT_DESCRIPTION_QOS, TF_QOS, TF_STATIC_QOS
 from moto_sim_node.sim_node import SimNode
-from moto_sim_node.tf_publisher import ROBOT_DESCRIPTION_QOS, TF_QOS, TF_STATIC_QOS
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -181,7 +181,7 @@ def test_tf_tf_static_and_robot_description_from_sim_node():
 
 def test_without_tf2_msgs_the_sim_warns_and_keeps_running(monkeypatch):
     """A venv without tf2_msgs: no tf publishers, the description and the samples still go."""
-    from moto_sim_node import tf_publisher
+    from moto_sim_node.msgs import tf_publisher
     monkeypatch.setattr(tf_publisher, 'TFMessage', None)
     ctx = Context()
     rclpy.init(context=ctx)

@@ -298,7 +298,7 @@ def _ros_args(run, node):
 
 def _controller_params():
     """Return ``-p auto_arm:=true`` when controller_node has that parameter, else nothing."""
-    from moto_sim_node.parameters import CONTROLLER_PARAMETERS
+    from moto_sim_node.runtime.parameters import CONTROLLER_PARAMETERS
     return ['-p', 'auto_arm:=true'] if any(p[0] == 'auto_arm' for p in CONTROLLER_PARAMETERS) \
         else []
 

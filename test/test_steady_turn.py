@@ -28,7 +28,7 @@ from moto_dynamics.lagrangian.steady_turn import (path_curvature, start_state, s
 from moto_dynamics.params import load_params
 from moto_dynamics.sensors import NoiseConfig
 from moto_dynamics.simulator import InitialState, Simulator
-from moto_sim_node.scenario import load_scenario
+from moto_sim_node.logic.scenario import load_scenario
 import numpy as np
 import pytest
 

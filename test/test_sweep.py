@@ -192,7 +192,7 @@ def test_cli_writes_table_and_plots(tmp_path):
     assert list(df['kind']) == ['circle', 'lane_change']
     assert set(json.loads((out / 'summary.json').read_text())) == {'pocket_bike'}
     # each case is also a demo scenario that the scenario loader accepts as it is
-    from moto_sim_node.scenario import load_scenario
+    from moto_sim_node.logic.scenario import load_scenario
     files = sorted((out / 'scenarios').glob('*.yaml'))
     assert len(files) == 2
     for f, seed in zip(files, df['seed']):

@@ -23,7 +23,7 @@ import shutil
 import subprocess
 import sys
 
-from moto_sim_node.scenario import load_scenario
+from moto_sim_node.logic.scenario import load_scenario
 import pytest
 
 from test_bag_helpers import executable_module, param_args, REPO, ros_env

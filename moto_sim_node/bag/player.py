@@ -48,13 +48,13 @@ from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock
 
 from . import storage as bagio
-from .recorder import declare_string_array, split_ros_args
-from ..cli import ArgumentParser, EXIT_BAD_INPUT
 from ..errors import StartupError
-from ..event_loop import make_loop
-from ..node_main import refuse_undeclared, ros_init, startup_message
-from ..publish_guard import PublishGuard
-from ..qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
+from ..runtime.cli import ArgumentParser, EXIT_BAD_INPUT, split_ros_args
+from ..runtime.declare import declare_string_array
+from ..runtime.event_loop import make_loop
+from ..runtime.publish_guard import PublishGuard
+from ..runtime.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
+from ..runtime.start import refuse_undeclared, ros_init, startup_message
 
 __all__ = ['BagPlayer', 'PlayerConfig', 'main', 'publisher_qos']
 

@@ -21,7 +21,7 @@ How it records:
   mid-run is subscribed at the next poll. A topic's publishers must exist for it to be
   subscribed (their QoS and type hash are needed).
 - **Raw.** Subscriptions are ``raw=True``: the CDR bytes go to the bag untouched.
-- **QoS.** History KEEP_ALL (nothing dropped, :mod:`moto_sim_node.qos`). Reliability and
+- **QoS.** History KEEP_ALL (nothing dropped, :mod:`moto_sim_node.runtime.qos`). Reliability and
   durability adapt to the publishers as ``ros2 bag record`` does: reliable unless a publisher
   is best effort (a reliable reader would not match it), transient local when every publisher
   is (so latched topics such as ``/moto/reference_path`` are caught late). The publishers'
@@ -83,14 +83,14 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosgraph_msgs.msg import Clock
 
 from . import storage as bagio
-from ..cli import ArgumentParser, EXIT_BAD_INPUT
 from ..errors import StartupError
-from ..event_loop import make_loop
-from ..node_main import refuse_undeclared, ros_init, startup_message
-from ..qos import SENSOR_QOS
+from ..runtime.cli import ArgumentParser, EXIT_BAD_INPUT, split_ros_args
+from ..runtime.declare import declare_string_array
+from ..runtime.event_loop import make_loop
+from ..runtime.qos import SENSOR_QOS
+from ..runtime.start import refuse_undeclared, ros_init, startup_message
 
-__all__ = ['BagRecorder', 'RecorderConfig', 'declare_string_array', 'main', 'qos_to_rosbags',
-           'split_ros_args', 'subscription_qos']
+__all__ = ['BagRecorder', 'RecorderConfig', 'main', 'qos_to_rosbags', 'subscription_qos']
 
 #: Exit code when a write error (disk full) stopped the recording; the bag keeps what was
 #: complete before it.
@@ -199,45 +199,6 @@ def _descriptor(description, ptype, *, lo=None, hi=None, read_only=False):
     elif lo is not None and ptype == ParameterType.PARAMETER_INTEGER:
         desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
     return desc
-
-
-def declare_string_array(node, name, description):
-    """
-    Declare a string-array parameter whose default is the empty list.
-
-    rclpy infers BYTE_ARRAY from a ``[]`` default, so the parameter is declared by type and
-    set to ``[]`` when no override gave it a value.
-
-    :param node: the node
-    :param name: parameter name
-    :param description: parameter description
-    :returns: the value, a list of strings
-    """
-    desc = ParameterDescriptor(description=description,
-                               type=ParameterType.PARAMETER_STRING_ARRAY)
-    value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc).value
-    if value is None:
-        node.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY, [])])
-        value = []
-    return [str(v) for v in value]
-
-
-def split_ros_args(argv):
-    """
-    Split a command line into the tool's own arguments and rclpy's.
-
-    Everything from ``--ros-args`` on goes to ``rclpy.init``; the rest is parsed by the tool.
-    (``rclpy.utilities.remove_ros_args`` would also eat the tool's ``FROM:=TO`` arguments,
-    which rcl takes for legacy remapping rules.)
-
-    :param argv: full command line, program name first
-    :returns: ``(own, ros)``: both start with the program name
-    """
-    argv = list(argv) or ['']
-    if '--ros-args' in argv:
-        i = argv.index('--ros-args')
-        return argv[:i], [argv[0]] + argv[i:]
-    return argv, [argv[0]]
 
 
 class BagRecorder(Node):

@@ -76,7 +76,7 @@ a reference-point topic.
 - ``deadlines``: per node (``sim_node``, ``controller_node``), the run's step latency (or
   realtime pacing lateness) from its last ``<node>: deadline`` diagnostic: ``steps``,
   ``median_ms``, ``p99_ms``, ``max_ms``, ``overruns`` past ``budget_ms``, ``max_behind_ms``,
-  ``behind_limit_ms``, ``last_level`` (:mod:`moto_sim_node.deadlines`).
+  ``behind_limit_ms``, ``last_level`` (:mod:`moto_sim_node.runtime.deadlines`).
 - ``message_counts`` per topic, ``plots`` written, ``warnings``.
 
 Exit status: 0 done; 2 bad input (missing bag, corrupt or truncated file, a topic of an
@@ -98,7 +98,7 @@ from moto_dynamics import frames
 import numpy as np
 
 from . import storage as bagio
-from ..cli import ArgumentParser, EXIT_INTERRUPTED
+from ..runtime.cli import ArgumentParser, EXIT_INTERRUPTED
 
 __all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'find_namespace',
            'in_namespace', 'load_bag', 'main', 'make_report', 'polyline_errors', 'summarise']
@@ -638,7 +638,7 @@ def summarise(data, d=None, wall_time=None):
     out['real_time_factor'] = (out['sim_time_s'] / out['wall_time_s']
                                if out['wall_time_s'] else None)
     out['message_counts'] = dict(sorted(data.message_counts.items()))
-    #: run-wide step latency / pacing of sim and controller (moto_sim_node.deadlines)
+    #: run-wide step latency / pacing of sim and controller (moto_sim_node.runtime.deadlines)
     out['deadlines'] = deadline_summary(data.deadlines)
     out['warnings'] = warnings
     return out

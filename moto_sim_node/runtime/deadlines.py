@@ -1,7 +1,7 @@
 """
 Realtime deadline statistics: latency median, p99, max and overruns; how far a loop is behind.
 
-No ROS imports (the nodes wrap it: :mod:`moto_sim_node.deadline_diag`). A
+No ROS imports (the nodes wrap it: :mod:`moto_sim_node.runtime.diagnostics`). A
 :class:`DeadlineMonitor` takes one figure per step:
 
 - ``latency`` [s]: the controller's step (receipt of the sample that completes a set →

@@ -55,7 +55,7 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
 from rclpy.utilities import get_default_context
 
-from .errors import StartupError
+from ..errors import StartupError
 
 __all__ = ['EVENT_LOOPS', 'EVENTS_PERIOD', 'EventLoop', 'MAX_TAKE', 'REFRESH_PERIOD',
            'declare_event_loop', 'make_loop', 'spin']
@@ -420,7 +420,7 @@ def declare_event_loop(node) -> str:
     """
     if not node.has_parameter('event_loop'):
         node.declare_parameter('event_loop', EVENT_LOOPS[0], ParameterDescriptor(
-            description='the node\'s event loop: "waitset" (moto_sim_node.event_loop, a kept '
+            description='the node\'s event loop: "waitset" (runtime.event_loop, a kept '
                         'wait set, everything ready run per wake-up) or "executor" '
                         '(rclpy SingleThreadedExecutor) [choice]',
             read_only=True))

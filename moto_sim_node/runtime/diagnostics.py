@@ -1,8 +1,8 @@
 """
-ROS glue of :mod:`moto_sim_node.deadlines`: a node's monitor from its parameters, its status.
+ROS glue of :mod:`~.deadlines`: a node's monitor from its parameters, its status.
 
 Both ``sim_node`` and ``controller_node`` declare ``deadline_budget`` and
-``deadline_behind_limit`` (ranges in :mod:`moto_sim_node.parameters`) and publish a
+``deadline_behind_limit`` (ranges in :mod:`moto_sim_node.runtime.parameters`) and publish a
 ``<node>: deadline`` status beside their others on ``/diagnostics``: level (OK, WARN past the
 budget in the period, ERROR while behind by more than the limit), message, and the period's and
 the run's median, p99, max and overruns [ms] (the run's figures are what ``bag_report`` puts in

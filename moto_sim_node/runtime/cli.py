@@ -8,7 +8,7 @@ exits :data:`EXIT_STARTUP` (1) after one ``cannot start: ...`` line; a tool give
 after ``<tool>: interrupted``. :class:`ArgumentParser` is argparse with one-line errors.
 :func:`install_interrupt_hooks` keeps a Ctrl-C during the imports, or in a C library's callback
 (numba's compiler), from printing a traceback (and, in a callback, from being lost).
-The rclpy side (``rclpy.init``, spin, undeclared parameters) is :mod:`moto_sim_node.node_main`.
+The rclpy side (``rclpy.init``, spin, undeclared parameters) is :mod:`moto_sim_node.runtime.start`.
 """
 
 import _thread
@@ -19,7 +19,7 @@ import sys
 import threading
 
 __all__ = ['ArgumentParser', 'EXIT_BAD_INPUT', 'EXIT_INTERRUPTED', 'EXIT_STARTUP',
-           'install_interrupt_hooks']
+           'install_interrupt_hooks', 'split_ros_args']
 
 #: exit code of a node that cannot start (bad parameter or ROS argument)
 EXIT_STARTUP = 1
@@ -97,3 +97,21 @@ def install_interrupt_hooks() -> None:
         sys.excepthook = _excepthook(sys.excepthook)
     if not getattr(sys.unraisablehook, 'moto_interrupt', False):
         sys.unraisablehook = _unraisablehook(sys.unraisablehook)
+
+
+def split_ros_args(argv):
+    """
+    Split a command line into the tool's own arguments and rclpy's.
+
+    Everything from ``--ros-args`` on goes to ``rclpy.init``; the rest is parsed by the tool.
+    (``rclpy.utilities.remove_ros_args`` would also eat the tool's ``FROM:=TO`` arguments,
+    which rcl takes for legacy remapping rules.)
+
+    :param argv: full command line, program name first
+    :returns: ``(own, ros)``: both start with the program name
+    """
+    argv = list(argv) or ['']
+    if '--ros-args' in argv:
+        i = argv.index('--ros-args')
+        return argv[:i], [argv[0]] + argv[i:]
+    return argv, [argv[0]]

@@ -1,7 +1,7 @@
 """
 Publishing that no reader can stop: a failed ``publish()`` is counted and reported, not raised.
 
-A reliable KEEP_ALL writer (the lossless profiles of :mod:`moto_sim_node.qos`) with one
+A reliable KEEP_ALL writer (the lossless profiles of :mod:`moto_sim_node.runtime.qos`) with one
 KEEP_ALL reader that does not take (a suspended recorder, a hung driver) fills its history;
 after about 10 000 messages ``publish()`` blocks for Fast DDS's ``max_blocking_time``
 (0.1 s) and raises ``RCLError: cannot publish data``, and from then on every publication
@@ -30,7 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile
 
-from .node_main import rcl_message
+from .start import rcl_message
 
 __all__ = ['FALLBACK_DEPTH', 'FALLBACK_MATCH_TIMEOUT', 'PublishGuard', 'RCLError',
            'fallback_qos']

@@ -10,7 +10,7 @@ table of every topic per mode):
   rclpy: KEEP_LAST with depth 1000 lost 85 % of a 60k msg/s burst, KEEP_ALL held 8000 msg/s
   with nothing lost. The price: a KEEP_ALL reader that stops taking fills the writer's
   history, and after about 10 000 messages ``publish()`` raises ``RCLError: cannot publish
-  data``. Every publish path goes through :class:`moto_sim_node.publish_guard.PublishGuard`,
+  data``. Every publish path goes through :class:`~.publish_guard.PublishGuard`,
   which counts the failure and reports it in ``/diagnostics``; the node keeps running.
 - **Realtime and hardware** (``sim_node mode: realtime``, ``controller_node sync: latest``):
   only the newest sample or command matters, and no reader, however slow, dead or

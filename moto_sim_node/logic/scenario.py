@@ -22,7 +22,8 @@ names the field and the file::
     noise: {velocity: 0.02, acceleration: 0.005, roll: {deg: 0.3}, yaw: {deg: 0.6}}
     seed: 0
 
-Numbers are checked against the ranges the nodes check (:mod:`moto_sim_node.parameters`, the
+Numbers are checked against the ranges the nodes check (:mod:`~moto_sim_node.runtime.parameters`,
+the
 one table both nodes declare their parameters from): ``start`` against ``x0`` ... ``roll0``
 (also when taken from the reference), ``noise`` against ``noise_*`` of both nodes, ``seed``,
 and ``controller.gains`` against the controller's; the error names the field.
@@ -63,7 +64,7 @@ from moto_dynamics.multibody.params import load_multibody_params
 from moto_dynamics.params import config_dir, load_params
 from moto_dynamics.sensors import NoiseConfig
 
-from .parameters import parameter_range, range_problem
+from ..runtime.parameters import parameter_range, range_problem
 
 __all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_scenarios']
 
@@ -133,7 +134,7 @@ def _ranged(src: str, where: str, value: Any, node: str, name: str, angle: bool 
 
 
 def _check_range(src: str, where: str, value: float, node: str, name: str) -> None:
-    """Refuse ``value`` outside the range the node checks (moto_sim_node.parameters)."""
+    """Refuse ``value`` outside the range the node checks (moto_sim_node.runtime.parameters)."""
     problem = range_problem(node, name, value)
     if problem:
         raise ScenarioError(f'{src}: {where}: {problem}')

@@ -3,10 +3,10 @@ Start-up and shutdown of the ROS executables: bad input is one line, never a tra
 
 - :func:`run_node` is the ``main()`` of a node (talker pattern, CONVENTIONS.md item 9):
   ``rclpy.init``, construct, spin (in the loop the node's ``event_loop`` parameter names:
-  :mod:`moto_sim_node.event_loop`), clean up. Bad ROS arguments (a malformed ``-p``, a missing
+  :mod:`~.event_loop`), clean up. Bad ROS arguments (a malformed ``-p``, a missing
   ``--params-file``), a bad or undeclared parameter (:class:`StartupError`,
   ``ParameterException``) become one FATAL line ``cannot start: ...`` and exit code
-  :data:`~moto_sim_node.cli.EXIT_STARTUP` (1). Ctrl-C (SIGINT) ends the node quietly with 0,
+  :data:`~.cli.EXIT_STARTUP` (1). Ctrl-C (SIGINT) ends the node quietly with 0,
   also when a second SIGINT arrives during the clean-up.
 - :func:`ros_init` does the ``rclpy.init`` part for the tools with their own loops.
 - :func:`refuse_undeclared` refuses a parameter override that names no declared parameter
@@ -21,8 +21,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
 from .cli import EXIT_STARTUP
-from .errors import StartupError
 from .event_loop import declare_event_loop, make_loop
+from ..errors import StartupError
 
 __all__ = ['rcl_message', 'refuse_undeclared', 'ros_init', 'run_node', 'startup_message',
            'undeclared_parameters']
@@ -81,7 +81,7 @@ def refuse_undeclared(node) -> None:
 
     Every node calls it at the end of its construction, so it first declares the
     ``event_loop`` parameter that :func:`run_node` (or the tool's ``main()``) reads
-    (:func:`moto_sim_node.event_loop.declare_event_loop`).
+    (:func:`moto_sim_node.runtime.event_loop.declare_event_loop`).
 
     :raises StartupError: ``parameter 'foo': not a parameter of <node> ...``
     """
@@ -123,7 +123,7 @@ def run_node(factory, name: str, args=None, *, before_spin=None) -> int:
     code = 0
     try:
         node = factory()
-        loop = make_loop(node)      # the event_loop parameter (moto_sim_node.event_loop)
+        loop = make_loop(node)      # the event_loop parameter (moto_sim_node.runtime.event_loop)
         refuse_undeclared(node)
         if before_spin is not None:
             before_spin()

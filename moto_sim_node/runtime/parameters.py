@@ -4,7 +4,7 @@ The parameter tables of ``sim_node`` and ``controller_node``: names, defaults, u
 No ROS imports: this is the one source of the ranges for both the nodes and the scenario
 check. The nodes declare every parameter from these tables (a range becomes the
 descriptor's ``FloatingPointRange`` / ``IntegerRange``, which rclpy enforces on an override),
-and :mod:`moto_sim_node.scenario` checks a scenario's numbers against the same ranges before
+and :mod:`moto_sim_node.logic.scenario` checks a scenario's numbers against the same ranges before
 any node runs, naming the scenario field (:func:`range_problem`).
 """
 
@@ -62,7 +62,7 @@ _sim += [
      (0.001, 3600.0), True),
 ]
 _sim += [
-    ('deadline_budget', 0.005, 'realtime deadline (moto_sim_node.deadlines): a sample '
+    ('deadline_budget', 0.005, 'realtime deadline (runtime.deadlines): a sample '
      'published later than this past its wall time (realtime) or a step taking longer from '
      'command to sample (lockstep) is an overrun, WARN in the sim_node: deadline status [s]',
      (1e-5, 10.0), True),
@@ -165,7 +165,7 @@ CONTROLLER_PARAMETERS = (
      'silent (a wall-clock watchdog: also on sim time, whose clock stops with the plant; '
      'above the 2 s the lockstep sim waits before it re-publishes) [s]',
      (0.01, 3600.0)),
-    ('deadline_budget', 0.005, 'realtime deadline (moto_sim_node.deadlines): a step from the '
+    ('deadline_budget', 0.005, 'realtime deadline (runtime.deadlines): a step from the '
      'sample completing a set to the command published that takes longer is an overrun, '
      'WARN in the controller_node: deadline status [s]', (1e-5, 10.0)),
     ('deadline_behind_limit', 0.1, 'ERROR in the controller_node: deadline status while the '

@@ -7,7 +7,7 @@ What is published (topic names relative, so ``-r __ns:=/bike1`` moves them with 
   ``odom -> base_footprint`` (ground-truth position of C2 and yaw only), ``base_footprint ->
   base_link`` (the rear frame's attitude relative to its yaw, i.e. ``Rx(roll)`` with roll
   positive right side down (REP 103); no translation: base_link's origin is C2, see
-  :mod:`moto_sim_node.robot_model`), and, with ``publish_joint_tf`` and a robot model, the
+  :mod:`moto_sim_node.msgs.robot_model`), and, with ``publish_joint_tf`` and a robot model, the
   links of the joints ``steering``, ``front_wheel``, ``rear_wheel`` computed from the
   ``/joint_states`` sample exactly as robot_state_publisher computes them from the URDF. The
   plant is a simulator, so the tree is the noise-free one (the 3D view shows what the bike
@@ -17,7 +17,7 @@ What is published (topic names relative, so ``-r __ns:=/bike1`` moves them with 
 - ``tf_static`` (tf2_msgs/TFMessage, once, latched): ``base_link -> imu_link`` at the
   parameter set's IMU mount ``(imu_x, 0, imu_z)``.
 - ``robot_description`` (std_msgs/String, once, latched): the URDF generated from the parameter
-  set (:func:`moto_sim_node.robot_model.urdf`; the shipped sets' files are in ``urdf/``).
+  set (:func:`moto_sim_node.msgs.robot_model.urdf`; the shipped sets' files are in ``urdf/``).
 
 QoS as tf2_ros and robot_state_publisher use: ``tf`` reliable, volatile, KEEP_LAST 100
 (``DynamicBroadcasterQoS``); ``tf_static`` and ``robot_description`` reliable, transient
@@ -34,9 +34,11 @@ links or IMU mount (its IMU point moves with the suspension relative to C2).
 import math
 
 from geometry_msgs.msg import TransformStamped
-from moto_sim_node import cdr
-from moto_sim_node.robot_model import (FRAME_BASE_LINK, FRAME_IMU, joint_transforms, JOINTS,
-                                       moving_joints, quat_from_rpy, RobotGeometry, urdf)
+from moto_sim_node.msgs import cdr
+from moto_sim_node.msgs.contract import (FRAME_BASE_FOOTPRINT, FRAME_ODOM, TOPIC_ROBOT_DESCRIPTION,
+                                         TOPIC_TF, TOPIC_TF_STATIC)
+from moto_sim_node.msgs.robot_model import (FRAME_BASE_LINK, FRAME_IMU, joint_transforms, JOINTS,
+                                            moving_joints, quat_from_rpy, RobotGeometry, urdf)
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
@@ -48,11 +50,6 @@ except ImportError:     # a venv made before tf2_msgs was part of the bootstrap
 __all__ = ['TfPublisher', 'TF_QOS', 'TF_STATIC_QOS', 'ROBOT_DESCRIPTION_QOS', 'TOPIC_TF',
            'TOPIC_TF_STATIC', 'TOPIC_ROBOT_DESCRIPTION', 'FRAME_ODOM', 'FRAME_BASE_FOOTPRINT']
 
-TOPIC_TF = 'tf'
-TOPIC_TF_STATIC = 'tf_static'
-TOPIC_ROBOT_DESCRIPTION = 'robot_description'
-FRAME_ODOM = 'odom'
-FRAME_BASE_FOOTPRINT = 'base_footprint'
 
 #: tf2_ros DynamicBroadcasterQoS
 TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -136,7 +133,7 @@ class TfPublisher:
                                      tuple(float(v) for v in j['axis'])))
         self._msg = TFMessage(transforms=[self._odom, self._base]
                               + [t for t, *_ in self._joints])
-        # the same message serialized (moto_sim_node.cdr): what messages() publishes
+        # the same message serialized (moto_sim_node.msgs.cdr): what messages() publishes
         self._writer = cdr.TFWriter([(t.header.frame_id, t.child_frame_id)
                                      for t in self._msg.transforms])
         self._translations = [tuple(float(c) for c in (tr.x, tr.y, tr.z)) for tr in

@@ -1,20 +1,22 @@
 """
-Declare a node's parameters from a table of :mod:`moto_sim_node.parameters` in one call.
+Declare a node's parameters from a table of :mod:`moto_sim_node.runtime.parameters` in one call.
 
 A row is ``(name, default, description, (lo, hi) or None, read_only)``. Each parameter gets a
 typed default and a ``ParameterDescriptor`` with the description (which names the unit), a
 ``FloatingPointRange`` or ``IntegerRange`` where the row has a range, and ``read_only``
 (CONVENTIONS.md item 10). A wrong type or an out-of-range override becomes
 :class:`~moto_sim_node.errors.StartupError` naming the parameter, which
-:func:`moto_sim_node.node_main.run_node` turns into one ``cannot start`` line.
+:func:`moto_sim_node.runtime.start.run_node` turns into one ``cannot start`` line.
 """
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
+from rclpy.parameter import Parameter
 
-from .errors import StartupError
+from ..errors import StartupError
 
-__all__ = ['declare_table']
+__all__ = ['declare_string_array', 'declare_table']
 
 
 def declare_table(node, table) -> dict:
@@ -43,3 +45,24 @@ def declare_table(node, table) -> dict:
         except ParameterException as exc:
             raise StartupError(name, str(exc)) from None
     return values
+
+
+def declare_string_array(node, name, description):
+    """
+    Declare a string-array parameter whose default is the empty list.
+
+    rclpy infers BYTE_ARRAY from a ``[]`` default, so the parameter is declared by type and
+    set to ``[]`` when no override gave it a value.
+
+    :param node: the node
+    :param name: parameter name
+    :param description: parameter description
+    :returns: the value, a list of strings
+    """
+    desc = ParameterDescriptor(description=description,
+                               type=ParameterType.PARAMETER_STRING_ARRAY)
+    value = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc).value
+    if value is None:
+        node.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY, [])])
+        value = []
+    return [str(v) for v in value]

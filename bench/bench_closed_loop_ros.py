@@ -40,7 +40,7 @@ import tempfile
 import threading
 import time
 
-from moto_control.trajectories import eq68
+from moto_control.references import eq68
 from moto_dynamics import frames
 from moto_sim_node.runtime import qos
 from nav_msgs.msg import Odometry

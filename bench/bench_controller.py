@@ -23,7 +23,7 @@ import time
 
 from moto_control.eic import BikeState, eic_init, eic_step, EICConfig
 from moto_control.offline import run_closed_loop
-from moto_control.trajectories import eq68, eq69, figure_eight, general_track
+from moto_control.references import eq68, eq69, figure_eight, general_track
 from moto_control.velocity_field import VelocityFieldGains
 from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.params import load_params

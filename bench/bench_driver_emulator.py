@@ -203,7 +203,7 @@ def offline_delays(sc, delays, duration) -> list:
     from moto_control.eic import EICConfig
     from moto_control.offline import run_closed_loop
     from moto_control.path_errors import cross_track, ERROR_WINDOW_START
-    from moto_control.reference_spec import build_reference
+    from moto_control.references.spec import build_reference
     from moto_control.velocity_field import VelocityFieldGains
     from moto_dynamics.lagrangian.model import initial_state
     from moto_dynamics.params import load_params

@@ -1,11 +1,11 @@
 """
 Benchmark the controller over each bike's operating envelope (issue 8): a randomized suite.
 
-For ``table1_racing`` and ``pocket_bike``: 50 random references each (moto_control.random_refs,
-suite seed 0; circles, lane changes, ISO double lane changes, slaloms, Lissajous 8s and closed
-splines, half tracking and half path following, drawn inside 80 % of the envelope's limits),
-30 s each, with the paper's sensor noise, through moto_control.sweep.run_sweep on a local
-dask cluster of 2 worker processes.
+For ``table1_racing`` and ``pocket_bike``: 50 random references each
+(moto_control.references.random_refs, suite seed 0; circles, lane changes, ISO double lane
+changes, slaloms, Lissajous 8s and closed splines, half tracking and half path following,
+drawn inside 80 % of the envelope's limits), 30 s each, with the paper's sensor noise,
+through moto_control.sweep.run_sweep on a local dask cluster of 2 worker processes.
 
 Prints per bike: cases, fraction still up at the end, the 95th percentile and the largest
 "max cross-track error" (after the 5 s entry transient, over the cases that stayed up), then
@@ -52,7 +52,7 @@ import sys
 import time
 
 from moto_control.envelope import load_envelope
-from moto_control.random_refs import ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN, random_suite
+from moto_control.references.random_refs import ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN, random_suite
 from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_sweep, summarise
 import numpy as np
 import pandas as pd

@@ -31,11 +31,11 @@ The two runs are made alike where the scenario allows:
 
 The noise draws are the same in both (the case's seed) and fall on the same states:
 ``run_case`` runs the reference's ENU numbers in SAE axes
-(:class:`~moto_control.reference_spec.SaeReference`, through moto_dynamics.frames), as the
+(:class:`~moto_control.references.spec.SaeReference`, through moto_dynamics.frames), as the
 ROS controller does. (Before, the offline loop read the ENU numbers as SAE numbers: its bike
 was the mirror image of the ROS one, and the same noise sample met the bike in mirrored
 states.) The column ``mirror`` is kept as a check: the same SAE loop rebuilt here
-(:class:`MirroredReference` is :class:`~moto_control.reference_spec.SaeReference`; plant,
+(:class:`MirroredReference` is :class:`~moto_control.references.spec.SaeReference`; plant,
 controller, start, duration, noise and window as ``run_case``); it must equal the offline
 figure. ``ROS/off`` then checks the ROS plumbing.
 
@@ -63,8 +63,8 @@ import time
 from moto_control.envelope import load_envelope
 from moto_control.offline import run_closed_loop
 from moto_control.path_errors import cross_track, ERROR_WINDOW_START, finite_max_abs
-from moto_control.random_refs import random_suite
-from moto_control.reference_spec import build_reference, SaeReference
+from moto_control.references.random_refs import random_suite
+from moto_control.references.spec import build_reference, SaeReference
 from moto_control.sweep import controller_for, plant_params, run_case, scenario_for
 from moto_control.sweep import start_state
 from moto_dynamics.sensors import NoiseConfig

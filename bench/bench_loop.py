@@ -154,7 +154,7 @@ def offline_rtf(duration: float) -> dict:
     """Run the default scenario's loop offline (no ROS); return sim seconds per wall second."""
     from moto_control.eic import EICConfig
     from moto_control.offline import run_closed_loop
-    from moto_control.trajectories import eq68
+    from moto_control.references import eq68
     from moto_control.velocity_field import VelocityFieldGains
     from moto_dynamics.lagrangian.model import initial_state
     from moto_dynamics.params import load_params

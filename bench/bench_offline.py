@@ -38,7 +38,7 @@ from typing import Dict, Optional
 from moto_control.eic import EICConfig, EICGains
 from moto_control.estimator import EstimatorConfig
 from moto_control.offline import run_closed_loop
-from moto_control.reference_spec import build_reference
+from moto_control.references.spec import build_reference
 from moto_control.velocity_field import VelocityFieldGains
 from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.lagrangian.steady_turn import start_state

@@ -98,7 +98,7 @@ from moto_dynamics.params import LagrangianParams, P
 import numpy as np
 
 from .errors import ControllerError, GainError
-from .trajectories import smoothstep7
+from .references import smoothstep7
 
 __all__ = ['EICGains', 'EICConfig', 'EIC_PRESETS', 'BikeState', 'EICState', 'EICFlags',
            'EICOutput', 'sigma_from_steer', 'steer_rate_from_omega_sigma',

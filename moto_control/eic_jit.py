@@ -44,7 +44,7 @@ import numpy as np
 from . import eic as _eic
 from .eic import BikeState, EICConfig, EICFlags, EICOutput, EICState
 from .errors import ControllerError
-from .trajectories import smoothstep7
+from .references import smoothstep7
 
 __all__ = ['CONFIG_FIELDS', 'COMPATIBLE', 'EICConfigTuple', 'GainsTuple', 'JIT_ENABLED',
            'pack_config', 'eic_step_jit']

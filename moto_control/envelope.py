@@ -443,7 +443,7 @@ def dlc_speed_limit(env: Envelope, scale: Optional[float] = None, samples: int =
     given); speeds from ``v_min`` up in steps of 2 % of the range, then refined by bisection.
     ``v`` is ``nan`` if the course is outside even at ``v_min``.
     """
-    from .reference_spec import build_reference
+    from .references.spec import build_reference
     sc = float(scale if scale is not None else env.wheelbase / 2.7)
 
     def inside(v):

@@ -4,7 +4,7 @@ Path errors from positions: distance to a reference polyline (no ROS; used by ba
 The cross-track error is the distance from a position to the nearest point of the reference
 *path* (a polyline through it), not to the moving reference point: a bike that lags along the
 path but is on it has no cross-track error. :func:`reference_polyline` samples a
-:class:`~moto_control.trajectories.Trajectory` into such a polyline (closed again for a
+:class:`~moto_control.references.Trajectory` into such a polyline (closed again for a
 periodic reference).
 """
 
@@ -78,7 +78,7 @@ def reference_polyline(traj, spacing: float = 0.2, max_vertices: int = 40000) ->
     least 1000). A chord of length h deviates from an arc of radius R by ``h^2 / (8 R)``:
     0.2 m on a 2 m radius is 2.5 mm.
 
-    :param traj: a :class:`~moto_control.trajectories.Trajectory`
+    :param traj: a :class:`~moto_control.references.Trajectory`
     :param spacing: target vertex spacing along the path [m]
     :param max_vertices: cap on the number of vertices [1]
     """

@@ -15,7 +15,7 @@ of the reference nearest the bike, on a branch that runs the way the bike is goi
   ``t0 = now - tau``); the reference then runs on at its own speed from beside the bike.
 
 "Nearest" is over the whole reference (every local minimum of the distance, each refined by
-:meth:`~moto_control.trajectories.Trajectory.closest_point`). Where the path crosses itself
+:meth:`~moto_control.references.Trajectory.closest_point`). Where the path crosses itself
 (the eight of eq. 68) or runs back close by, a branch whose tangent points against the
 bike's velocity (``P' . v <= 0``) is passed over while the bike moves faster than
 ``min_speed``. The reference point the controller already holds is kept when it is within
@@ -37,7 +37,7 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from .trajectories import Trajectory
+from .references import Trajectory
 
 __all__ = ['Acquisition', 'acquire', 'KEEP_RADIUS', 'MIN_SPEED']
 

@@ -12,7 +12,7 @@ which goes back in ROS signs (``frames.command_from_sae``; a passive front wheel
 names only ``steering`` and ``rear_wheel``) and is held over the period.
 
 The reference (``reference`` or ``path``) is in the controller's SAE axes (for a scenario's
-ENU curve: :class:`~moto_control.reference_spec.SaeReference`). The log has the columns
+ENU curve: :class:`~moto_control.references.spec.SaeReference`). The log has the columns
 ``t, X, Y, phi, steer, v_rx, tau`` (ground truth, SAE: the multibody plant's C2; ``steer``
 the estimate) and ``ref_X, ref_Y`` (the reference point, SAE), and the same
 ``fallen``, ``t_end`` and ``wall`` as :class:`~moto_control.offline.LoopLog`.

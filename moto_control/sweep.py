@@ -1,10 +1,11 @@
 """
 Closed-loop sweeps of random references on dask.distributed (issue 8; no ROS).
 
-:func:`run_case` runs one case (a plain dict, as :func:`~moto_control.random_refs.random_suite`
-makes) offline, :func:`run_closed_loop` with the paper's sensor noise and the case's seed, and
-returns one flat row; :func:`run_sweep` runs many on a ``LocalCluster`` (or a given scheduler)
-and keeps the rows in case order. Usage::
+:func:`run_case` runs one case (a plain dict, as
+:func:`~moto_control.references.random_refs.random_suite` makes) offline,
+:func:`run_closed_loop` with the paper's sensor noise and the case's seed, and returns one
+flat row; :func:`run_sweep` runs many on a ``LocalCluster`` (or a given scheduler) and keeps
+the rows in case order. Usage::
 
     python -m moto_control.sweep --bike pocket_bike --n 50 --seed 0 --out runs/sweep
         [--scheduler ADDR] [--workers 2] [--duration 30] [--modes tracking path_following]
@@ -18,7 +19,7 @@ smallest radius) and ``error_hist.png``.
 
 Frames: a case's ``spec`` is in ENU ``odom`` numbers, as a scenario's ``reference:``;
 :func:`run_case` runs it in the controller's SAE axes
-(:class:`~moto_control.reference_spec.SaeReference`, through :mod:`moto_dynamics.frames`), as
+(:class:`~moto_control.references.spec.SaeReference`, through :mod:`moto_dynamics.frames`), as
 ``controller_node`` does, so that the offline loop and the ROS run see the same curve, start
 and noise draws (the errors are measured against the SAE curve).
 
@@ -62,8 +63,8 @@ import numpy as np
 from .eic import EICConfig
 from .offline import run_closed_loop
 from .path_errors import cross_track, ERROR_WINDOW_START, finite_max_abs, rms
-from .random_refs import G, MODES, path_samples
-from .reference_spec import build_reference, SaeReference
+from .references.random_refs import G, MODES, path_samples
+from .references.spec import build_reference, SaeReference
 from .velocity_field import VelocityFieldGains
 
 __all__ = ['MULTIBODY_MODELS', 'PERTURBABLE', 'PLANTS', 'WALL_FIELDS', 'controller_for',
@@ -160,7 +161,7 @@ def start_state(params, traj, entry: str):
 
 def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[str, Any]:
     """
-    Return a scenario mapping (``moto_sim_node.scenario``) that runs the case in the demo.
+    Return a scenario mapping (``moto_sim_node.logic.scenario``) that runs the case in the demo.
 
     The plant is the nominal Lagrangian set (a scenario cannot scale parameters, so
     ``perturb`` is left out), the noise the paper's, and the seed the case's. The start is
@@ -183,7 +184,7 @@ def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[s
             start = {'x': float(D[0, 0]), 'y': float(D[0, 1]),
                      'yaw': float(math.atan2(D[1, 1], D[1, 0])), 'v': v, 'roll': 0.0}
     return {'name': f"sweep_{case['bike']}_{int(case.get('index', 0)):03d}_{case['kind']}",
-            'description': f"random {case['kind']} from moto_control.random_refs "
+            'description': f"random {case['kind']} from moto_control.references.random_refs "
                            f"({case['mode']}, entry {case.get('entry', 'straight')}, "
                            f"seed {case['seed']})",
             'plant': {'model': 'lagrangian', 'params': case['bike']},
@@ -394,7 +395,7 @@ def plot_sweep(df, env, out: Path) -> List[Path]:
     if len(down):
         ax.scatter(down[speed], down['ref_R_min'], marker='x', c='red', s=40, label='fell')
     if env is not None:
-        from .random_refs import MARGIN, R_lo
+        from .references.random_refs import MARGIN, R_lo
         vs = np.linspace(env.v_min, env.v_max, 100)
         ax.plot(vs, [R_lo(env, v, 1.0) for v in vs], 'k-', label='envelope: smallest R')
         ax.plot(vs, [R_lo(env, v, MARGIN) for v in vs], 'k--',
@@ -449,7 +450,7 @@ def main(argv=None) -> int:
     """Run the CLI (see the module docstring); return the exit status."""
     args = _parse(argv)
     import yaml
-    from .random_refs import ALL_KINDS, KINDS, MARGIN, random_suite
+    from .references.random_refs import ALL_KINDS, KINDS, MARGIN, random_suite
     from moto_control.envelope import load_envelope
     from moto_control.errors import MotoControlError
     from moto_dynamics.errors import MotoDynamicsError

@@ -1,7 +1,7 @@
 """
 Velocity-field path following with time suspension (seed 002, Sec. 5.3, eqs. 65-67).
 
-The path ``P(tau) = (X_d(tau), Y_d(tau))`` is any :class:`~moto_control.trajectories.Trajectory`
+The path ``P(tau) = (X_d(tau), Y_d(tau))`` is any :class:`~moto_control.references.Trajectory`
 read as a function of the path parameter tau (eqs. 68-69 are Lissajous members).
 
 - Potential (65), with a length scale ``L`` (``L = 1 m`` is the printed form):

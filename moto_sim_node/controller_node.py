@@ -77,9 +77,8 @@ from moto_control.estimator import (estimator_init, estimator_update, EstimatorC
                                     euler_rates, SensorReading)
 from moto_control.offline import eic_step_function
 from moto_control.reengage import acquire, KEEP_RADIUS
-from moto_control.reference_spec import build_reference, parse_reference_text
-from moto_control.ride_references import anchored, StopLine
-from moto_control.trajectories import check_reference, ReferenceLimits
+from moto_control.references import anchored, build_reference, check_reference
+from moto_control.references import parse_reference_text, ReferenceLimits, StopLine
 from moto_control.velocity_field import JERK_SOURCES, VelocityFieldGains, vf_step
 from moto_dynamics import frames
 from moto_dynamics.errors import MotoDynamicsError

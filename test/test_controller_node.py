@@ -27,7 +27,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from moto_control.eic import EICConfig
 from moto_control.estimator import EstimatorConfig
 from moto_control.offline import run_closed_loop
-from moto_control.trajectories import eq68
+from moto_control.references import eq68
 from moto_control.velocity_field import VelocityFieldGains
 from moto_dynamics import frames
 from moto_dynamics.lagrangian.model import initial_state

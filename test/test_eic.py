@@ -23,7 +23,7 @@ from moto_control.eic import (
     sigma_from_steer, solve_phi_e, steer_rate_from_omega_sigma, U_term, v_star)
 from moto_control.errors import ControllerError, GainError
 from moto_control.offline import run_closed_loop
-from moto_control.trajectories import Circle, eq68
+from moto_control.references import Circle, eq68
 from moto_control.velocity_field import VelocityFieldGains
 from moto_dynamics.lagrangian.model import eom_matrices, evaluate, initial_state, OUT, S
 from moto_dynamics.params import load_params, P

@@ -19,7 +19,7 @@ from moto_control import eic_jit
 from moto_control.eic import eic_init, eic_step, EICConfig, EICOutput
 from moto_control.estimator import estimator_init, estimator_update, EstimatorConfig
 from moto_control.offline import run_closed_loop, sensor_reading
-from moto_control.trajectories import Circle, eq68, general_track, Lissajous
+from moto_control.references import Circle, eq68, general_track, Lissajous
 from moto_control.velocity_field import VelocityFieldGains, vf_step
 from moto_dynamics.lagrangian.model import evaluate, initial_state, LagrangianPlant, OUT, S
 from moto_dynamics.lagrangian.steady_turn import start_state

@@ -7,7 +7,7 @@ from moto_control.envelope import (bike_envelope, capsize_rate, check_envelope, 
                                    EnvelopeConfig, load_envelope, steady_roll, steady_roll_array,
                                    steady_steer)
 from moto_control.errors import EnvelopeError
-from moto_control.reference_spec import build_reference
+from moto_control.references.spec import build_reference
 from moto_dynamics.params import config_dir, load_params
 import numpy as np
 import pytest

@@ -17,7 +17,7 @@ import sys
 import time
 
 from moto_control.envelope import check_envelope, load_envelope
-from moto_control.reference_spec import build_reference
+from moto_control.references.spec import build_reference
 from moto_sim_node.logic.scenario import (list_scenarios, load_scenario, scenario_path,
                                           ScenarioError)
 import pytest

@@ -18,7 +18,7 @@ import signal
 import threading
 import time
 
-from moto_control.trajectories import eq68
+from moto_control.references import eq68
 from moto_sim_node.bag.report import find_namespace, in_namespace
 from moto_sim_node.bag.storage import normalise_topic
 from moto_sim_node.runtime import qos

@@ -18,7 +18,7 @@ from moto_control.eic import eic_init, eic_step, EICConfig
 from moto_control.estimator import estimator_init, estimator_update, EstimatorConfig
 from moto_control.estimator import reading_from_samples
 from moto_control.offline import run_closed_loop, sensor_reading, true_bike_state
-from moto_control.trajectories import (
+from moto_control.references import (
     Circle, double_lane_change, eq68, figure_eight, general_track, Lissajous, slalom, stadium,
     waypoint_trajectory)
 from moto_control.velocity_field import VelocityFieldGains, vf_step
@@ -175,7 +175,7 @@ def _path_evaluate_before(traj, t):
 def _speed_at_before(sp, s):
     """Return ``CurvatureSpeed.at`` as it was: a pass over every bump."""
     w, w1, w2, w3 = sp.v_max ** 2, 0.0, 0.0, 0.0
-    from moto_control.trajectories import smoothstep7
+    from moto_control.references import smoothstep7
     for lo, hi, a, b, lr, dw in sp._flat:
         if lo < s < hi:
             if s < a:
@@ -253,7 +253,7 @@ def test_segment_path_derivatives_bit_for_bit(make):
 
 def test_speed_equals_at_v_bit_for_bit():
     """SpeedProfile.speed(s) = at(s)[0] for every profile (the lean CurvatureSpeed one too)."""
-    from moto_control.trajectories import ConstantSpeed, SinusoidalSpeed
+    from moto_control.references import ConstantSpeed, SinusoidalSpeed
     profiles = [general_track().speed, figure_eight().speed, ConstantSpeed(4.0),
                 SinusoidalSpeed(6.0, 2.5, 40.0, 0.3),
                 waypoint_trajectory([(0, 0), (60, 0), (120, 40), (160, 120), (80, 180),

@@ -3,7 +3,7 @@
 import math
 
 from moto_control.reengage import acquire
-from moto_control.trajectories import Circle, eq68
+from moto_control.references import Circle, eq68
 import pytest
 
 

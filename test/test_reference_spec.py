@@ -1,7 +1,7 @@
 """
 Slalom, double lane change and closed spline references built from mappings.
 
-Built by moto_control.reference_spec. Each kind must pass the C^4 check and have the
+Built by moto_control.references.spec. Each kind must pass the C^4 check and have the
 geometry its fields state: the slalom's peaks are the amplitude, the double lane change's side
 lane is offset by 3.5 m times the scale, a closed spline is periodic in all five rows.
 """
@@ -9,8 +9,8 @@ lane is offset by 3.5 m times the scale, a closed spline is periodic in all five
 import math
 
 from moto_control.errors import TrajectoryError
-from moto_control.reference_spec import build_reference, REFERENCE_TYPES
-from moto_control.trajectories import check_reference, ISO3888_SECTIONS
+from moto_control.references import build_reference, check_reference, ISO3888_SECTIONS
+from moto_control.references import REFERENCE_TYPES
 import numpy as np
 import pytest
 

@@ -1,5 +1,5 @@
 """
-References made on the ride (moto_control.ride_references): anchored at the bike, the stop line.
+References made on the ride (moto_control.references.ride): anchored at the bike, the stop line.
 
 - Anchored: a rigid motion. The start lies at the bike, the start tangent along its heading;
   speed and curvature along the whole reference are those of the reference as written (the
@@ -13,8 +13,7 @@ References made on the ride (moto_control.ride_references): anchored at the bike
 import math
 
 from moto_control.errors import TrajectoryError
-from moto_control.reference_spec import build_reference
-from moto_control.ride_references import anchored, start_pose, StopLine
+from moto_control.references import anchored, build_reference, start_pose, StopLine
 import numpy as np
 import pytest
 

@@ -19,7 +19,7 @@ import math
 
 from moto_control.eic import eic_init, EICConfig, sigma_from_steer, solve_phi_e
 from moto_control.offline import run_closed_loop, true_bike_state
-from moto_control.reference_spec import build_reference
+from moto_control.references.spec import build_reference
 from moto_dynamics import frames
 from moto_dynamics.errors import SteadyTurnError
 from moto_dynamics.lagrangian.model import evaluate, LagrangianPlant, OUT, S

@@ -1,5 +1,5 @@
 """
-Random references and the dask sweep (moto_control.random_refs, moto_control.sweep).
+Random references and the dask sweep (moto_control.references.random_refs, moto_control.sweep).
 
 The envelope is a stand-in with the interface of ``moto_control.envelope`` (name, v_min,
 v_max, phi_limit(v), a_lat_limit(v), R_min(v), wheelbase), its limits depending on the
@@ -13,11 +13,10 @@ import json
 import math
 
 from moto_control.path_errors import cross_track
-from moto_control.random_refs import (ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN, random_reference,
-                                      random_suite)
-from moto_control.reference_spec import build_reference
+from moto_control.references import build_reference, Circle
+from moto_control.references.random_refs import (ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN,
+                                                 random_reference, random_suite)
 from moto_control.sweep import plant_params, run_case, run_sweep, scenario_for, WALL_FIELDS
-from moto_control.trajectories import Circle
 import numpy as np
 import pytest
 import yaml
@@ -209,7 +208,7 @@ def test_run_case_runs_the_enu_reference_in_sae_axes():
     the SAE reference mirrors Y in every derivative, and the bike (started on it, in SAE)
     ends on the SAE circle, not on the ENU numbers read as SAE.
     """
-    from moto_control.reference_spec import SaeReference
+    from moto_control.references.spec import SaeReference
     spec = {'type': 'circle', 'radius': 8.0, 'speed': 3.0, 'direction': 1}
     enu = build_reference(spec)
     sae = SaeReference(enu)

@@ -1,5 +1,5 @@
 """
-References (moto_control.trajectories): analytic derivatives, C^4 smoothing, feasibility.
+References (moto_control.references): analytic derivatives, C^4 smoothing, feasibility.
 
 Derivatives are checked against sympy (Lissajous) and against central differences of the
 next-lower derivative (every kind); geometry against its construction (radii, turn angles,
@@ -10,7 +10,7 @@ import math
 
 from moto_control.errors import InfeasibleReferenceError, ReferenceNotSmoothError
 from moto_control.errors import TrajectoryError
-from moto_control.trajectories import (
+from moto_control.references import (
     Arc, check_reference, Circle, eq68, eq69, figure_eight, general_track, Line, Lissajous,
     ReferenceLimits, stadium, straights_and_arcs, waypoint_path, waypoint_trajectory)
 import numpy as np

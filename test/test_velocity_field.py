@@ -11,7 +11,7 @@ import math
 from moto_control.eic import EICConfig
 from moto_control.errors import GainError
 from moto_control.offline import run_closed_loop
-from moto_control.trajectories import eq68
+from moto_control.references import eq68
 from moto_control.velocity_field import (field, field_rate, potential, special_trajectory,
                                          VelocityFieldGains, vf_step)
 from moto_dynamics.lagrangian.model import initial_state
@@ -132,7 +132,7 @@ def test_beta2_trend_of_fig16():
 
 def test_speed_cap_limits_the_paths_lateral_acceleration():
     """Optional cap: mu <= 1, ~1 where the path is gentle, a_n mu^2 <= ~a_lat_max (eq. 69)."""
-    from moto_control.trajectories import eq69
+    from moto_control.references import eq69
     from moto_control.velocity_field import speed_cap
     path = eq69()
     for tau in np.linspace(0.0, 8.0, 41):
@@ -149,7 +149,7 @@ def test_speed_cap_limits_the_paths_lateral_acceleration():
 
 def test_top_speed_cap_and_the_turning_jerk_feedforward():
     """v_max cap: |P'| mu <= v_max, analytic dmu/dtau; turning X_d''' / X_d'''' on a circle."""
-    from moto_control.trajectories import Circle, eq69
+    from moto_control.references import Circle, eq69
     from moto_control.velocity_field import top_speed_cap
     path = eq69()
     for tau in np.linspace(0.0, 8.0, 33):
@@ -188,7 +188,7 @@ def test_eq69_agile_path_following_stays_up_for_a_full_loop():
     turning-field jerk feedforward. Measured (seed 1): loop (tau 0 -> 8 s) in 21 s,
     cross-track after 5 s max 1.0 m, rms 0.5 m, max roll 30 deg, slip angles below 5 deg.
     """
-    from moto_control.trajectories import eq69
+    from moto_control.references import eq69
     from moto_dynamics.sensors import NoiseConfig
     path = eq69()
     vf = VelocityFieldGains(beta1=0.00825, beta2=80.0, v_max=5.0, jerk_feedforward=1.0,
@@ -230,7 +230,7 @@ def test_path_jerk_is_the_paths_own_curvature_rate_not_the_turning_approximation
     (no caps); with a ``v_max`` cap they are the time derivatives of the re-timed path's
     acceleration (checked against a difference of vf_step's own X_d'' along the motion).
     """
-    from moto_control.reference_spec import build_reference
+    from moto_control.references.spec import build_reference
     from moto_control.velocity_field import path_jerk_snap, vf_step
     path = build_reference({'type': 'slalom', 'speed': 6.0, 'amplitude': 1.2,
                             'wavelength': 24.0, 'cycles': 2.0, 'lead': 12.0})
@@ -275,7 +275,7 @@ def test_path_jerk_is_the_paths_own_curvature_rate_not_the_turning_approximation
 @pytest.mark.parametrize('offset', [15.0, 40.0, 200.0])
 def test_the_approach_from_far_away_never_speeds_the_bike_past_the_caps(offset):
     """Far from the path the field asks 2 k_f L per axis; with v_cap it asks <= 1.5 |P'|."""
-    from moto_control.trajectories import Circle
+    from moto_control.references import Circle
     from moto_control.velocity_field import APPROACH_FACTOR
     path = Circle(15.0, 2.5)
     X, Y = 15.0 + offset, -offset                  # outside the circle, far off

@@ -1,6 +1,6 @@
 # Seed 002 Sec. 4.3, first example: EIC trajectory tracking of a general closed track with a
 # curvature-dependent speed (the paper's track, ref. [16], is not given: see
-# moto_control.trajectories.general_track). Starts on the reference at its speed.
+# moto_control.references.general_track). Starts on the reference at its speed.
 name: general_track_tracking
 description: "EIC tracking of the Sec. 4.3 general closed track (about 1.5 km)"
 plant: {model: lagrangian, params: table1_racing}

@@ -16,7 +16,7 @@ names the field and the file::
                                           # required with a multibody plant)
       gains: {beta1: 0.0025, beta2: 100.0}   # any controller_node gain, path_v_max,
                                              # jerk_feedforward, or eic_preset (a name)
-    reference: {type: eq68}               # moto_control.reference_spec, odom (ENU) numbers
+    reference: {type: eq68}               # moto_control.references.spec, odom (ENU) numbers
     start: {x: 0.0, y: 40.0, yaw: 0.0, v: 0.1, roll: 0.0}   # or: start: from_reference
     duration: 60.0                        # sim time [s]
     noise: {velocity: 0.02, acceleration: 0.005, roll: {deg: 0.3}, yaw: {deg: 0.6}}
@@ -53,8 +53,7 @@ from typing import Any, Dict, Mapping, Union
 from moto_control.eic import EIC_PRESETS
 from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import MotoControlError
-from moto_control.reference_spec import build_reference
-from moto_control.trajectories import check_reference, ReferenceLimits
+from moto_control.references import build_reference, check_reference, ReferenceLimits
 from moto_control.velocity_field import JERK_SOURCES
 from moto_dynamics import frames
 from moto_dynamics.errors import MotoDynamicsError

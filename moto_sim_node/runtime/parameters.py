@@ -89,7 +89,7 @@ CONTROLLER_PARAMETERS = (
     ('mode', 'path_following', 'path_following (velocity field, eqs. 65-67) or tracking '
      '(time-parameterised EIC, eqs. 43-61)', None),
     ('reference', 'eq68', 'reference: a type name (eq68, eq69, general_track, eight_r25) or a '
-     'YAML mapping {type: ..., fields} in odom (ENU) numbers; see moto_control.reference_spec',
+     'YAML mapping {type: ..., fields} in odom (ENU) numbers; see moto_control.references.spec',
      None),
     ('reference_file', '', 'optional scenario YAML whose reference: section is used instead '
      'of the reference parameter', None),

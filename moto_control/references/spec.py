@@ -1,5 +1,5 @@
 """
-Build a reference :class:`~moto_control.trajectories.Trajectory` from a plain mapping.
+Build a reference :class:`~moto_control.references.base.Trajectory` from a plain mapping.
 
 The one parser for references, shared by scenario files (``reference:`` section) and the
 ``controller_node`` parameter ``reference`` (a preset name or a YAML mapping). Coordinates are
@@ -42,8 +42,12 @@ from typing import Any, Mapping
 from moto_dynamics import frames
 import numpy as np
 
-from . import trajectories as tr
-from .errors import TrajectoryError
+from .analytic import Circle, eq68, eq69, Lissajous
+from .base import Trajectory
+from .paths import Arc, Line
+from .tracks import double_lane_change, figure_eight, general_track, slalom
+from .tracks import straights_and_arcs, waypoint_trajectory
+from ..errors import TrajectoryError
 
 __all__ = ['build_reference', 'parse_reference_text', 'REFERENCE_TYPES', 'SaeReference']
 
@@ -85,22 +89,22 @@ def _items(value: Any):
     for i, it in enumerate(value):
         where = f'items[{i}]'
         if isinstance(it, Mapping) and set(it) == {'line'}:
-            out.append(tr.Line(_num(where + '.line', it['line'])))
+            out.append(Line(_num(where + '.line', it['line'])))
         elif isinstance(it, Mapping) and set(it) == {'arc'} and isinstance(it['arc'], Mapping):
             arc = it['arc']
             extra = set(arc) - {'radius', 'angle'}
             if extra or set(arc) != {'radius', 'angle'}:
                 raise TrajectoryError(f'reference.{where}.arc: needs exactly radius and angle, '
                                       f'got {sorted(arc)}')
-            out.append(tr.Arc(_num(where + '.arc.radius', arc['radius']),
-                              _num(where + '.arc.angle', arc['angle'])))
+            out.append(Arc(_num(where + '.arc.radius', arc['radius']),
+                           _num(where + '.arc.angle', arc['angle'])))
         else:
             raise TrajectoryError(f'reference.{where}: expected {{line: L}} or '
                                   f'{{arc: {{radius: R, angle: a}}}}, got {it!r}')
     return out
 
 
-def build_reference(spec: Mapping[str, Any]) -> tr.Trajectory:
+def build_reference(spec: Mapping[str, Any]) -> Trajectory:
     """
     Return the trajectory a reference mapping describes (see the module docstring).
 
@@ -145,27 +149,27 @@ def build_reference(spec: Mapping[str, Any]) -> tr.Trajectory:
             kw[k] = _num(k, v)
     try:
         if kind == 'eq68':
-            return tr.eq68()
+            return eq68()
         if kind == 'eq69':
-            return tr.eq69()
+            return eq69()
         if kind == 'lissajous':
-            return tr.Lissajous(**kw)
+            return Lissajous(**kw)
         if kind == 'circle':
-            return tr.Circle(**kw)
+            return Circle(**kw)
         if kind == 'straights_arcs':
             items = kw.pop('items')
             speed = kw.pop('speed')
-            return tr.straights_and_arcs(items, speed, **kw)
+            return straights_and_arcs(items, speed, **kw)
         if kind == 'waypoints':
             pts = kw.pop('points')
-            return tr.waypoint_trajectory(pts, **kw)
+            return waypoint_trajectory(pts, **kw)
         if kind == 'slalom':
-            return tr.slalom(**kw)
+            return slalom(**kw)
         if kind == 'double_lane_change':
-            return tr.double_lane_change(**kw)
+            return double_lane_change(**kw)
         if kind == 'general_track':
-            return tr.general_track(**kw)
-        return tr.figure_eight(**kw)
+            return general_track(**kw)
+        return figure_eight(**kw)
     except TrajectoryError:
         raise
     except (TypeError, ValueError) as exc:
@@ -193,7 +197,7 @@ def parse_reference_text(text: str) -> Mapping[str, Any]:
     return value
 
 
-class SaeReference(tr.Trajectory):
+class SaeReference(Trajectory):
     """
     A reference written in ENU ``odom`` numbers, seen in the controller's SAE axes.
 
@@ -203,7 +207,7 @@ class SaeReference(tr.Trajectory):
     Period, end and span are the wrapped reference's own.
     """
 
-    def __init__(self, traj: tr.Trajectory):
+    def __init__(self, traj: Trajectory):
         """Wrap ``traj`` (ENU)."""
         self.enu = traj
         self.name = f'{getattr(traj, "name", "reference")} (SAE)'

@@ -2,7 +2,7 @@
 Seeded random references inside a bike's operating envelope (issue 8).
 
 :func:`random_reference` draws one reference mapping (the plain, YAML-able form that
-:func:`~moto_control.reference_spec.build_reference` and scenario files take);
+:func:`~moto_control.references.spec.build_reference` and scenario files take);
 :func:`random_suite` draws a list of sweep cases cycling over the kinds and modes.
 
 Envelope interface (the only attributes used): ``env.name``, ``env.v_min``, ``env.v_max``
@@ -54,7 +54,7 @@ Extra kinds (``kinds=ALL_KINDS``; not in the default suite, whose table the READ
   ``R_lo(v)``, 30-200 deg, either side) with straights between some, curvature blended over
   0.3-0.9 of the shortest item.
 - ``speed_profile``: a closed ``waypoints`` loop (7-11 points) without a speed: the
-  curvature speed profile of :func:`~moto_control.trajectories.waypoint_trajectory`
+  curvature speed profile of :func:`~moto_control.references.waypoint_trajectory`
   (``v_max``, ``a_lat_max``, ``a_long_max`` drawn), so the speed changes along it.
 
 Open kinds (lane changes, slalom, course) begin with a straight lead-in of 2-4 s and end with a
@@ -68,9 +68,9 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from .errors import TrajectoryError
-from .reference_spec import build_reference
-from .trajectories import ISO3888_SECTIONS
+from .spec import build_reference
+from .tracks import ISO3888_SECTIONS
+from ..errors import TrajectoryError
 
 __all__ = ['ALL_KINDS', 'envelope_report', 'EXTRA_KINDS', 'G', 'inside_envelope', 'KINDS',
            'LISSAJOUS_RATIOS', 'MARGIN', 'MODES', 'path_samples', 'R_lo', 'random_reference',
@@ -113,7 +113,7 @@ def path_samples(traj, n: int = 1500):
     """
     Return ``(t, v, kappa)`` sampled over one lap (or the whole of an open reference).
 
-    :param traj: a :class:`~moto_control.trajectories.Trajectory`
+    :param traj: a :class:`~moto_control.references.Trajectory`
     :param n: number of samples [1]
     """
     t = np.linspace(0.0, traj.span, n + 1)
@@ -167,7 +167,7 @@ def _roll_rate_use(traj, env) -> float:
     """Return the largest roll rate / the envelope's roll-rate limit (0: no such limit)."""
     if not hasattr(env, 'roll_rate_limit'):
         return 0.0
-    from .envelope import envelope_use
+    from ..envelope import envelope_use
     return float(envelope_use(traj, env, samples=1500).roll_rate_use)
 
 

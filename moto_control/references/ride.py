@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from .errors import TrajectoryError
-from .trajectories import smoothstep7, Trajectory
+from .base import smoothstep7, Trajectory
+from ..errors import TrajectoryError
 
 __all__ = ['Anchored', 'anchored', 'start_pose', 'StopLine', 'SMOOTHSTEP7_PEAK']
 

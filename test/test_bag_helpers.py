@@ -20,7 +20,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
 from moto_dynamics import frames
-from moto_sim_node.bag import storage as bagio
+from moto_sim_node.bag.typesys import typestore
 from nav_msgs.msg import Odometry, Path as PathMsg
 import numpy as np
 import rclpy
@@ -187,7 +187,7 @@ def to_rosbags(msg, msgtype):
     :param msg: rclpy message
     :param msgtype: its type name
     """
-    store = bagio.typestore()
+    store = typestore()
     kwargs = {}
     for name, (nodetype, desc) in store.fielddefs[msgtype][1]:
         value = getattr(msg, name)
@@ -209,7 +209,7 @@ def to_rosbags(msg, msgtype):
 def serialize(msg):
     """Return the CDR bytes (rosbags' serializer) and the type name of an rclpy message."""
     msgtype = TYPES[type(msg)]
-    return bytes(bagio.typestore().serialize_cdr(to_rosbags(msg, msgtype), msgtype)), msgtype
+    return bytes(typestore().serialize_cdr(to_rosbags(msg, msgtype), msgtype)), msgtype
 
 
 def write_bag(path, messages, *, storage='mcap', custom=None, latched=('/moto/reference_path',)):
@@ -224,7 +224,7 @@ def write_bag(path, messages, *, storage='mcap', custom=None, latched=('/moto/re
     :param latched: topics stored as transient local
     """
     plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
-    store = bagio.typestore()
+    store = typestore()
     conns = {}
     with Writer(path, version=9, storage_plugin=plugin) as writer:
         for key, value in (custom or {}).items():

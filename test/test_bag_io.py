@@ -1,14 +1,17 @@
 """
-moto_sim_node.bag.storage without DDS: the writer's chunks and splits, types, stamps, QoS helpers.
+moto_sim_node.bag reader, writer and metadata without DDS: the writer's chunks and splits, types, stamps, QoS helpers.
 
 Every bag written here is read back by rosbags and by mcap (an independent reader).
 """
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from moto_sim_node.bag import storage as bagio
+from moto_sim_node.bag.errors import BagError
 from moto_sim_node.bag.player import publisher_qos
+from moto_sim_node.bag.reader import open_reader
 from moto_sim_node.bag.recorder import qos_to_rosbags, subscription_qos
+from moto_sim_node.bag.typesys import has_header, header_stamp_ns, message_definition, typestore
+from moto_sim_node.bag.writer import BagWriter
 from moto_sim_node.runtime.cli import split_ros_args
 from moto_sim_node.runtime.qos import LATCHED_QOS, SENSOR_QOS
 import pytest
@@ -28,9 +31,9 @@ def _imu_bytes(i):
 
 
 def _write(path, n, period=10_000_000, **kwargs):
-    writer = bagio.BagWriter(path, **kwargs)
+    writer = BagWriter(path, **kwargs)
     writer.create()
-    msgdef, rihs01 = bagio.message_definition(IMU)
+    msgdef, rihs01 = message_definition(IMU)
     conn = writer.add_connection('/imu/data', IMU, msgdef=msgdef, rihs01=rihs01,
                                  offered_qos_profiles=[qos()])
     for i in range(n):
@@ -40,8 +43,8 @@ def _write(path, n, period=10_000_000, **kwargs):
 
 
 def _read_rosbags(path):
-    reader = bagio.open_reader(path)
-    store = bagio.typestore()
+    reader = open_reader(path)
+    store = typestore()
     try:
         return [store.deserialize_cdr(raw, c.msgtype).header.stamp.sec
                 for c, _, raw in reader.messages()]
@@ -64,14 +67,14 @@ def test_chunk_size_is_honoured(tmp_path):
 
 
 def test_chunk_size_out_of_range(tmp_path):
-    with pytest.raises(bagio.BagError, match='chunk_size'):
-        bagio.BagWriter(tmp_path / 'bag', chunk_size=2 ** 21)
+    with pytest.raises(BagError, match='chunk_size'):
+        BagWriter(tmp_path / 'bag', chunk_size=2 ** 21)
 
 
 def test_flush_chunk_puts_messages_on_disk(tmp_path):
-    writer = bagio.BagWriter(tmp_path / 'bag')
+    writer = BagWriter(tmp_path / 'bag')
     writer.create()
-    msgdef, rihs01 = bagio.message_definition(IMU)
+    msgdef, rihs01 = message_definition(IMU)
     conn = writer.add_connection('/imu/data', IMU, msgdef=msgdef, rihs01=rihs01)
     for i in range(10):
         writer.write(conn, 10 ** 9 + i, _imu_bytes(i))
@@ -123,8 +126,8 @@ def test_zstd_chunks(tmp_path):
 
 def test_writer_refuses_an_existing_bag(tmp_path):
     (tmp_path / 'bag').mkdir()
-    with pytest.raises(bagio.BagError, match='exists already'):
-        bagio.BagWriter(tmp_path / 'bag').create()
+    with pytest.raises(BagError, match='exists already'):
+        BagWriter(tmp_path / 'bag').create()
 
 
 def test_message_definition_from_share_dir(tmp_path, monkeypatch):
@@ -133,26 +136,26 @@ def test_message_definition_from_share_dir(tmp_path, monkeypatch):
     (share / 'Sample.msg').write_text('std_msgs/Header header\nmoto_test_msgs/Part part\n')
     (share / 'Part.msg').write_text('float64 value # [m]\n')
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path))
-    msgdef, rihs01 = bagio.message_definition('moto_test_msgs/msg/Sample')
+    msgdef, rihs01 = message_definition('moto_test_msgs/msg/Sample')
     assert 'MSG: moto_test_msgs/Part' in msgdef and 'float64 value' in msgdef
     assert rihs01.startswith('RIHS01_') and len(rihs01) == 7 + 64
-    assert bagio.has_header('moto_test_msgs/msg/Sample')
-    with pytest.raises(bagio.BagError, match='unknown message type'):
-        bagio.message_definition('moto_test_msgs/msg/Missing')
+    assert has_header('moto_test_msgs/msg/Sample')
+    with pytest.raises(BagError, match='unknown message type'):
+        message_definition('moto_test_msgs/msg/Missing')
 
 
 def test_jazzy_type_hashes_match_rosidl():
     # RIHS01 values as rmw reports them for these publishers on Jazzy
-    assert bagio.message_definition(IMU)[1] == (
+    assert message_definition(IMU)[1] == (
         'RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b')
-    assert bagio.message_definition('nav_msgs/msg/Path')[1] == (
+    assert message_definition('nav_msgs/msg/Path')[1] == (
         'RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b')
 
 
 def test_header_stamp_from_cdr():
-    assert bagio.header_stamp_ns(_imu_bytes(7)) == 7 * 10 ** 9
-    assert bagio.header_stamp_ns(b'\x00\x01') is None
-    assert bagio.has_header(IMU) and not bagio.has_header('rosgraph_msgs/msg/Clock')
+    assert header_stamp_ns(_imu_bytes(7)) == 7 * 10 ** 9
+    assert header_stamp_ns(b'\x00\x01') is None
+    assert has_header(IMU) and not has_header('rosgraph_msgs/msg/Clock')
 
 
 def test_qos_adaptation():

@@ -15,8 +15,9 @@ import signal
 import threading
 import time
 
-from moto_sim_node.bag import storage as bagio
 from moto_sim_node.bag.player import BagPlayer
+from moto_sim_node.bag.reader import open_reader
+from moto_sim_node.bag.typesys import header_stamp_ns
 from moto_sim_node.runtime.qos import COMMAND_QOS, SENSOR_QOS
 from nav_msgs.msg import Odometry
 import pytest
@@ -343,11 +344,11 @@ def test_lockstep_replay_detects_a_changed_controller(lockstep_run):
 
 def test_lockstep_bag_from_a_late_recorder(lockstep_run, tmp_path):
     """Samples the recorder missed in part (no joint state, no command) do not fail the replay."""
-    reader = bagio.open_reader(lockstep_run['bag'])
+    reader = open_reader(lockstep_run['bag'])
     try:
         first = T0_NS + 3 * 10_000_000
         kept = [(c.topic, t, bytes(raw), c.msgtype) for c, t, raw in reader.messages()
-                if c.topic == '/imu/data' or bagio.header_stamp_ns(raw) >= first]
+                if c.topic == '/imu/data' or header_stamp_ns(raw) >= first]
     finally:
         reader.close()
     bag = write_bag(tmp_path / 'late', kept)

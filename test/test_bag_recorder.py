@@ -19,7 +19,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from mcap.exceptions import McapError
 from mcap.reader import make_reader, NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
-from moto_sim_node.bag import storage as bagio
+from moto_sim_node.bag.errors import BagError
+from moto_sim_node.bag.reader import open_reader
+from moto_sim_node.bag.typesys import typestore
 from moto_sim_node.runtime.qos import CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, SENSOR_QOS
 from nav_msgs.msg import Odometry, Path as PathMsg
 import pytest
@@ -133,7 +135,7 @@ def test_metadata_is_jazzy_rosbag2(recording):
                       '/joint_states': 'sensor_msgs/msg/JointState',
                       '/moto/reference_path': 'nav_msgs/msg/Path',
                       '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
-    store = bagio.typestore()
+    store = typestore()
     for topic, msgtype in expected_types.items():
         meta = topics[topic]['topic_metadata']
         assert meta['type'] == msgtype
@@ -153,8 +155,8 @@ def test_metadata_is_jazzy_rosbag2(recording):
 
 
 def test_roundtrip_rosbags(recording):
-    reader = bagio.open_reader(recording['bag'])
-    store = bagio.typestore()
+    reader = open_reader(recording['bag'])
+    store = typestore()
     seen = {t: [] for t in SENSORS}
     last = 0
     try:
@@ -223,7 +225,7 @@ def test_sigterm_topic_selection_and_late_topic(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert returncode == 0, (tmp_path / 'recorder.log').read_text()
-    reader = bagio.open_reader(bag)
+    reader = open_reader(bag)
     try:
         counts = {c.topic: c.msgcount for c in reader.connections}
         assert counts == {'/imu/data': 200, '/late': 100}
@@ -260,7 +262,7 @@ def test_sim_time_nothing_stamped_zero(tmp_path):
             proc.kill()
     log = (tmp_path / 'recorder.log').read_text()
     assert returncode == 0, log
-    reader = bagio.open_reader(bag)
+    reader = open_reader(bag)
     try:
         logs = [t for _, t, _ in reader.messages()]
     finally:
@@ -298,7 +300,7 @@ def test_sim_time_clock_at_zero(tmp_path):
     log = (tmp_path / 'recorder.log').read_text()
     assert returncode == 0, log
     assert 'no /clock arrived' not in log
-    reader = bagio.open_reader(bag)
+    reader = open_reader(bag)
     try:
         assert [t for _, t, _ in reader.messages()] == [0] * 30
     finally:
@@ -360,12 +362,12 @@ def test_sigkill_keeps_every_written_chunk(tmp_path):
     assert len(seqs) > published / 2
 
     # an unclosed bag gets a clear error, and --recover makes a closed one
-    with pytest.raises(bagio.BagError, match='--recover'):
-        bagio.open_reader(bag)
+    with pytest.raises(BagError, match='--recover'):
+        open_reader(bag)
     result = run_tool('bag_recorder', '--recover', bag, '-o', tmp_path / 'recovered')
     assert result.returncode == 0, result.stderr
-    reader = bagio.open_reader(tmp_path / 'recovered')
-    store = bagio.typestore()
+    reader = open_reader(tmp_path / 'recovered')
+    store = typestore()
     try:
         again = [store.deserialize_cdr(raw, c.msgtype).header.stamp.sec
                  for c, _, raw in reader.messages()]
@@ -431,7 +433,7 @@ def test_sim_time_recorded_clock_sets_the_log_time(tmp_path):
             proc.kill()
     log = (tmp_path / 'recorder.log').read_text()
     assert returncode == 0, log
-    reader = bagio.open_reader(bag)
+    reader = open_reader(bag)
     try:
         got = [(c.topic, t, raw) for c, t, raw in reader.messages()]
     finally:

@@ -11,7 +11,8 @@ import math
 
 from moto_sim_node.bag import report as bag_report
 
-from moto_sim_node.bag import storage as bagio
+from moto_sim_node.bag.errors import BagError
+from moto_sim_node.bag.reader import open_reader
 import numpy as np
 import pytest
 from rosgraph_msgs.msg import Clock
@@ -208,7 +209,7 @@ def test_report_clock_only_bag_has_no_plant_data(tmp_path):
     _assert_clean_error(run_tool('bag_report', bag), 'no plant data', '/clock (50)',
                         '/ground_truth/odom')
     assert not (tmp_path / 'summary.json').exists()
-    with pytest.raises(bagio.BagError, match='no plant data'):
+    with pytest.raises(BagError, match='no plant data'):
         bag_report.make_report(bag, plots=False)
 
 
@@ -219,5 +220,5 @@ def test_report_undecodable_message(tmp_path):
 
 
 def test_open_reader_errors_name_the_problem(tmp_path):
-    with pytest.raises(bagio.BagError, match='not found'):
-        bagio.open_reader(tmp_path / 'missing')
+    with pytest.raises(BagError, match='not found'):
+        open_reader(tmp_path / 'missing')

@@ -1,9 +1,9 @@
 """
 A full disk while recording (issue 10 item 6): the recorder stops cleanly and keeps what it wrote.
 
-- In-process, :class:`moto_sim_node.bag.storage.BagWriter` over a file whose disk fills up (a fake
+- In-process, :class:`moto_sim_node.bag.writer.BagWriter` over a file whose disk fills up (a fake
   file object that writes what fits, then raises ENOSPC, as a real disk does): the writer
-  raises :class:`~moto_sim_node.bag.storage.BagWriteError`, keeps the complete chunks, and
+  raises :class:`~moto_sim_node.bag.errors.BagWriteError`, keeps the complete chunks, and
   ``close()`` writes the summary and ``metadata.yaml`` counting them; when not even the summary
   fits, ``metadata.yaml`` is still written and ``recover_bag`` reads the file.
 - As a user runs it: ``bag_recorder`` on a 2 MiB tmpfs (needs root to mount; skipped
@@ -20,7 +20,9 @@ import subprocess
 import tempfile
 
 from mcap.reader import make_reader
-from moto_sim_node.bag import storage as bagio
+from moto_sim_node.bag.errors import BagWriteError
+from moto_sim_node.bag.reader import open_reader, recover_bag
+from moto_sim_node.bag.writer import BagWriter
 import pytest
 from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
@@ -49,7 +51,7 @@ class FullDisk:
 
 
 def _writer(path, chunk_size=4096):
-    w = bagio.BagWriter(path, chunk_size=chunk_size)
+    w = BagWriter(path, chunk_size=chunk_size)
     w.create()
     conn = w.add_connection('/data', 'std_msgs/msg/String', msgdef='string data',
                             rihs01='RIHS01_' + '0' * 64)
@@ -66,7 +68,7 @@ def _fill(writer, conn):
     for i in range(100_000):
         try:
             writer.write(conn, 1_000_000_000 + i * 1_000_000, _cdr(i))
-        except bagio.BagWriteError as err:
+        except BagWriteError as err:
             assert 'No space left on device' in str(err)
             return i
     raise AssertionError('the disk never filled')
@@ -84,12 +86,12 @@ def test_full_disk_keeps_the_complete_chunks_and_closes_with_a_summary(tmp_path)
     accepted = _fill(writer, conn)
     kept = writer.message_count
     assert 0 < kept < accepted                 # the chunk that failed is dropped, no more
-    with pytest.raises(bagio.BagWriteError):   # later writes are refused, not half-done
+    with pytest.raises(BagWriteError):   # later writes are refused, not half-done
         writer.write(conn, 5_000_000_000, _cdr(0))
     writer.close()                             # the summary fits in the space freed
     meta = _metadata(bag)
     assert meta['message_count'] == kept
-    reader = bagio.open_reader(bag)
+    reader = open_reader(bag)
     try:
         assert reader.message_count == kept
         assert sum(1 for _ in reader.messages()) == kept
@@ -107,10 +109,10 @@ def test_no_room_for_the_summary_still_writes_metadata_and_recovers(tmp_path):
     _fill(writer, conn)
     kept = writer.message_count
     disk.refuse_all = True
-    with pytest.raises(bagio.BagWriteError, match='summary of bag_0.mcap not written.*--recover'):
+    with pytest.raises(BagWriteError, match='summary of bag_0.mcap not written.*--recover'):
         writer.close()
     assert _metadata(bag)['message_count'] == kept
-    dst, counts, _ = bagio.recover_bag(bag, tmp_path / 'recovered')
+    dst, counts, _ = recover_bag(bag, tmp_path / 'recovered')
     assert counts == {'/data': kept}
     assert _metadata(dst)['message_count'] == kept
 
@@ -164,7 +166,7 @@ def test_recorder_on_a_full_disk_stops_in_one_line_and_closes_the_bag(small_disk
         errors[0], text
     kept = _metadata(bag)['message_count']
     assert kept > 0
-    reader = bagio.open_reader(bag)      # closed: readable through its summary
+    reader = open_reader(bag)      # closed: readable through its summary
     try:
         assert sum(1 for _ in reader.messages()) == kept
     finally:

@@ -19,8 +19,8 @@ import threading
 import time
 
 from moto_control.references import eq68
+from moto_sim_node.bag.metadata import normalise_topic
 from moto_sim_node.bag.report import find_namespace, in_namespace
-from moto_sim_node.bag.storage import normalise_topic
 from moto_sim_node.runtime import qos
 from moto_sim_node.sim_node import SimNode
 from nav_msgs.msg import Odometry

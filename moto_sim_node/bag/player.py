@@ -47,7 +47,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock
 
-from . import storage as bagio
+from .errors import BagError
+from .metadata import normalise_topic, qos_list
+from .reader import iter_raw, open_reader
+from .typesys import has_header, header_stamp_ns, import_msg_class, register_bag_types
 from ..errors import StartupError
 from ..runtime.cli import ArgumentParser, EXIT_BAD_INPUT, split_ros_args
 from ..runtime.declare import declare_string_array
@@ -151,7 +154,7 @@ def _parse_remap(rules):
         src, dst = rule.split(':=', 1)
         if not src.strip() or not dst.strip():
             raise StartupError('remap', f'{rule!r} is not FROM:=TO')
-        pairs.append((bagio.normalise_topic(src), bagio.normalise_topic(dst)))
+        pairs.append((normalise_topic(src), normalise_topic(dst)))
     return tuple(pairs)
 
 
@@ -164,9 +167,9 @@ class BagPlayer(Node):
         cfg = PlayerConfig(
             bag=_str(self, 'bag', '', 'bag directory (or .mcap / .db3 file) to replay'),
             rate=_float(self, 'rate', 1.0, 'playback speed factor [1]', 1e-3, 1e3),
-            topics=tuple(bagio.normalise_topic(t) for t in declare_string_array(
+            topics=tuple(normalise_topic(t) for t in declare_string_array(
                 self, 'topics', 'topics to replay; empty for all') if t.strip()),
-            exclude_topics=tuple(bagio.normalise_topic(t) for t in declare_string_array(
+            exclude_topics=tuple(normalise_topic(t) for t in declare_string_array(
                 self, 'exclude_topics', 'topics never replayed') if t.strip()),
             remap=_parse_remap(declare_string_array(
                 self, 'remap', 'topic remappings FROM:=TO')),
@@ -187,13 +190,13 @@ class BagPlayer(Node):
                                 'longest wait for subscribers or a controller [s]', 0.0, 3600.0),
             lockstep=_bool(self, 'lockstep', False,
                            'replay sample by sample, waiting for each answering command'),
-            lockstep_topics=tuple(bagio.normalise_topic(t) for t in declare_string_array(
+            lockstep_topics=tuple(normalise_topic(t) for t in declare_string_array(
                 self, 'lockstep_topics', 'sensor topics replayed in lockstep; empty for '
                 + ', '.join(LOCKSTEP_TOPICS)) if t.strip()) or LOCKSTEP_TOPICS,
-            lockstep_trigger=bagio.normalise_topic(_str(
+            lockstep_trigger=normalise_topic(_str(
                 self, 'lockstep_trigger', '/imu/data',
                 'the sensor topic whose sample each command answers')),
-            command_topic=bagio.normalise_topic(_str(
+            command_topic=normalise_topic(_str(
                 self, 'command_topic', '/moto/command', 'the answering command topic')),
             lockstep_timeout=_float(self, 'lockstep_timeout', 5.0,
                                     'longest wait for one answer [s]', 0.001, 3600.0),
@@ -215,7 +218,7 @@ class BagPlayer(Node):
         self._answer_cv = threading.Condition()
         self._recorded_commands = {}
 
-        self._reader = bagio.open_reader(cfg.bag)
+        self._reader = open_reader(cfg.bag)
         try:
             self._setup()
         except BaseException:
@@ -224,7 +227,7 @@ class BagPlayer(Node):
 
     def _setup(self):
         cfg = self.cfg
-        unknown = bagio.register_bag_types(self._reader.connections)
+        unknown = register_bag_types(self._reader.connections)
         remap = dict(cfg.remap)
         self._pubs = {}
         self._connections = []
@@ -233,7 +236,7 @@ class BagPlayer(Node):
             if not self._selected(conn.topic):
                 continue
             try:
-                msg_class = bagio.import_msg_class(conn.msgtype)
+                msg_class = import_msg_class(conn.msgtype)
             except (ImportError, ValueError) as err:
                 reason = unknown.get(conn.msgtype, f'cannot import it: {err}')
                 self.get_logger().warn(
@@ -243,13 +246,13 @@ class BagPlayer(Node):
             if key not in self._pubs:
                 out = remap.get(conn.topic, conn.topic)
                 self._pubs[key] = self.create_publisher(
-                    msg_class, out, publisher_qos(bagio.qos_list(conn)))
+                    msg_class, out, publisher_qos(qos_list(conn)))
                 self.published[out] = 0
             self._connections.append(conn)
-            if bagio.has_header(conn.msgtype):
+            if has_header(conn.msgtype):
                 self._stamped.add(conn.id)
         if not self._connections:
-            raise bagio.BagError(f'{cfg.bag}: none of its topics is selected for replay')
+            raise BagError(f'{cfg.bag}: none of its topics is selected for replay')
         self._guard = PublishGuard(self)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', DIAGNOSTICS_QOS)
         self._clock_pub = None
@@ -278,22 +281,22 @@ class BagPlayer(Node):
     def _setup_lockstep(self):
         cfg = self.cfg
         if cfg.lockstep_trigger not in {c.topic for c in self._connections}:
-            raise bagio.BagError(
+            raise BagError(
                 f'{cfg.bag}: the lockstep trigger topic {cfg.lockstep_trigger} is not in the '
                 'bag (or not selected)')
         commands = [c for c in self._reader.connections if c.topic == cfg.command_topic]
         if commands:
-            for _, _, data in bagio.iter_raw(self._reader, commands):
-                stamp = bagio.header_stamp_ns(data)
+            for _, _, data in iter_raw(self._reader, commands):
+                stamp = header_stamp_ns(data)
                 if stamp is not None:
                     self._recorded_commands.setdefault(stamp, bytes(data))
         cmd_type = commands[0].msgtype if commands else 'sensor_msgs/msg/JointState'
         self._command_sub = self.create_subscription(
-            bagio.import_msg_class(cmd_type), cfg.command_topic, self._on_answer, COMMAND_QOS,
+            import_msg_class(cmd_type), cfg.command_topic, self._on_answer, COMMAND_QOS,
             raw=True)
 
     def _on_answer(self, data):
-        stamp = bagio.header_stamp_ns(data)
+        stamp = header_stamp_ns(data)
         if stamp is None:
             return
         with self._answer_cv:
@@ -375,7 +378,7 @@ class BagPlayer(Node):
         pending = {}
         released = None
         for conn, t, data in messages:
-            stamp = bagio.header_stamp_ns(data) if conn.id in self._stamped else None
+            stamp = header_stamp_ns(data) if conn.id in self._stamped else None
             if stamp is None:
                 if pending:
                     pending[max(pending)].messages.append((conn, t, data))
@@ -402,7 +405,7 @@ class BagPlayer(Node):
         cfg = self.cfg
         if not self._wait_for_controller():
             if not self._stop.is_set():
-                raise bagio.BagError(
+                raise BagError(
                     f'lockstep: no controller found within {cfg.wait_timeout:g} s (nothing '
                     f'subscribes {cfg.lockstep_trigger} and publishes {cfg.command_topic})')
             return
@@ -414,8 +417,8 @@ class BagPlayer(Node):
         self._last_clock = -1
         start = self._reader.start_time + int(round(cfg.start_offset * 1e9))
         wall0 = time.monotonic()
-        for group in self._sample_groups(bagio.iter_raw(self._reader, self._connections,
-                                                        start=start), tally):
+        for group in self._sample_groups(iter_raw(self._reader, self._connections,
+                                                  start=start), tally):
             if self._stop.is_set():
                 break
             log = max(t for _, t, _ in group.messages)
@@ -479,7 +482,7 @@ class BagPlayer(Node):
         wall0 = time.monotonic()
         next_clock = start
         scale = 1.0 / (cfg.rate * 1e9)
-        for conn, t, data in bagio.iter_raw(self._reader, self._connections, start=start):
+        for conn, t, data in iter_raw(self._reader, self._connections, start=start):
             if self._stop.is_set():
                 return
             if self._clock_pub is not None:
@@ -530,7 +533,7 @@ class BagPlayer(Node):
                 if self._stop.is_set():
                     break
                 pub.wait_for_all_acked(Duration(seconds=2.0))
-        except bagio.BagError as err:
+        except BagError as err:
             self.get_logger().error(str(err))
             self.exit_code = 2
         except Exception as err:  # noqa: B902 - reported, then the node ends
@@ -633,7 +636,7 @@ def main(args=None):
         code = node.exit_code
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (bagio.BagError, StartupError, ParameterException) as err:
+    except (BagError, StartupError, ParameterException) as err:
         print(f'bag_player: error: {startup_message(err)}', file=sys.stderr)
         code = EXIT_BAD_INPUT
     finally:

@@ -82,7 +82,11 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosgraph_msgs.msg import Clock
 
-from . import storage as bagio
+from .errors import BagError, BagWriteError
+from .metadata import normalise_topic, qos_time
+from .reader import recover_bag
+from .typesys import import_msg_class, message_definition
+from .writer import BagWriter, MIN_CHUNK, ROSBAGS_MAX_CHUNK
 from ..errors import StartupError
 from ..runtime.cli import ArgumentParser, EXIT_BAD_INPUT, split_ros_args
 from ..runtime.declare import declare_string_array
@@ -142,7 +146,7 @@ class RecorderConfig:
 
 
 def _qos_time(duration):
-    return bagio.qos_time(duration.nanoseconds)
+    return qos_time(duration.nanoseconds)
 
 
 def qos_to_rosbags(profile):
@@ -219,17 +223,17 @@ class BagRecorder(Node):
             output=output or datetime.datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S'),
             # relative names resolve in the recorder's namespace (-r __ns:=/bike1: 'odom' is
             # /bike1/odom), as every node's topics do
-            topics=tuple(bagio.normalise_topic(t, self.get_namespace(), self.get_name())
+            topics=tuple(normalise_topic(t, self.get_namespace(), self.get_name())
                          for t in topics if t.strip()),
-            exclude_topics=tuple(bagio.normalise_topic(t, self.get_namespace(), self.get_name())
+            exclude_topics=tuple(normalise_topic(t, self.get_namespace(), self.get_name())
                                  for t in exclude if t.strip()),
             include_hidden_topics=p('include_hidden_topics', False, _descriptor(
                 'also record hidden topics (a name segment starting with _)', boolean)).value,
             discovery_period=p('discovery_period', 0.2, _descriptor(
                 'ROS graph poll period for new topics [s]', dbl, lo=0.01, hi=60.0)).value,
-            chunk_size=p('chunk_size', bagio.ROSBAGS_MAX_CHUNK, _descriptor(
+            chunk_size=p('chunk_size', ROSBAGS_MAX_CHUNK, _descriptor(
                 'MCAP chunk size, uncompressed [byte]; at most 1048576 (rosbags limit)',
-                integer, lo=bagio.MIN_CHUNK, hi=bagio.ROSBAGS_MAX_CHUNK)).value,
+                integer, lo=MIN_CHUNK, hi=ROSBAGS_MAX_CHUNK)).value,
             chunk_duration=p('chunk_duration', 1.0, _descriptor(
                 'write the open chunk to disk at least this often [s]; 0 only when full',
                 dbl, lo=0.0, hi=3600.0)).value,
@@ -257,7 +261,7 @@ class BagRecorder(Node):
         self.cfg = cfg
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self._writer = bagio.BagWriter(
+        self._writer = BagWriter(
             cfg.output, chunk_size=cfg.chunk_size, compression=cfg.compression,
             max_file_size=cfg.max_bag_size,
             max_file_duration=int(round(cfg.max_bag_duration * 1e9)))
@@ -341,13 +345,13 @@ class BagRecorder(Node):
             if len(types) > 1:
                 self._skip(topic, f'several types {types}; recording {msgtype} only')
             try:
-                msg_class = bagio.import_msg_class(msgtype)
+                msg_class = import_msg_class(msgtype)
             except (ImportError, ValueError) as err:
                 self._skip(topic, f'unknown message type {msgtype} (cannot import it: {err})')
                 continue
             try:
-                msgdef, rihs01 = bagio.message_definition(msgtype)
-            except bagio.BagError as err:
+                msgdef, rihs01 = message_definition(msgtype)
+            except BagError as err:
                 self.get_logger().warn(f'{topic}: {err}; stored without a schema')
                 msgdef, rihs01 = '', ''
             offered_hash = next((str(p.topic_type_hash) for p in publishers
@@ -397,7 +401,7 @@ class BagRecorder(Node):
             if clock:
                 self._sim_now = _clock_ns(data)
             self._record(conn, data)
-        except bagio.BagWriteError as err:
+        except BagWriteError as err:
             self._write_failed(err)
             return
         sub = entry.sub
@@ -413,7 +417,7 @@ class BagRecorder(Node):
                 if clock:
                     self._sim_now = _clock_ns(info[0])
                 self._record(conn, info[0])
-            except bagio.BagWriteError as err:
+            except BagWriteError as err:
                 self._write_failed(err)
                 return
 
@@ -452,7 +456,7 @@ class BagRecorder(Node):
         if not self._closed and not self.error:
             try:
                 self._writer.flush_chunk()
-            except bagio.BagWriteError as err:
+            except BagWriteError as err:
                 self._write_failed(err)
 
     def _write_failed(self, err):
@@ -525,7 +529,7 @@ class BagRecorder(Node):
                 self.get_logger().warn('no /clock arrived: held messages get the system time')
             try:
                 self._write_pending(stamp)
-            except bagio.BagWriteError as err:
+            except BagWriteError as err:
                 self._write_failed(err)
         wall = 0.0
         if self._wall_first is not None:
@@ -538,7 +542,7 @@ class BagRecorder(Node):
         })
         try:
             self._writer.close()
-        except bagio.BagWriteError as err:
+        except BagWriteError as err:
             self.close_problem = str(err)
         if not self.error:
             counts = self._writer.counts()
@@ -620,8 +624,8 @@ def _overrides(opts):
 
 def _recover(opts):
     try:
-        dst, counts, problems = bagio.recover_bag(opts.recover, opts.output)
-    except bagio.BagError as err:
+        dst, counts, problems = recover_bag(opts.recover, opts.output)
+    except BagError as err:
         print(f'bag_recorder: error: {err}', file=sys.stderr)
         return 2
     for problem in problems:
@@ -655,7 +659,7 @@ def main(args=None):
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (bagio.BagError, StartupError, ParameterException) as err:
+    except (BagError, StartupError, ParameterException) as err:
         print(f'bag_recorder: error: {startup_message(err)}', file=sys.stderr)
         code = EXIT_BAD_INPUT
     finally:

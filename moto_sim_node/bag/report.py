@@ -97,7 +97,9 @@ from moto_control.path_errors import polyline_errors, rms as _rms
 from moto_dynamics import frames
 import numpy as np
 
-from . import storage as bagio
+from .errors import BagError
+from .reader import iter_raw, open_reader
+from .typesys import register_bag_types, typestore
 from ..runtime.cli import ArgumentParser, EXIT_INTERRUPTED
 
 __all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'find_namespace',
@@ -325,7 +327,7 @@ def find_namespace(topics):
     namespace that has them.
 
     :param topics: the bag's topic names
-    :raises bagio.BagError: several namespaces have plant topics (``--namespace`` chooses)
+    :raises BagError: several namespaces have plant topics (``--namespace`` chooses)
     """
     topics = set(topics)
     plant = [TOPICS[k][0] for k in PLANT_KEYS]
@@ -335,8 +337,8 @@ def find_namespace(topics):
     # /bike1/ground_truth/odom also ends in /odom: drop what lies inside another candidate
     found = sorted(f for f in found if not any(f.startswith(g + '/') for g in found))
     if len(found) > 1:
-        raise bagio.BagError(f'the bag holds the plant topics of several namespaces '
-                             f'({", ".join(found)}); choose one with --namespace')
+        raise BagError(f'the bag holds the plant topics of several namespaces '
+                       f'({", ".join(found)}); choose one with --namespace')
     return found[0] if found else '/'
 
 
@@ -346,10 +348,10 @@ def load_bag(path, namespace=None):
 
     :param path: bag directory or storage file
     :param namespace: the bike's namespace (``/bike1``); None: :func:`find_namespace`
-    :raises bagio.BagError: the bag is missing, corrupt or truncated, a topic has an unknown or
+    :raises BagError: the bag is missing, corrupt or truncated, a topic has an unknown or
         unexpected type, or nothing in it can be reported
     """
-    reader = bagio.open_reader(path)
+    reader = open_reader(path)
     try:
         return _read(reader, str(path), namespace)
     finally:
@@ -364,7 +366,7 @@ def _read(reader, path, namespace=None):
     topics = {k: (in_namespace(t, namespace), m) for k, (t, m) in TOPICS.items()}
     storage_meta = getattr(reader.storage, 'metadata', None)
     data.custom_data = dict(getattr(storage_meta, 'custom', None) or {})
-    unknown = bagio.register_bag_types(reader.connections)
+    unknown = register_bag_types(reader.connections)
     wanted = {}
     for key, (topic, expected) in topics.items():
         conns = [c for c in reader.connections if c.topic == topic]
@@ -374,8 +376,8 @@ def _read(reader, path, namespace=None):
         if conn.msgtype != expected:
             why = ('an unknown message type' if conn.msgtype in unknown
                    else 'an unexpected message type')
-            raise bagio.BagError(f'topic {topic} in {path} has {why} {conn.msgtype!r}; '
-                                 f'bag_report reads it as {expected}')
+            raise BagError(f'topic {topic} in {path} has {why} {conn.msgtype!r}; '
+                           f'bag_report reads it as {expected}')
         wanted[conn.id] = (key, conn.msgtype)
     for conn in reader.connections:
         if (conn.topic.startswith(in_namespace('/moto/reference', namespace))
@@ -385,18 +387,18 @@ def _read(reader, path, namespace=None):
             data.reference_topic = conn.topic
     if not wanted:
         found = ', '.join(f'{c.topic} [{c.msgtype}]' for c in reader.connections) or 'none'
-        raise bagio.BagError(f'{path}: nothing to report: none of the topics bag_report reads '
-                             f'is in the bag (topics: {found})')
-    store = bagio.typestore()
+        raise BagError(f'{path}: nothing to report: none of the topics bag_report reads '
+                       f'is in the bag (topics: {found})')
+    store = typestore()
     conns = [c for c in reader.connections if c.id in wanted]
     paths = []
-    for conn, log, raw in bagio.iter_raw(reader, conns):
+    for conn, log, raw in iter_raw(reader, conns):
         key, msgtype = wanted[conn.id]
         try:
             msg = store.deserialize_cdr(raw, msgtype)
         except Exception as err:  # noqa: B902 - any decoder failure means corrupt data
-            raise bagio.BagError(f'a message on {conn.topic} (log time {log} ns) in {path} does '
-                                 f'not decode as {msgtype}: corrupt ({err})') from None
+            raise BagError(f'a message on {conn.topic} (log time {log} ns) in {path} does '
+                           f'not decode as {msgtype}: corrupt ({err})') from None
         data.message_counts[conn.topic] = data.message_counts.get(conn.topic, 0) + 1
         series = data.series.setdefault(key, _Series()) if key != 'diagnostics' else None
         if key in ('gt_odom', 'odom'):
@@ -420,9 +422,9 @@ def _read(reader, path, namespace=None):
                                   dtype=float).reshape(-1, 2))
     if not any(data.has(k) for k in PLANT_KEYS):
         found = ', '.join(f'{t} ({n})' for t, n in sorted(data.message_counts.items()))
-        raise bagio.BagError(f'{path}: no plant data: none of '
-                             + ', '.join(topics[k][0] for k in PLANT_KEYS)
-                             + f' has a message (messages: {found or "none"})')
+        raise BagError(f'{path}: no plant data: none of '
+                       + ', '.join(topics[k][0] for k in PLANT_KEYS)
+                       + f' has a message (messages: {found or "none"})')
     if paths:
         data.reference_path = paths[-1]
         if len(paths) > 1 and any(len(p) != len(paths[-1]) or not np.array_equal(p, paths[-1])
@@ -800,7 +802,7 @@ def make_report(bag, report_dir=None, summary_path=None, *, wall_time=None, plot
     :param wall_time: wall time the run took [s]; None to use the bag's custom data
     :param plots: write the PNGs
     :param namespace: the bike's namespace in the bag; None: found (:func:`load_bag`)
-    :raises bagio.BagError: bad input (see :func:`load_bag`)
+    :raises BagError: bad input (see :func:`load_bag`)
     """
     bag = Path(bag)
     run_dir = bag.resolve().parent
@@ -843,7 +845,7 @@ def main(args=None):
     try:
         result = make_report(opts.bag, report_dir, summary, wall_time=opts.wall_time,
                              plots=not opts.no_plots, namespace=opts.namespace)
-    except bagio.BagError as err:
+    except BagError as err:
         print(f'bag_report: error: {err}', file=sys.stderr)
         return 2
     except OSError as err:

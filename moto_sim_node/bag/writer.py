@@ -1,228 +1,40 @@
 """
-Shared rosbag2 / MCAP helpers of the bag tools (recorder, player, report).
+Write a Jazzy rosbag2 directory (metadata version 9, MCAP storage) for the recorder.
 
-Everything here is plain Python on top of ``rosbags`` and ``mcap``: no rclpy, so
-:mod:`moto_sim_node.bag.report` runs where ROS is not installed.
+:class:`BagWriter` writes with rosbags' MCAP storage writer and adds what rosbags' own
+``Writer`` lacks for a recorder: a configurable chunk size, a chunk flush on demand (so a
+killed recorder loses only the chunk in memory), splitting into several ``<bag>_<i>.mcap``
+files by size or duration, and the ``topic_type_hash`` channel metadata that Jazzy's rosbag2
+MCAP plugin writes and reads.
 
-- :class:`BagWriter` writes a Jazzy rosbag2 directory (metadata version 9, MCAP storage) with
-  rosbags' MCAP storage writer. It adds what rosbags' own ``Writer`` lacks for a recorder:
-  a configurable chunk size, a chunk flush on demand (so a killed recorder loses only the chunk
-  in memory), splitting into several ``<bag>_<i>.mcap`` files by size or duration, and the
-  ``topic_type_hash`` channel metadata that Jazzy's rosbag2 MCAP plugin writes and reads.
-- :func:`open_reader` opens a bag (MCAP or sqlite3) with rosbags and turns every failure into a
-  :class:`BagError` that names the problem.
-- :func:`recover_bag` rewrites the complete chunks of a bag whose recorder was killed (no
-  summary, no ``metadata.yaml``) into a new, closed bag. It reads with ``mcap``'s stream reader,
-  independently of the writer.
-- :func:`message_definition` gives a type's ``.msg`` definition and its RIHS01 type hash.
-- :func:`header_stamp_ns` reads ``header.stamp`` straight from CDR bytes.
-
-Time is integer nanoseconds throughout (CONVENTIONS item 8).
+Plain Python on rosbags and mcap, no rclpy. Time is integer nanoseconds.
 """
 
 from collections import defaultdict
 from dataclasses import dataclass, field
 import errno
-import functools
-import importlib
 from io import BytesIO, StringIO
 import os
 from pathlib import Path
-import re
-import struct
-import sys
 
 from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition
-from rosbags.interfaces import MessageDefinitionFormat, Qos, QosTime
-from rosbags.rosbag2 import Reader, ReaderError
+from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag2.enums import CompressionMode
-from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
+from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.rosbag2.storage_mcap import Channel, McapWriter, PendingChunk, write_channel
 from rosbags.rosbag2.storage_mcap import write_string
-from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
 from ruamel.yaml import YAML
 
 from .errors import BagError, BagWriteError
+from .metadata import INT64_MAX, JAZZY_METADATA_VERSION
 
-__all__ = [
-    'BagError', 'BagWriteError', 'BagWriter', 'FileStats', 'JAZZY_METADATA_VERSION', 'has_header',
-    'header_stamp_ns', 'import_msg_class', 'iter_raw', 'message_definition', 'normalise_topic',
-    'open_reader', 'qos_list', 'qos_time', 'recover_bag', 'register_bag_types', 'typestore',
-]
+__all__ = ['BagWriter', 'FileStats', 'MIN_CHUNK', 'ROSBAGS_MAX_CHUNK']
 
-#: rosbag2 metadata version written by Jazzy (rosbag2 0.26).
-JAZZY_METADATA_VERSION = 9
+
 #: Largest chunk rosbags' MCAP writer builds before it closes one by itself [byte].
 ROSBAGS_MAX_CHUNK = 2 ** 20
 #: Smallest accepted chunk size [byte].
 MIN_CHUNK = 1024
-_INT64_MAX = 2 ** 63 - 1
-_UNKNOWN_TYPE = re.compile(r"[Tt]ype '([^']+)' is unknown")
-
-
-@functools.lru_cache(maxsize=1)
-def typestore():
-    """Return the shared rosbags type store for Jazzy (extended by :func:`message_definition`)."""
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-def _share_dirs():
-    """Yield the ``share`` directories to search for ``.msg`` files."""
-    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    prefixes.append(sys.prefix)
-    seen = set()
-    for prefix in prefixes:
-        share = Path(prefix) / 'share'
-        if share not in seen and share.is_dir():
-            seen.add(share)
-            yield share
-
-
-def _load_msg_file(msgtype):
-    """Return the text of ``share/<pkg>/msg/<Name>.msg`` for ``msgtype``, or None."""
-    parts = msgtype.split('/')
-    if len(parts) != 3:
-        return None
-    pkg, kind, name = parts
-    for share in _share_dirs():
-        path = share / pkg / kind / f'{name}.msg'
-        if path.is_file():
-            return path.read_text(encoding='utf-8')
-    return None
-
-
-def message_definition(msgtype):
-    """
-    Return ``(msgdef, rihs01)``: the concatenated ``.msg`` definition and the RIHS01 hash.
-
-    Types come from rosbags' Jazzy type store; a type it does not know is loaded, with its
-    dependencies, from ``share/<pkg>/msg/*.msg`` under ``AMENT_PREFIX_PATH`` and the Python
-    prefix, and registered.
-
-    :param msgtype: type name such as ``sensor_msgs/msg/Imu``
-    :raises BagError: the type, or one it uses, has no definition anywhere
-    """
-    store = typestore()
-    for _ in range(64):
-        try:
-            msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-            return msgdef, store.hash_rihs01(msgtype)
-        except (KeyError, TypesysError) as err:
-            found = _UNKNOWN_TYPE.search(str(err))
-            missing = found.group(1) if found else (str(err.args[0]) if err.args else msgtype)
-        text = _load_msg_file(missing)
-        if text is None:
-            raise BagError(
-                f'unknown message type {missing!r}: not in the Jazzy type store and no '
-                f'.msg file under AMENT_PREFIX_PATH/share or {sys.prefix}/share') from None
-        try:
-            store.register(get_types_from_msg(text, missing))
-        except Exception as err:  # noqa: B902 - any parser failure means "unusable"
-            raise BagError(f'message type {missing!r}: its .msg file does not parse '
-                           f'({err})') from None
-    raise BagError(f'message type {msgtype!r}: too many nested unknown types')
-
-
-def register_bag_types(connections):
-    """
-    Register the definitions embedded in a bag's connections with :func:`typestore`.
-
-    :param connections: rosbags connections of an open reader
-    :returns: ``{msgtype: reason}`` for the types that have no usable definition
-    """
-    store = typestore()
-    unknown = {}
-    for conn in connections:
-        if conn.msgtype in store.fielddefs or conn.msgtype in unknown:
-            continue
-        if conn.msgdef.format == MessageDefinitionFormat.MSG and conn.msgdef.data.strip():
-            try:
-                store.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
-                continue
-            except Exception as err:  # noqa: B902 - any parser failure means "unusable"
-                unknown[conn.msgtype] = f'its embedded definition does not parse ({err})'
-                continue
-        try:
-            message_definition(conn.msgtype)
-        except BagError as err:
-            unknown[conn.msgtype] = str(err)
-    return unknown
-
-
-def normalise_topic(name, namespace='/', node_name=''):
-    """
-    Return ``name`` stripped and made absolute, resolved in ``namespace`` as ROS resolves it.
-
-    A relative name (``odom``) is put in ``namespace`` (``/bike1/odom``), a private one
-    (``~/state``) under ``namespace/node_name``; an absolute one (``/clock``) is kept.
-
-    :param name: topic name
-    :param namespace: the namespace relative names resolve in (a node's namespace)
-    :param node_name: the node's name, for private names
-    """
-    name = name.strip()
-    if name.startswith('/'):
-        return name
-    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
-    if name.startswith('~'):
-        if not node_name:
-            raise ValueError(f'{name}: a private name needs a node name')
-        return f'{ns}/{node_name}{name[1:]}'
-    return f'{ns}/{name}'
-
-
-def import_msg_class(msgtype):
-    """
-    Return the generated Python class of ``pkg/msg/Name``.
-
-    :param msgtype: type name
-    :raises ImportError: the package or the type is not installed
-    """
-    parts = msgtype.split('/')
-    if len(parts) != 3:
-        raise ImportError(f'{msgtype!r} is not a pkg/msg/Name type name')
-    pkg, kind, name = parts
-    try:
-        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
-    except AttributeError as err:
-        raise ImportError(str(err)) from None
-
-
-def has_header(msgtype):
-    """
-    Return True if the first field of ``msgtype`` is a ``std_msgs/msg/Header``.
-
-    :param msgtype: type name known to :func:`typestore`
-    """
-    fielddefs = typestore().fielddefs.get(msgtype)
-    if not fielddefs or not fielddefs[1]:
-        return False
-    name, (_, ref) = fielddefs[1][0]
-    return name == 'header' and ref == 'std_msgs/msg/Header'
-
-
-def header_stamp_ns(data):
-    """
-    Return ``header.stamp`` [ns] of a CDR message whose first field is a std_msgs/Header.
-
-    :param data: serialized message (4-byte encapsulation header, then the payload)
-    :returns: the stamp in nanoseconds, or None if ``data`` is too short
-    """
-    if len(data) < 12:
-        return None
-    fmt = '<iI' if data[1] & 1 else '>iI'
-    sec, nanosec = struct.unpack_from(fmt, data, 4)
-    return sec * 1_000_000_000 + nanosec
-
-
-def qos_time(nanoseconds):
-    """
-    Return a rosbags ``QosTime`` for a duration, INT64_MAX meaning infinite.
-
-    :param nanoseconds: duration [ns]
-    """
-    nanoseconds = min(int(nanoseconds), _INT64_MAX)
-    return QosTime(nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000)
 
 
 class _FileSink:
@@ -384,7 +196,7 @@ class FileStats:
     """Per-file statistics of a bag being written (rosbag2 ``files`` entries)."""
 
     path: str                                  #: file name inside the bag directory
-    start: int = _INT64_MAX                    #: first log time [ns]
+    start: int = INT64_MAX                    #: first log time [ns]
     end: int = 0                               #: last log time [ns]
     count: int = 0                             #: messages
     counts: dict = field(default_factory=dict)  #: messages per connection id
@@ -682,132 +494,3 @@ class BagWriter:
         """Finish ``storage``, embedding its rosbag2 metadata as MCAP metadata record."""
         text = self._dump_yaml(self._metadata([self.files[-1]])).strip()
         storage.close(JAZZY_METADATA_VERSION, text)
-
-
-# -- reading ----------------------------------------------------------------------------------
-
-def open_reader(path):
-    """
-    Open a rosbag2 bag (directory with ``metadata.yaml``, or one ``.mcap`` / ``.db3`` file).
-
-    :param path: bag directory or storage file
-    :returns: an open ``rosbags.rosbag2.Reader``; close it when done
-    :raises BagError: the bag is missing, was never closed, or a file is corrupt or truncated
-    """
-    path = Path(path)
-    if not path.exists():
-        raise BagError(f'bag not found: {path} does not exist')
-    if path.is_dir() and not (path / 'metadata.yaml').exists():
-        if any(path.glob('*.mcap')):
-            raise BagError(
-                f'{path} has no metadata.yaml: its recorder did not close it (killed?). '
-                f'Recover the complete chunks with: bag_recorder --recover {path}')
-        raise BagError(f'{path} is not a rosbag2 directory (no metadata.yaml)')
-    try:
-        reader = Reader(path)
-        reader.open()
-    except (ReaderError, OSError, KeyError, ValueError, TypeError) as err:
-        raise BagError(f'cannot read bag {path}: corrupt or truncated ({err})') from None
-    return reader
-
-
-def iter_raw(reader, connections=None, start=None):
-    """
-    Yield ``(connection, log_time_ns, raw)`` in log-time order, as BagError on corruption.
-
-    :param reader: reader from :func:`open_reader`
-    :param connections: connections to read; None for all (an empty list reads nothing)
-    :param start: first log time to read [ns]; None from the start
-    """
-    if connections is not None and not connections:
-        return
-    try:
-        yield from reader.messages(connections=connections or (), start=start)
-    except (ReaderError, OSError, struct.error, ValueError, KeyError) as err:
-        raise BagError(f'cannot read bag {reader.path}: corrupt or truncated ({err})') from None
-
-
-def _mcap_records(path, problems):
-    """Yield the complete records of an MCAP file; note where a broken tail stopped it."""
-    from mcap.stream_reader import StreamReader
-
-    with open(path, 'rb') as stream:
-        try:
-            yield from StreamReader(stream).records
-        except Exception as err:  # noqa: B902 - a killed file ends in a broken record
-            problems.append(f'{path.name}: stopped at a broken record ({type(err).__name__}); '
-                            'everything before it was kept')
-
-
-def recover_bag(src, dst=None, *, chunk_size=ROSBAGS_MAX_CHUNK):
-    """
-    Rewrite what is readable of a bag that was not closed into a new, closed bag.
-
-    Streams every ``*.mcap`` file of ``src`` through ``mcap``'s stream reader (no summary
-    needed; schemas and channels come before their messages), keeps each complete chunk, and
-    writes the messages to ``dst`` with :class:`BagWriter`.
-
-    :param src: bag directory left by a killed recorder
-    :param dst: new bag directory; default ``<src>_recovered``
-    :param chunk_size: chunk size of the new bag [byte]
-    :returns: ``(dst, {topic: messages recovered}, [problems])``
-    :raises BagError: ``src`` has no MCAP file, or ``dst`` exists
-    """
-    from mcap.records import Channel as McapChannel, Message, Schema
-
-    src = Path(src)
-    dst = Path(dst) if dst else src.with_name(src.name + '_recovered')
-    files = sorted(src.glob('*.mcap')) if src.is_dir() else [src]
-    if not files or not all(f.is_file() for f in files):
-        raise BagError(f'nothing to recover: no .mcap file in {src}')
-    writer = BagWriter(dst, chunk_size=chunk_size)
-    writer.create()
-    conns = {}
-    problems = []
-    try:
-        for path in files:
-            schemas, channels = {}, {}
-            for record in _mcap_records(path, problems):
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, McapChannel):
-                    channels[record.id] = record
-                elif isinstance(record, Message) and record.channel_id in channels:
-                    channel = channels[record.channel_id]
-                    schema = schemas.get(channel.schema_id)
-                    key = (channel.topic, schema.name if schema else '')
-                    if key not in conns:
-                        conns[key] = _recovered_connection(writer, channel, schema)
-                    writer.write(conns[key], record.log_time, record.data)
-        writer.custom_data['recovered_from'] = str(src)
-        writer.close()
-    except BaseException:
-        writer.abort()
-        raise
-    return dst, writer.counts(), problems
-
-
-def _recovered_connection(writer, channel, schema):
-    """Add the connection of an MCAP channel (and its schema) to ``writer``."""
-    msgtype = schema.name if schema else ''
-    rihs01 = channel.metadata.get('topic_type_hash', '')
-    if not rihs01:
-        try:
-            _, rihs01 = message_definition(msgtype)
-        except BagError:
-            rihs01 = 'RIHS01_' + '0' * 64
-    return writer.add_connection(
-        channel.topic, msgtype, msgdef=schema.data.decode() if schema else '', rihs01=rihs01,
-        offered_qos_profiles=parse_qos(channel.metadata.get('offered_qos_profiles', '')),
-        serialization_format=channel.message_encoding)
-
-
-def qos_list(conn):
-    """
-    Return the offered QoS profiles of a reader connection (empty when not recorded).
-
-    :param conn: rosbags connection
-    """
-    ext = conn.ext
-    profiles = getattr(ext, 'offered_qos_profiles', []) or []
-    return [q for q in profiles if isinstance(q, Qos)]

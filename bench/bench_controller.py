@@ -93,9 +93,9 @@ def micro_step():
     x = BikeState(1.0, 2.0, 0.3, 0.1, 0.05, 8.0, 0.02, 0.03, 0.01, 26.0, 26.5)
     st = eic_init(cfg, x)
     ref = eq68().evaluate(3.0)
-    from moto_control.eic_jit import eic_step_jit
+    from moto_control.eic.compiled import eic_step_jit
     for name, step in (('plain Python + numba plant model calls', eic_step),
-                       ('compiled (moto_control.eic_jit, the offline default)', eic_step_jit)):
+                       ('compiled (moto_control.eic.compiled, offline default)', eic_step_jit)):
         step(cfg, st, x, ref, 0.01)
         n = 3000
         best = math.inf

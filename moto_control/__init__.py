@@ -13,9 +13,10 @@ z down), SI.
   (``references.ride``) and seeded random ones inside a bike's envelope
   (``references.random_refs``).
 - :mod:`moto_control.eic`: EIC trajectory tracking (seed 002, eqs. 43-61, App. C) and the
-  actuator commands (steer rate by eq. 4, wheel speeds from slip ratios).
-- :mod:`moto_control.eic_jit`: the EIC step compiled with numba (the offline loop's default;
-  :mod:`moto_control.eic` stays the reference it is tested against).
+  actuator commands (steer rate by eq. 4, wheel speeds from slip ratios): the controller
+  (``eic.controller``, plain Python, the reference), the same step compiled with numba from
+  its source (``eic.compiled``, the offline loop's default) and the selector between them,
+  ``eic_step_function``.
 - :mod:`moto_control.velocity_field`: velocity-field path following (eqs. 65-67) and the
   special trajectory of Sec. 5.3.2.
 - :mod:`moto_control.estimator`: sensor-only state estimation (IMU, odometry, encoders).

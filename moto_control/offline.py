@@ -22,7 +22,7 @@ from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import NoiseConfig, SensorModel
 import numpy as np
 
-from .eic import BikeState, eic_init, eic_step, EICConfig, EICFlags
+from .eic import BikeState, eic_init, eic_step_function, EICConfig, EICFlags
 from .estimator import estimator_init, estimator_update, EstimatorConfig
 from .estimator import SensorReading
 from .velocity_field import VelocityFieldGains, vf_step
@@ -120,23 +120,6 @@ def sensor_reading(sensors: SensorModel, x: np.ndarray, out: np.ndarray) -> Sens
         x[_OMEGA_F] + n.wheel_speed * e[16], x[_OMEGA_R] + n.wheel_speed * e[17])
 
 
-def eic_step_function(compiled: Optional[bool] = None):
-    """
-    Return the EIC step function: compiled (eic_jit) or the plain-Python reference.
-
-    :param compiled: True: the compiled one (ValueError if eic_jit does not know EICConfig);
-        False: the reference; None: the compiled one when numba is on (``MOTO_NO_JIT`` unset)
-        and eic_jit knows the configuration, else the reference
-    """
-    if compiled is False:
-        return eic_step
-    from . import eic_jit
-    usable = eic_jit.JIT_ENABLED and eic_jit.COMPATIBLE
-    if compiled and not eic_jit.COMPATIBLE:
-        raise ValueError('compiled=True: moto_control.eic_jit does not match EICConfig')
-    return eic_jit.eic_step_jit if (compiled or usable) else eic_step
-
-
 class _LastEvaluation:
     """A trajectory whose last ``evaluate`` is kept: the log reads the point vf_step read."""
 
@@ -180,10 +163,10 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         beyond the one-period hold of the sampled loop (a sensor-to-actuator latency of
         ``command_delay * dt``); until the first command arrives the steering rate is 0 and
         the wheel-speed commands are the wheels' initial spin rates [1]
-    :param compiled: the EIC step compiled (:func:`moto_control.eic_jit.eic_step_jit`, the
+    :param compiled: the EIC step compiled (:func:`moto_control.eic.compiled.eic_step_jit`, the
         same commands to rounding) or the plain-Python reference
         (:func:`moto_control.eic.eic_step`); None: compiled where numba is on
-        (``MOTO_NO_JIT`` unset) and :mod:`moto_control.eic_jit` knows the configuration
+        (``MOTO_NO_JIT`` unset) and :mod:`moto_control.eic.compiled` knows the configuration
     """
     if (reference is None) == (path is None):
         raise ValueError('give exactly one of reference (tracking) or path (path following)')

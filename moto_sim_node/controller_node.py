@@ -70,12 +70,11 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
 from moto_control.eic import BikeState, eic_init, EIC_PRESETS, eic_step, EICConfig, EICFlags
-from moto_control.eic import EICGains
+from moto_control.eic import eic_step_function, EICGains
 from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import EnvelopeError, MotoControlError
 from moto_control.estimator import (estimator_init, estimator_update, EstimatorConfig,
                                     euler_rates, SensorReading)
-from moto_control.offline import eic_step_function
 from moto_control.reengage import acquire, KEEP_RADIUS
 from moto_control.references import anchored, build_reference, check_reference
 from moto_control.references import parse_reference_text, ReferenceLimits, StopLine
@@ -652,7 +651,7 @@ class ControllerNode(Node):
 
     def _compiled_eic_step(self, dt: float):
         """
-        Return the EIC step to run: the compiled one (moto_control.eic_jit), warmed up.
+        Return the EIC step to run: the compiled one (moto_control.eic.compiled), warmed up.
 
         The plain-Python eic_step is the reference (test_eic_jit.py: the same commands to
         1e-9); it runs instead when numba is off (``MOTO_NO_JIT``), eic_jit does not know

@@ -1,5 +1,5 @@
 """
-The compiled EIC step (moto_control.eic_jit) gives the reference's commands to 1e-9.
+The compiled EIC step (moto_control.eic.compiled) gives the reference's commands to 1e-9.
 
 Step by step: along closed-loop runs driven by the plain-Python reference
 (:func:`moto_control.eic.eic_step`), both modes (tracking and path following), both bikes,
@@ -15,7 +15,7 @@ Then whole runs: the offline loop's log with the compiled step equals the refere
 import dataclasses
 import math
 
-from moto_control import eic_jit
+from moto_control.eic import compiled as eic_jit
 from moto_control.eic import eic_init, eic_step, EICConfig, EICOutput
 from moto_control.estimator import estimator_init, estimator_update, EstimatorConfig
 from moto_control.offline import run_closed_loop, sensor_reading
@@ -157,3 +157,12 @@ def test_compiled_step_refuses_a_non_finite_state():
     st = eic_init(cfg, x._replace(phi=0.0))
     with pytest.raises(ControllerError):
         eic_jit.eic_step_jit(cfg, st, x, eq68().evaluate(0.0), 0.01)
+
+
+def test_compiled_step_is_built_from_the_controllers_source():
+    """One source: the compiled step and its callees are the controller's code objects."""
+    from moto_control.eic import controller
+    for name in ('_step', '_allocation', '_lateral_bound', '_long_stiffness', 'steer_roll_off'):
+        compiled = eic_jit._H[name]
+        assert getattr(compiled, 'py_func', compiled).__code__ is getattr(
+            controller, name).__code__, name

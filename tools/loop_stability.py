@@ -21,7 +21,7 @@ import argparse
 import math
 
 from moto_control.eic import eic_init, EICConfig, EICState, v_star
-from moto_control.eic_jit import eic_step_jit
+from moto_control.eic.compiled import eic_step_jit
 from moto_control.offline import true_bike_state
 from moto_dynamics.lagrangian.model import initial_state, LagrangianPlant, S
 from moto_dynamics.params import load_params

@@ -97,8 +97,8 @@ from moto_dynamics.lagrangian.tyre import coupled_longitudinal
 from moto_dynamics.params import LagrangianParams, P
 import numpy as np
 
-from .errors import ControllerError, GainError
-from .references import smoothstep7
+from ..errors import ControllerError, GainError
+from ..references import smoothstep7
 
 __all__ = ['EICGains', 'EICConfig', 'EIC_PRESETS', 'BikeState', 'EICState', 'EICFlags',
            'EICOutput', 'sigma_from_steer', 'steer_rate_from_omega_sigma',
@@ -736,7 +736,11 @@ def lateral_bound(v: float, cfg: 'EICConfig') -> float:
     ``lock_fraction sigma_max v^2 / l`` (``lat_limit='lock_fraction'``) or the steady turn
     ``roll_margin`` below the lock's roll (:func:`lock_lateral_accel`, ``'roll_margin'``).
     """
-    p = cfg.pt
+    return _lateral_bound(v, cfg, cfg.pt)
+
+
+def _lateral_bound(v, cfg, p):
+    """Return :func:`lateral_bound` with the parameter vector ``p`` (the compiled step's)."""
     if cfg.lat_limit == 'roll_margin':
         a_lock = lock_lateral_accel(v, cfg.roll_margin, p)
     else:
@@ -752,11 +756,15 @@ def _loads(a_Gx, p):
     return F_fz, max(m * g * (l - b) / l + m * h * a_Gx / l, 0.0)
 
 
+#: the plant's coupled tyre law as plain Python (the compiled step calls the compiled one)
+_coupled_longitudinal = coupled_longitudinal.py_func
+
+
 def _long_stiffness(F_z, lam_g, p):
     """Return ``(k_x, lam_sm)`` of the longitudinal tyre at load ``F_z`` and side slip."""
     k0 = p[_P_k_lambda] * F_z / p[_P_F_z0]
     if p[_P_coupled] > 0.5:
-        return coupled_longitudinal.py_func(k0, p[_P_lam_sm], lam_g, p[_P_a_1])
+        return _coupled_longitudinal(k0, p[_P_lam_sm], lam_g, p[_P_a_1])
     return k0, p[_P_lam_sm]
 
 
@@ -859,11 +867,28 @@ def input_transformation(x: 'BikeState', sigma: float, steer_rate: float, omega_
     Forces are clipped to braking-only at the front and to ``slip_margin`` times the peak
     slip; the accelerations the model then predicts are returned for anti-windup.
     """
-    p, pa = cfg.pt, cfg.p
+    return Allocation(*_allocation(x, sigma, steer_rate, omega_sigma, a_rx, a_ry, u_psi, cfg,
+                                   cfg.pt, cfg.p))
+
+
+def _model_matrices(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, pa):
+    """Return ``eom_matrices`` as nested lists of floats (the compiled step: the arrays)."""
+    M, K, B = eom_matrices(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, pa)
+    return M.tolist(), K.tolist(), B.tolist()
+
+
+def _allocation(x, sigma, steer_rate, omega_sigma, a_rx, a_ry, u_psi, cfg, p, pa):
+    """
+    Return :func:`input_transformation` as a tuple, the fields of :class:`Allocation`.
+
+    Written once for both steps: :func:`eic_step` calls it with ``p = cfg.pt`` (floats) and
+    ``pa = cfg.p`` (the array the plant's compiled model takes); the compiled step
+    (:mod:`moto_control.eic.compiled`) compiles this source with a configuration named tuple
+    and ``p = pa`` the array.
+    """
     m, l, h, r, b = p[_P_m], p[_P_l], p[_P_h], p[_P_r], p[_P_b]
     phi, phi_dot, v_rx, v_ry = x.phi, x.phi_dot, x.v_rx, x.v_ry
-    M, K, B = eom_matrices(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, pa)
-    M, K, B = M.tolist(), K.tolist(), B.tolist()
+    M, K, B = _model_matrices(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, pa)
     # roll acceleration the model predicts under u_a and omega_sigma (row 1 of (44))
     phi_dd = (K[0] + B[0][0] * omega_sigma - M[0][1] * a_rx - M[0][2] * a_ry) / M[0][0]
     Q1 = M[1][0] * phi_dd + M[1][1] * a_rx + M[1][2] * a_ry - K[1] - B[1][0] * omega_sigma
@@ -889,11 +914,15 @@ def input_transformation(x: 'BikeState', sigma: float, steer_rate: float, omega_
     passive = p[_P_front_passive] > 0.5
     remark3 = passive or cfg.allocation == 'longitudinal' or abs(sigma) < cfg.sigma_min
     a_ry_bad = False
+    F_drag = 0.0
+    F_fx_exp = 0.0
     if not remark3:
         # (43): [B11 B13; B21 B23] [F_fx; F_rx] = Q - (lateral-force columns); F_fy depends
         # on the front slip through the coupling (63): a few fixed-point passes
         camber_f = phi + x.steer * sxi
         lam_fs = 0.0
+        F_fx = 0.0
+        F_fy = 0.0
         _, F_ry, _ = plant_tyre_forces(0.0, lam_gr, phi, F_rz, pa)
         for _ in range(3):
             _, F_fy, _ = plant_tyre_forces(lam_fs, lam_gf, camber_f, F_fz, pa)
@@ -936,8 +965,8 @@ def input_transformation(x: 'BikeState', sigma: float, steer_rate: float, omega_
         a_rx_real = a_rx + dq[1]
         if not remark3:
             a_ry_real = a_ry + dq[2]
-    return Allocation(F_fx_real, F_rx_real, lam_fs, lam_rs, a_rx_real, a_ry_real, v_fxw,
-                      remark3, a_ry_bad, front_sat, rear_sat)
+    return (F_fx_real, F_rx_real, lam_fs, lam_rs, a_rx_real, a_ry_real, v_fxw,
+            remark3, a_ry_bad, front_sat, rear_sat)
 
 
 def _wheel_speed(v, lam, v_reg, r):
@@ -970,13 +999,25 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     :param ref: (5, 2) reference ``[pos, vel, acc, jerk, snap]`` at this time
     :param dt: step [s]
     """
-    p = cfg.pt
-    g = cfg.gains
     if type(ref) is np.ndarray:
         ref = ref.tolist()              # float arithmetic (the same numbers as on the array)
-    l, xi = p[_P_l], p[_P_xi]
     if not math.isfinite(sum(x[:9])):
         raise ControllerError(f'non-finite bike state {x}')
+    state, out, flags = _step(cfg, cfg.gains, cfg.pt, cfg.p, st, x, ref, dt)
+    return EICState(*state), EICOutput(*out, EICFlags(*flags))
+
+
+def _step(cfg, g, p, pa, st, x, ref, dt):
+    """
+    Return one EIC step as flat tuples ``(state, outputs, flags)``.
+
+    The fields of :class:`EICState`, of :class:`EICOutput` but ``flags``, and of
+    :class:`EICFlags`. Written once for both steps: :func:`eic_step` calls it with the
+    configuration, its gains, ``p = cfg.pt`` (floats), ``pa = cfg.p`` and ``ref`` as lists;
+    :mod:`moto_control.eic.compiled` compiles this same source (numba) with named tuples of
+    the configuration and gains, ``p = pa`` the array and ``ref`` an array.
+    """
+    l, xi = p[_P_l], p[_P_xi]
     sigma = sigma_from_steer(x.steer, x.phi, xi)
     v = x.v_rx
     low_speed = v < cfg.v_min
@@ -1012,7 +1053,7 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     # bound of the lateral acceleration psi' v + a_ry (lateral_bound): the steering lock's
     # share (lock_fraction, or what it holds with roll_margin to spare: nothing below
     # 2.21 m/s for Table 1), the roll limit g tan(phi_e_max) and a_ry_max
-    a_lat = w_lat * lateral_bound(v, cfg)
+    a_lat = w_lat * _lateral_bound(v, cfg, p)
     if cfg.jerk_antiwindup:
         # the lateral acceleration at its bound cannot grow: no jerk beyond it, so that the
         # inverter's L phi_e, L^2 phi_e (60), (72) see the acceleration the bound allows
@@ -1090,36 +1131,38 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     if steer_rate_limited or steer_angle_limited or rolled_off:
         omega_sigma = omega_sigma_from_steer_rate(steer_rate, x.phi, xi, x.steer, x.phi_dot,
                                                   cfg.steer_map == 'exact')
-    al = input_transformation(x, sigma, steer_rate, omega_sigma, a_rx, a_ry, u_psi, cfg)
+    (al_F_fx, al_F_rx, al_lam_fs, al_lam_rs, al_a_rx, al_a_ry, al_v_fxw, al_remark3,
+     al_a_ry_unrealised, al_front_saturated, al_rear_saturated) = _allocation(
+        x, sigma, steer_rate, omega_sigma, a_rx, a_ry, u_psi, cfg, p, pa)
     r, v_reg, om_max = p[_P_r], p[_P_v_reg], p[_P_omega_max]
     # wheel speeds for the slips; lead tau_wheel * (d omega / dt ~ a_rx / r) so that the
     # plant's first-order wheel-speed loop lands on the target
-    lead = p[_P_tau_wheel] * al.a_rx / r
-    om_r = _wheel_speed(v, al.lam_rs, v_reg, r) + lead
-    om_f = _wheel_speed(al.v_fxw, al.lam_fs, v_reg, r) + lead
+    lead = p[_P_tau_wheel] * al_a_rx / r
+    om_r = _wheel_speed(v, al_lam_rs, v_reg, r) + lead
+    om_f = _wheel_speed(al_v_fxw, al_lam_fs, v_reg, r) + lead
     # the front wheel only brakes: never above its free-rolling speed. A passive front has
     # no actuator: no command (nan)
     passive = p[_P_front_passive] > 0.5
-    om_f_free = max(al.v_fxw, 0.0) / r
+    om_f_free = max(al_v_fxw, 0.0) / r
     wheel_limited = not (0.0 <= om_r <= om_max
                          and (passive or 0.0 <= om_f <= min(om_max, om_f_free)))
     om_r = min(max(om_r, 0.0), om_max)
     om_f = math.nan if passive else min(max(om_f, 0.0), om_max, om_f_free)
     # controller states. Anti-windup in the body frame: the longitudinal command is taken
-    # back to what the tyres can give (al.a_rx); the front wheel (no motor) follows free
+    # back to what the tyres can give (al_a_rx); the front wheel (no motor) follows free
     # rolling through the plant's wheel-speed lag tau_wheel, so accelerating at a brakes it
     # with a slip ~ a tau_wheel / max(v, v_reg): a_rx is capped to keep that below
     # lag_slip_max. The lateral acceleration psi' v + a_ry is bounded by a_lat (above).
     a_up = cfg.a_rx_max
     if not passive:
         a_up = min(a_up, cfg.lag_slip_max * max(abs(v), v_reg) / p[_P_tau_wheel])
-    a_rx_aw = al.a_rx
+    a_rx_aw = al_a_rx
     if a_rx > 0.0:
         # traction-limited: cap the demand at what the rear can give, but never turn a
         # traction demand into a braking one
-        a_rx_aw = max(al.a_rx, 0.0)
+        a_rx_aw = max(al_a_rx, 0.0)
     A_bx = a_rx_aw - psi_dot * x.v_ry            # inertial acceleration along (tx, ty)
-    A_by = al.a_ry + psi_dot * v                 # ... and across the heading
+    A_by = al_a_ry + psi_dot * v                 # ... and across the heading
     if A_bx > a_up or A_bx < -cfg.a_rx_max or abs(A_by) > a_lat:
         accel_limited = True
         A_bx = min(max(A_bx, -cfg.a_rx_max), a_up)
@@ -1140,12 +1183,12 @@ def eic_step(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     phi_e_limited = abs(phi_e_n) > cfg.phi_e_max
     phi_e_n = min(max(phi_e_n, -cfg.phi_e_max), cfg.phi_e_max)
     sigma_c = st.sigma_c + dt * omega_sigma
-    flags = EICFlags(al.remark3, al.a_ry_unrealised, al.front_saturated, al.rear_saturated,
-                     steer_rate_limited, steer_angle_limited, low_speed, phi_e_limited,
-                     accel_limited, wheel_limited)
-    out = EICOutput(steer_rate, om_f, om_r, omega_sigma, u_rx, u_ry, u_psi, phi_e, L_phi,
-                    L2_phi, al.lam_fs, al.lam_rs, al.F_fx, al.F_rx, a_rx, a_ry, flags)
-    return EICState(A_X, A_Y, phi_e_n, sigma_c, omega_sigma, f1, f2), out
+    flags = (al_remark3, al_a_ry_unrealised, al_front_saturated, al_rear_saturated,
+             steer_rate_limited, steer_angle_limited, low_speed, phi_e_limited,
+             accel_limited, wheel_limited)
+    out = (steer_rate, om_f, om_r, omega_sigma, u_rx, u_ry, u_psi, phi_e, L_phi,
+           L2_phi, al_lam_fs, al_lam_rs, al_F_fx, al_F_rx, a_rx, a_ry)
+    return (A_X, A_Y, phi_e_n, sigma_c, omega_sigma, f1, f2), out, flags
 
 
 class EICController:

@@ -316,9 +316,9 @@ def load_envelope(name_or_path, **overrides) -> Envelope:
     :raises EnvelopeError: an unknown or bad field of the block (names the file)
     """
     from dataclasses import fields as dc_fields
-    from moto_dynamics.params import params_from_mapping, read_param_file
+    from moto_dynamics.params import params_from_file_data, read_param_file
     path, data = read_param_file(name_or_path)
-    params = params_from_mapping(data.get('lagrangian', data), str(path))
+    params = params_from_file_data(data, str(path))
     block = dict(data.get('_envelope') or {})
     names = {f.name for f in dc_fields(EnvelopeConfig)}
     kw = {}

@@ -11,11 +11,17 @@ class ParameterError(MotoDynamicsError, ValueError):
     """A parameter set is invalid; the message names the key and the file."""
 
     def __init__(self, key: str, problem: str, source: str = '<dict>'):
-        """Build the message ``<source>: <key>: <problem>``."""
+        """
+        Build the message ``<source>: parameter '<key>': <problem>``.
+
+        A ``key`` in angle brackets (``'<file>'``: the file itself; ``'<missing>'``: keys
+        left out) is no parameter: the message is ``<source>: <problem>``.
+        """
         self.key = key
         self.source = source
         self.problem = problem
-        super().__init__(f'{source}: parameter {key!r}: {problem}')
+        super().__init__(f'{source}: {problem}' if key.startswith('<')
+                         else f'{source}: parameter {key!r}: {problem}')
 
 
 class SteadyTurnError(MotoDynamicsError, ValueError):

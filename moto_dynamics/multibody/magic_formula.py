@@ -39,8 +39,8 @@ import numpy as np
 
 from .._jit import njit
 
-__all__ = ['MF_NAMES', 'MF', 'mf_forces', 'mf_native', 'slip_rates', 'cornering_stiffness',
-           'camber_stiffness']
+__all__ = ['MF_NAMES', 'MF_DOC', 'MF', 'mf_forces', 'mf_native', 'slip_rates',
+           'cornering_stiffness', 'camber_stiffness']
 
 #: Coefficient order of the packed tyre vector (see :class:`moto_dynamics.multibody.params`).
 MF_NAMES = (
@@ -54,6 +54,68 @@ MF_NAMES = (
     'qDz1', 'qDz2', 'qDz3', 'qDz4', 'qDz8', 'qDz9', 'qDz10', 'qDz11',
     'qEz1', 'qEz2', 'qEz5', 'qHz3', 'qHz4', 'Ct',
 )
+
+#: ``{name: (unit, meaning)}`` of every coefficient, as :func:`mf_native` uses it (Pacejka's
+#: names; ``dfz = (F_z - Fz0) / Fz0``, ``gamma`` the camber, ``alpha`` the slip angle,
+#: ``kappa`` the longitudinal slip).
+MF_DOC = {
+    'Fz0': ('N', 'nominal load of the coefficients'),
+    'R0': ('m', 'crown radius of the tyre section (lever of the aligning moment)'),
+    'pDx1': ('1', 'longitudinal friction coefficient at Fz0'),
+    'pDx2': ('1', 'variation of the longitudinal friction with load (per dfz)'),
+    'pEx1': ('1', 'longitudinal curvature factor at Fz0'),
+    'pEx2': ('1', 'variation of the longitudinal curvature with load'),
+    'pEx3': ('1', 'variation of the longitudinal curvature with load squared'),
+    'pEx4': ('1', 'longitudinal curvature asymmetry, driving against braking'),
+    'pKx1': ('1', 'longitudinal slip stiffness per unit load at Fz0'),
+    'pKx2': ('1', 'variation of the longitudinal slip stiffness per unit load with load'),
+    'pKx3': ('1', 'exponential variation of the longitudinal slip stiffness with load'),
+    'Cx': ('1', 'longitudinal shape factor'),
+    'rBx1': ('1/rad', 'stiffness factor of the weighting of F_x by the slip angle'),
+    'rBx2': ('1', 'variation of that stiffness factor with the longitudinal slip'),
+    'Cxal': ('1', 'shape factor of the weighting of F_x by the slip angle'),
+    'pKy1': ('1/rad', 'maximum cornering stiffness per unit nominal load'),
+    'pKy2': ('1', 'shape of the cornering stiffness over the load'),
+    'pKy3': ('1', 'load of the cornering stiffness knee, per Fz0'),
+    'pKy4': ('1/rad^2', 'variation of the knee load with camber squared'),
+    'pKy5': ('1/rad^2', 'reduction of the cornering stiffness with camber squared'),
+    'pKy6': ('1/rad', 'camber stiffness per unit load at Fz0'),
+    'pKy7': ('1/rad', 'variation of the camber stiffness per unit load with load'),
+    'pDy1': ('1', 'lateral friction coefficient at Fz0'),
+    'pDy2': ('1', 'exponential variation of the lateral friction with load'),
+    'pDy3': ('1/rad^2', 'reduction of the lateral friction with camber squared'),
+    'pEy1': ('1', 'lateral curvature factor'),
+    'pEy2': ('1/rad^2', 'variation of the lateral curvature with camber squared'),
+    'pEy4': ('1/rad', 'variation of the lateral curvature with camber (sign of the slip '
+                      'angle)'),
+    'Cy': ('1', 'lateral shape factor'),
+    'Cga': ('1', 'shape factor of the camber force'),
+    'Ega': ('1', 'curvature factor of the camber force'),
+    'rBy1': ('1', 'stiffness factor of the weighting of F_y by the longitudinal slip'),
+    'rBy2': ('1/rad', 'variation of that stiffness factor with the slip angle'),
+    'rBy3': ('rad', 'slip-angle shift of that stiffness factor'),
+    'Cyka': ('1', 'shape factor of the weighting of F_y by the longitudinal slip'),
+    'qBz1': ('1/rad', 'stiffness factor of the pneumatic trail at Fz0'),
+    'qBz2': ('1/rad', 'variation of the trail stiffness factor with load'),
+    'qBz5': ('1/rad', 'variation of the trail stiffness factor with |camber|'),
+    'qBz6': ('1/rad^2', 'variation of the trail stiffness factor with camber squared'),
+    'qBz9': ('1/rad', 'stiffness factor of the residual aligning torque'),
+    'qBz10': ('1', 'share of the lateral stiffness factor B_y C_y in the residual torque'),
+    'qDz1': ('1', 'peak pneumatic trail per crown radius at Fz0'),
+    'qDz2': ('1', 'variation of the peak trail with load'),
+    'qDz3': ('1/rad', 'variation of the peak trail with |camber|'),
+    'qDz4': ('1/rad^2', 'variation of the peak trail with camber squared'),
+    'qDz8': ('1/rad', 'residual aligning torque per camber, per load and crown radius'),
+    'qDz9': ('1/rad', 'variation of the residual torque per camber with load'),
+    'qDz10': ('1/rad^2', 'residual aligning torque per camber times |camber|'),
+    'qDz11': ('1/rad^2', 'variation of that residual torque with load'),
+    'qEz1': ('1', 'curvature factor of the pneumatic trail'),
+    'qEz2': ('1', 'variation of the trail curvature with load'),
+    'qEz5': ('1/rad', 'variation of the trail curvature with camber'),
+    'qHz3': ('1', 'slip-angle shift of the residual torque per camber'),
+    'qHz4': ('1', 'variation of that shift with load'),
+    'Ct': ('1', 'shape factor of the pneumatic trail'),
+}
 
 #: Indices into the packed coefficient vector, e.g. ``c[MF.pKy1]``.
 MF = enum.IntEnum('MF', [(n, i) for i, n in enumerate(MF_NAMES)])

@@ -150,3 +150,64 @@ def test_a_reference_the_controller_would_refuse_is_refused_before_the_demo_star
                  'duration: 20.0\n')
     with pytest.raises(ScenarioError, match=r'refused by controller_node: .*not C\^4'):
         load_scenario(f)
+
+
+POCKET_CIRCLE = ('controller: {mode: tracking}\nreference: {type: circle, radius: 5.0, '
+                 'speed: 3.0}\nduration: 10.0\n')
+
+
+def _my_bike(path, mass=52.0):
+    from moto_dynamics.params import config_dir
+    text = (config_dir() / 'params' / 'pocket_bike.yaml').read_text()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text.replace('m: 50.0', f'm: {mass}'))
+    return path
+
+
+def test_a_relative_bike_path_is_taken_from_the_scenario_file(tmp_path, monkeypatch):
+    """plant.params: bikes/my.yaml is next to the scenario, wherever the demo is started."""
+    bike = _my_bike(tmp_path / 'runs' / 'bikes' / 'my.yaml')
+    sc_file = tmp_path / 'runs' / 'my_circle.yaml'
+    sc_file.write_text('plant: {params: bikes/my.yaml}\n' + POCKET_CIRCLE)
+    elsewhere = tmp_path / 'elsewhere'
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    (elsewhere / 'bikes').mkdir()       # a same-named file under the working directory is
+    _my_bike(elsewhere / 'bikes' / 'my.yaml', mass=500.0)   # not the one the scenario means
+    sc = load_scenario(sc_file)
+    assert sc.sim_parameters['params_file'] == str(bike)
+    assert sc.controller_parameters['params_file'] == str(bike)
+    assert sc.plant_params == str(bike)
+    # the nodes get an absolute path: it loads from any working directory
+    from moto_dynamics.params import load_params
+    monkeypatch.chdir(tmp_path)
+    assert load_params(sc.sim_parameters['params_file']).m == 52.0
+
+
+def test_home_paths_in_a_scenario_and_of_the_scenario(tmp_path, monkeypatch):
+    """``~`` is expanded in plant.params, controller.params and the scenario's own path."""
+    monkeypatch.setenv('HOME', str(tmp_path))
+    bike = _my_bike(tmp_path / 'bikes' / 'my.yaml')
+    ctl = _my_bike(tmp_path / 'bikes' / 'model.yaml', mass=51.0)
+    (tmp_path / 'sc.yaml').write_text('plant: {params: ~/bikes/my.yaml}\n'
+                                      'controller: {mode: tracking, params: ~/bikes/model.yaml}\n'
+                                      + POCKET_CIRCLE.replace('controller: {mode: tracking}\n',
+                                                              ''))
+    sc = load_scenario('~/sc.yaml')
+    assert sc.path == tmp_path / 'sc.yaml'
+    assert sc.sim_parameters['params_file'] == str(bike)
+    assert sc.controller_parameters['params_file'] == str(ctl)
+    assert sc.controller_parameters['reference_file'] == str(tmp_path / 'sc.yaml')
+    # shipped names stay names
+    assert load_scenario('pocket_circle').sim_parameters['params_file'] == 'pocket_bike'
+
+
+def test_a_missing_bike_file_names_the_path_tried_from_the_scenario(tmp_path):
+    """The error names the scenario field and the resolved path, on one line."""
+    f = tmp_path / 'sc.yaml'
+    f.write_text('plant: {params: ../nope/bike.yaml}\n' + POCKET_CIRCLE)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(f)
+    msg = str(info.value)
+    assert '\n' not in msg and f'{f}: plant.params: ' in msg
+    assert str((tmp_path / '..' / 'nope' / 'bike.yaml')) in msg and 'not found' in msg

@@ -1,5 +1,5 @@
 """
-Scenario files: what the demo runs (../shared/INTERFACE.md, "Scenarios"). No ROS imports.
+Scenario files: what the demo runs (docs/scenarios.md). No ROS imports.
 
 A scenario is a YAML mapping; every key is checked and an unknown or bad one is an error that
 names the field and the file::
@@ -7,9 +7,10 @@ names the field and the file::
     name: figure8_path_following          # optional; default: the file's stem
     description: "..."                    # optional
     plant:
-      model: lagrangian                   # lagrangian | multibody (seed 000, 11 DoF)
-      params: table1_racing               # a set in config/params/ or a path (default:
-                                          # table1_racing; multibody: nehaoua_2013)
+      model: lagrangian                   # lagrangian | multibody (Nehaoua et al., 11 DoF)
+      params: table1_racing               # a set in config/params/ or a path, relative to
+                                          # this file, ~ expanded (default: table1_racing;
+                                          # multibody: nehaoua_2013)
     controller:
       mode: path_following                # path_following | tracking
       params: table1_racing               # the controller's model (default: the plant's;
@@ -60,12 +61,13 @@ from moto_dynamics.errors import MotoDynamicsError
 from moto_dynamics.lagrangian.model import S
 from moto_dynamics.lagrangian.steady_turn import KAPPA_MIN, path_curvature, start_state
 from moto_dynamics.multibody.params import load_multibody_params
-from moto_dynamics.params import config_dir, load_params
+from moto_dynamics.params import is_set_name, load_params, resolve_config_file, shipped_names
 from moto_dynamics.sensors import NoiseConfig
 
 from ..runtime.parameters import parameter_range, range_problem
 
-__all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_scenarios']
+__all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_scenarios',
+           'params_in_scenario']
 
 _TOP = {'name', 'description', 'plant', 'controller', 'reference', 'start', 'duration',
         'noise', 'seed'}
@@ -98,16 +100,33 @@ class Scenario:
 
 
 def scenario_path(name_or_path: Union[str, Path]) -> Path:
-    """Return the file of ``--scenario NAME|PATH`` (a name is looked up in config/scenarios)."""
-    p = Path(name_or_path)
-    if p.suffix in ('.yaml', '.yml') or p.parent != Path('.'):
-        return p
-    return config_dir() / 'scenarios' / f'{name_or_path}.yaml'
+    """
+    Return the file of ``--scenario NAME|PATH``.
+
+    A name (no suffix, no slash) is a shipped scenario of config/scenarios; anything else is a
+    path, ``~`` expanded (:func:`moto_dynamics.params.resolve_config_file`).
+    """
+    return resolve_config_file(name_or_path, 'scenarios')
 
 
 def list_scenarios() -> list:
     """Return the names of the shipped scenarios."""
-    return sorted(f.stem for f in (config_dir() / 'scenarios').glob('*.yaml'))
+    return shipped_names('scenarios')
+
+
+def params_in_scenario(value: Any, scenario: Path) -> str:
+    """
+    Return a scenario's parameter set as the nodes' ``params_file`` takes it.
+
+    A name stays a name (a shipped set); a path is made absolute: ``~`` expanded and a
+    relative path taken from the scenario file's directory, not the working directory.
+
+    :param value: the ``plant.params`` or ``controller.params`` entry
+    :param scenario: the scenario file
+    """
+    text = str(value)
+    return text if is_set_name(text) else str(resolve_config_file(text, 'params',
+                                                                  scenario.parent))
 
 
 def _num(src: str, where: str, value: Any, lo: float = -math.inf, hi: float = math.inf,
@@ -192,8 +211,8 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
     if model not in ('lagrangian', 'multibody'):
         raise ScenarioError(f"{src}: plant.model: must be 'lagrangian' or 'multibody', "
                             f'got {model!r}')
-    plant_params = str(plant.get('params', 'nehaoua_2013' if model == 'multibody'
-                                 else 'table1_racing'))
+    plant_params = params_in_scenario(plant.get('params', 'nehaoua_2013' if model == 'multibody'
+                                                else 'table1_racing'), path)
     try:
         if model == 'multibody':
             pp = load_multibody_params(plant_params)[0]
@@ -210,7 +229,7 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
         raise ScenarioError(f'{src}: controller.params: required with plant.model multibody '
                             '(the controller needs a Lagrangian design-model set, e.g. '
                             'nehaoua_2013_eic)')
-    ctl_params = str(ctl.get('params', plant_params))
+    ctl_params = params_in_scenario(ctl.get('params', plant_params), path)
     try:
         load_params(ctl_params)
     except MotoDynamicsError as exc:

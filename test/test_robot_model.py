@@ -132,3 +132,44 @@ def test_positive_steer_turns_the_front_wheel_left():
     # rear wheel: positive spin is rolling forward (about +y)
     q = axis_angle_quat([0, 1, 0], 0.5)
     assert _rotate(q, [0, 0, -1])[0] < 0.0       # the contact point moves backwards
+
+
+def _make_urdf(*args, cwd=None, env=None):
+    return subprocess.run([sys.executable, str(REPO / 'tools' / 'make_urdf.py'), *args],
+                          capture_output=True, text=True, timeout=120, cwd=cwd, env=env)
+
+
+def test_make_urdf_of_ones_own_set_by_path(tmp_path):
+    """``make_urdf.py PATH [--out FILE]``: the URDF of that file, named after its stem."""
+    import os
+    text = (REPO / 'config' / 'params' / 'pocket_bike.yaml').read_text()
+    (tmp_path / 'bikes').mkdir()
+    bike = tmp_path / 'bikes' / 'my_bike.yaml'
+    bike.write_text(text.replace('l: 0.95', 'l: 0.98').replace('r: 0.141', 'r: 0.15'))
+    want = urdf(RobotGeometry.from_params(load_params(bike), 'my_bike'))
+    assert 'moto_my_bike' in want and want != make_urdf.generated()['pocket_bike.urdf']
+    env = {**os.environ, 'HOME': str(tmp_path)}
+    res = _make_urdf('~/bikes/my_bike.yaml', '--out', '~/out.urdf', env=env)
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / 'out.urdf').read_text() == want
+    res = _make_urdf(str(bike), cwd=tmp_path)           # default: <stem>.urdf here
+    assert res.returncode == 0 and (tmp_path / 'my_bike.urdf').read_text() == want
+    res = _make_urdf(str(bike), '--out', '-')
+    assert res.returncode == 0 and res.stdout == want
+    ET.fromstring(want)
+
+
+@pytest.mark.parametrize('args,words', [
+    (['{tmp}/none.yaml'], '{tmp}/none.yaml: parameter file not found'),
+    (['nehaoua_2013'], 'a multibody set'),
+    (['{tmp}/part.yaml'], 'missing h, r'),
+])
+def test_make_urdf_refuses_a_bad_set_in_one_line(tmp_path, args, words):
+    """A missing file, a multibody set, a set without its geometry: one line, exit 2."""
+    (tmp_path / 'part.yaml').write_text('m: 50.0\nl: 1.0\nb: 0.5\n')
+    res = _make_urdf(*[a.format(tmp=tmp_path) for a in args], cwd=tmp_path)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('make_urdf: error: '), res.stderr
+    assert words.format(tmp=tmp_path) in lines[0] and 'Traceback' not in res.stderr
+    assert not list(tmp_path.glob('*.urdf'))

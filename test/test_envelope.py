@@ -120,3 +120,44 @@ def test_bad_envelope_block_names_the_file_and_key(tmp_path):
         load_envelope(str(f))
     with pytest.raises(EnvelopeError, match='lock_fraction'):
         bike_envelope(load_params('pocket_bike'), EnvelopeConfig(lock_fraction=1.5))
+
+
+def _envelope_cli(*args, env=None, cwd=None):
+    import os
+    import subprocess
+    import sys
+    env = {**os.environ, 'PYTHONPATH': str(config_dir().parent), **(env or {})}
+    return subprocess.run([sys.executable, '-m', 'moto_control.envelope', *args],
+                          capture_output=True, text=True, timeout=300, cwd=cwd, env=env)
+
+
+def test_the_envelope_of_ones_own_file_by_path(tmp_path):
+    """``python -m moto_control.envelope ~/bikes/my.yaml``: the same table as the shipped set."""
+    (tmp_path / 'bikes').mkdir()
+    text = (config_dir() / 'params' / 'pocket_bike.yaml').read_text()
+    (tmp_path / 'bikes' / 'my.yaml').write_text(text)
+    mine = _envelope_cli('~/bikes/my.yaml', env={'HOME': str(tmp_path)})
+    shipped = _envelope_cli('pocket_bike')
+    assert mine.returncode == 0 and shipped.returncode == 0, mine.stderr
+    assert mine.stdout == shipped.stdout and mine.stderr == ''
+
+
+def test_the_envelope_cli_refuses_a_missing_or_partial_file_in_one_line(tmp_path):
+    """A missing file and a set without its geometry: one line, exit 2, no traceback."""
+    res = _envelope_cli('~/none.yaml', env={'HOME': str(tmp_path)})
+    assert res.returncode == 2
+    assert res.stderr.strip() == f'envelope: {tmp_path}/none.yaml: parameter file not found'
+    (tmp_path / 'part.yaml').write_text('m: 50.0\nl: 0.95\n')
+    res = _envelope_cli('part.yaml', cwd=tmp_path)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    assert 'missing b, h, r' in res.stderr and 'Traceback' not in res.stderr
+
+
+def test_a_partial_file_gets_the_pocket_bikes_values_and_one_warning(tmp_path):
+    """m, l, b, h, r only: the envelope prints, after one warning naming the keys taken."""
+    (tmp_path / 'mine.yaml').write_text('m: 50.0\nl: 0.95\nb: 0.45\nh: 0.35\nr: 0.141\n')
+    res = _envelope_cli('mine.yaml', cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    warning, = res.stderr.strip().splitlines()
+    assert 'mine.yaml: incomplete parameter set' in warning and 'steer_max' in warning
+    assert res.stdout.startswith('envelope of mine: v* = ')

@@ -97,3 +97,32 @@ def test_driver_emulator_rates_qos_clock_and_closed_loop(tmp_path):
         stop_group(controller)
         if emulator is not None:
             stop_group(emulator)
+
+
+def test_driver_emulator_simulates_ones_own_bike_by_home_path(tmp_path):
+    """``params_file:=~/bikes/my.yaml`` is the file under $HOME; a missing one is one line."""
+    from moto_dynamics.params import config_dir
+    (tmp_path / 'bikes').mkdir()
+    text = (config_dir() / 'params' / 'pocket_bike.yaml').read_text()
+    (tmp_path / 'bikes' / 'my.yaml').write_text(text.replace('m: 50.0', 'm: 55.0'))
+    env = {'HOME': str(tmp_path), 'ROS_LOG_DIR': str(tmp_path / 'ros_log')}
+    missing = start_tool('driver_emulator', '--ros-args', '-p',
+                         'params_file:=~/bikes/none.yaml', log=tmp_path / 'missing.log',
+                         new_session=True, env=env)
+    probe = RosNode('emulator_own_bike_probe')
+    imu = []
+    probe.node.create_subscription(Imu, '/imu/data', imu.append, qos_profile_sensor_data)
+    emulator = start_tool('driver_emulator', '--ros-args', '-p', 'params_file:=~/bikes/my.yaml',
+                          log=tmp_path / 'emulator.log', new_session=True, env=env)
+    try:
+        assert missing.wait(timeout=TIMEOUT) == 1
+        lines = (tmp_path / 'missing.log').read_text().strip().splitlines()
+        assert len(lines) == 1 and lines[0].endswith(
+            f"cannot start: parameter 'params_file': {tmp_path}/bikes/none.yaml: parameter "
+            'file not found'), lines
+        assert wait_for(lambda: len(imu) > 20, TIMEOUT), (tmp_path / 'emulator.log').read_text()
+        assert emulator.poll() is None
+    finally:
+        probe.close()
+        stop_group(missing)
+        stop_group(emulator)

@@ -62,7 +62,6 @@ from dataclasses import dataclass
 import functools
 import gc
 import math
-from pathlib import Path as FsPath
 import struct
 import sys
 import time
@@ -81,7 +80,7 @@ from moto_control.references import parse_reference_text, ReferenceLimits, StopL
 from moto_control.velocity_field import JERK_SOURCES, VelocityFieldGains, vf_step
 from moto_dynamics import frames
 from moto_dynamics.errors import MotoDynamicsError
-from moto_dynamics.params import load_params
+from moto_dynamics.params import load_params, resolve_config_file
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -595,15 +594,16 @@ class ControllerNode(Node):
         try:
             if ref_file:
                 import yaml
-                p = FsPath(ref_file)
+                p = resolve_config_file(ref_file, 'scenarios')     # a name, or ~ expanded
                 if not p.is_file():
-                    raise StartupError(name, f'no such file {ref_file}')
+                    raise StartupError(name, f'no such file {p}')
                 try:
                     data = yaml.safe_load(p.read_text())
                 except (OSError, yaml.YAMLError) as exc:
-                    raise StartupError(name, f'cannot read {ref_file}: {exc}') from None
+                    raise StartupError(name, f'cannot read {p}: {" ".join(str(exc).split())}'
+                                       ) from None
                 if not isinstance(data, dict) or 'reference' not in data:
-                    raise StartupError(name, f'{ref_file} has no reference: section')
+                    raise StartupError(name, f'{p} has no reference: section')
                 spec = data['reference']
                 if isinstance(spec, str):
                     spec = {'type': spec}

@@ -251,6 +251,28 @@ def test_reference_file_is_read_and_checked(tmp_path):
         rclpy.try_shutdown(context=ctx)
 
 
+def test_reference_file_by_name_or_home_path(tmp_path, monkeypatch):
+    """``reference_file``: a shipped scenario's name, or a path with ``~`` expanded."""
+    monkeypatch.setenv('HOME', str(tmp_path))
+    (tmp_path / 'runs').mkdir()
+    (tmp_path / 'runs' / 'mine.yaml').write_text(
+        (REPO / 'config/scenarios/circle.yaml').read_text())
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        for ref in ('circle', '~/runs/mine.yaml'):
+            node = ControllerNode(context=ctx, parameter_overrides=[
+                Parameter('mode', value='tracking'), Parameter('reference_file', value=ref)])
+            assert node.traj.name == 'circle', ref
+            node.destroy_node()
+        with pytest.raises(StartupError) as info:
+            ControllerNode(context=ctx, parameter_overrides=[
+                Parameter('reference_file', value='~/runs/none.yaml')])
+        assert str(info.value).endswith(f'no such file {tmp_path}/runs/none.yaml')
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def _env():
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     env['PYTHONPATH'] = os.pathsep.join(

@@ -8,6 +8,12 @@ The lockstep test records a run (player in lockstep as the plant, echo node as t
 controller, bag_recorder recording sensors and commands), replays that bag in lockstep
 against the same echo node and checks the answers are bit-identical to the recorded
 commands; then against a changed echo node, and checks every difference is caught.
+
+The realtime tests write bags as a realtime or hardware run leaves them (the sim's diagnostics
+say ``mode realtime``, the recorder lost samples, the controller skipped or repeated samples,
+no ``/clock`` and unsynchronised sensors) and check that lockstep refuses each at once with one
+line, and that timed replay plays them without the recorded ``/rosout``, ``/parameter_events``
+and hidden topics unless ``topics`` names them.
 """
 
 import json
@@ -15,17 +21,20 @@ import signal
 import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from moto_sim_node.bag.player import BagPlayer
 from moto_sim_node.bag.reader import open_reader
-from moto_sim_node.bag.typesys import header_stamp_ns
+from moto_sim_node.bag.typesys import header_stamp_ns, typestore
 from moto_sim_node.runtime.qos import COMMAND_QOS, SENSOR_QOS
 from nav_msgs.msg import Odometry
 import pytest
+from rcl_interfaces.msg import Log, ParameterEvent
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from test_bag_helpers import RosNode, run_tool, stamp, start_tool, T0_NS, wait_for, write_bag
+from test_bag_helpers import RosNode, run_tool, serialize, stamp, start_tool, T0_NS, wait_for
+from test_bag_helpers import write_bag
 
 N = 11            # messages per topic in the timed bag, one every PERIOD
 PERIOD = 100_000_000  # [ns]
@@ -78,7 +87,7 @@ class Collector:
         self.lock = threading.RLock()
         for topic, cls in topics.items():
             qos = SENSOR_QOS
-            if topic == '/clock':
+            if topic in ('/clock', '/rosout', '/parameter_events'):
                 qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
             self.ros.node.create_subscription(
                 cls, topic, lambda msg, topic=topic: self._add(topic, msg), qos)
@@ -370,3 +379,160 @@ def test_cli_bad_parameter(timed_bag):
     result = run_tool('bag_player', timed_bag['mcap'], '--rate', 0)
     assert result.returncode == 2
     assert 'rate' in result.stderr and 'Traceback' not in result.stderr
+
+
+# -- realtime and hardware bags ---------------------------------------------------------------
+
+RT_SAMPLES = 100               # sensor samples in a realtime bag, one every RT_PERIOD
+RT_PERIOD = 10_000_000         # [ns]
+RECORDED_LOG = 'recorded by the realtime run: sample 42'
+RECORDED_NODE = '/recorded_sim_node'
+
+
+def _internal(topic, ns, **fields):
+    """Return ``(topic, log_ns, raw, msgtype)`` of a ROS-internal message (rosbags' CDR)."""
+    store = typestore()
+    msgtype = {'/rosout': 'rcl_interfaces/msg/Log',
+               '/parameter_events': 'rcl_interfaces/msg/ParameterEvent'}[topic]
+    t = store.types['builtin_interfaces/msg/Time'](sec=ns // 10 ** 9, nanosec=ns % 10 ** 9)
+    if topic == '/rosout':
+        msg = store.types[msgtype](stamp=t, level=20, file='', function='', line=0, **fields)
+    else:
+        msg = store.types[msgtype](stamp=t, new_parameters=[], changed_parameters=[],
+                                   deleted_parameters=[], **fields)
+    return topic, ns, bytes(store.serialize_cdr(msg, msgtype)), msgtype
+
+
+def _diagnostics(ns, name, **values):
+    diag = DiagnosticArray()
+    diag.header.stamp = stamp(ns)
+    diag.status.append(DiagnosticStatus(name=name, level=DiagnosticStatus.OK, message='ok',
+                                        values=[KeyValue(key=k, value=v)
+                                                for k, v in values.items()]))
+    return diag
+
+
+def _realtime_run(kind):
+    """
+    Return the messages of a bag as a realtime or hardware run leaves it.
+
+    ``declared``: complete and one command per sample, but the sim's diagnostics say
+    ``mode realtime`` (and carry the recorded /rosout, /parameter_events and a hidden topic);
+    ``sync_latest``: the same, the controller's diagnostics say ``sync latest``; ``lossy``:
+    the recorder started after the controller (commands of samples it lacks) and lost one
+    odometry later; ``skipped``: the controller did not answer three samples; ``twice``: one
+    sample answered twice; ``hardware``: no /clock, odometry at 20 Hz with its own stamps.
+    """
+    out = []
+    for k in range(RT_SAMPLES):
+        ns = T0_NS + k * RT_PERIOD
+        if kind != 'hardware':
+            out.append(('/clock', ns, Clock(clock=stamp(ns))))
+        if not (kind == 'lossy' and k < 5):
+            out += [('/imu/data', ns + 1000, _imu(k, ns)),
+                    ('/joint_states', ns + 2000, _joints(ns, 0.001 * k))]
+            if kind == 'hardware':
+                if k % 5 == 0:
+                    out.append(('/odom', ns + 3_000_000, _odom(k, ns + 3_000_000)))
+            elif not (kind == 'lossy' and k == 50):
+                out.append(('/odom', ns + 1500, _odom(k, ns)))
+        if not (kind == 'skipped' and k in (30, 31, 60)):
+            cmd = _joints(ns, 0.0)
+            out.append(('/moto/command', ns + 5_000_000, cmd))
+            if kind == 'twice' and k == 40:
+                out.append(('/moto/command', ns + 6_000_000, cmd))
+        if k % 10 == 0 and kind in ('declared', 'sync_latest'):
+            out.append(('/diagnostics', ns + 10, _diagnostics(
+                ns, 'sim_node: plant', mode='realtime' if kind == 'declared' else 'lockstep')))
+            out.append(('/diagnostics', ns + 20, _diagnostics(
+                ns, 'controller_node: control',
+                sync='latest' if kind == 'sync_latest' else 'exact')))
+    if kind == 'declared':
+        for k in (0, 42, 99):
+            ns = T0_NS + k * RT_PERIOD + 100
+            out.append(_internal('/rosout', ns, name=RECORDED_NODE.lstrip('/'),
+                                 msg=RECORDED_LOG if k == 42 else f'recorded: sample {k}'))
+            out.append(_internal('/parameter_events', ns, node=RECORDED_NODE))
+            raw, msgtype = serialize(_imu(k, ns))
+            out.append(('/_hidden/imu', ns, raw, msgtype))
+    return out
+
+
+@pytest.fixture(scope='module')
+def realtime_bags(tmp_path_factory):
+    """Write one bag of each :func:`_realtime_run` kind."""
+    root = tmp_path_factory.mktemp('realtime')
+    return {kind: write_bag(root / kind, _realtime_run(kind), latched=('/rosout',))
+            for kind in ('declared', 'sync_latest', 'lossy', 'skipped', 'twice', 'hardware')}
+
+
+@pytest.mark.parametrize('kind, reason', [
+    ('declared', 'sim_node ran in mode realtime'),
+    ('sync_latest', 'controller_node ran with sync latest'),
+    ('lossy', '6 of 100 recorded /moto/command answer sensor samples the bag does not hold'),
+    ('skipped', '3 sensor samples between the first and the last recorded command got none'),
+    ('twice', '1 sensor samples were answered more than once'),
+    ('hardware', 'the bag has no /clock'),
+])
+def test_cli_lockstep_refuses_a_realtime_bag_at_once(realtime_bags, kind, reason):
+    start = time.monotonic()
+    result = run_tool('bag_player', realtime_bags[kind], '--lockstep')
+    elapsed = time.monotonic() - start
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in (result.stdout + result.stderr).splitlines() if line.strip()]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith('bag_player: error: ') and 'cannot be replayed in lockstep' \
+        in lines[0] and 'replay it timed' in lines[0], lines[0]
+    assert reason in lines[0], lines[0]
+    # refused before any wait: no 5 s lockstep timeout, no 10 s wait for a controller
+    assert elapsed < 4.0, elapsed
+
+
+def test_cli_lockstep_check_can_be_skipped(realtime_bags):
+    """``--no-lockstep-check`` replays anyway: here it gets as far as waiting for a controller."""
+    result = run_tool('bag_player', realtime_bags['skipped'], '--lockstep', '--no-lockstep-check',
+                      '--ros-args', '-p', 'wait_timeout:=0.5')
+    assert result.returncode == 2, result.stderr
+    assert 'no controller' in result.stderr and 'cannot be replayed' not in result.stderr
+
+
+def _recorded_rosout(sub):
+    with sub.lock:
+        return [m.msg for _, m in sub.got['/rosout'] if m.name == RECORDED_NODE.lstrip('/')]
+
+
+def test_timed_replay_of_a_realtime_bag_skips_ros_internal_topics(realtime_bags):
+    topics = {'/imu/data': Imu, '/odom': Odometry, '/joint_states': JointState,
+              '/moto/command': JointState, '/diagnostics': DiagnosticArray, '/rosout': Log,
+              '/parameter_events': ParameterEvent, '/_hidden/imu': Imu}
+    sub = Collector(topics)
+    try:
+        node = _run(_play(realtime_bags['declared'], rate=5.0, wait_for_subscribers=1,
+                          start_delay=0.3))
+        assert node.exit_code == 0
+        assert wait_for(lambda: sub.count('/imu/data') == RT_SAMPLES
+                        and sub.count('/moto/command') == RT_SAMPLES, 5.0)
+        time.sleep(0.3)
+        with sub.lock:
+            events = [m.node for _, m in sub.got['/parameter_events']]
+        assert sub.count('/diagnostics') == 20 and sub.count('/_hidden/imu') == 0
+    finally:
+        sub.close()
+    # real nodes (the player among them) publish /rosout and /parameter_events: none of the
+    # recorded content arrives
+    assert _recorded_rosout(sub) == [] and RECORDED_NODE not in events
+    assert set(node.published) == {'/imu/data', '/odom', '/joint_states', '/moto/command',
+                                   '/diagnostics'}
+
+
+def test_timed_replay_of_internal_topics_when_named(realtime_bags):
+    sub = Collector({'/imu/data': Imu, '/rosout': Log})
+    try:
+        node = _run(_play(realtime_bags['declared'], rate=5.0, topics=['/imu/data', '/rosout'],
+                          wait_for_subscribers=1, start_delay=0.3))
+        assert node.exit_code == 0
+        assert wait_for(lambda: len(_recorded_rosout(sub)) == 3, 5.0), _recorded_rosout(sub)
+    finally:
+        sub.close()
+    assert RECORDED_LOG in _recorded_rosout(sub)
+    assert node.published == {'/imu/data': RT_SAMPLES, '/rosout': 3}

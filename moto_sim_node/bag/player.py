@@ -7,12 +7,19 @@ Usage::
                [--start-offset S] [--no-clock] [--lockstep] ...
     python -m moto_sim_node.bag.player BAG ...   (same thing)
 
-Timed playback (the default) republishes every selected message, still serialized, at its
-recorded log time divided by ``rate`` (2.0 plays twice as fast), from ``start_offset`` [s] of
-bag time on, and over again with ``loop``. ``/clock`` carries the bag's time, ``clock_rate``
-times per wall second (0: once before every message); the bag's own ``/clock`` topic is then
-not replayed. Publishers use the recorded QoS: reliable unless every recorded publisher was best
-effort, transient local when every one was; KEEP_ALL history, so nothing is dropped.
+docs/replay.md walks through recording, timed and lockstep replay and comparing runs.
+
+Timed playback (the default, whatever the bag) republishes every selected message, still
+serialized, at its recorded log time divided by ``rate`` (2.0 plays twice as fast), from
+``start_offset`` [s] of bag time on, and over again with ``loop``. ``/clock`` carries the bag's
+time, ``clock_rate`` times per wall second (0: once before every message); the bag's own
+``/clock`` topic is then not replayed. Publishers use the recorded QoS: reliable unless every
+recorded publisher was best effort, transient local when every one was; KEEP_ALL history, so
+nothing is dropped. ROS-internal topics are not replayed unless ``topics`` names them: the
+recorded nodes' ``/rosout`` and ``/parameter_events`` (a replay would show old log lines and
+parameter changes as live ones) and hidden topics (a name part starting with ``_``). Everything
+else is run data and is replayed, ``/diagnostics``, ``/tf`` and ``/robot_description``
+included.
 
 **Lockstep** (``--lockstep``): for regression of a controller against a recorded run. Only the
 sensor topics (``lockstep_topics``) are replayed, as fast as the controller answers: the player
@@ -25,9 +32,22 @@ writes the tally to ``lockstep_report`` (JSON) if set, and exits non-zero if any
 missing or differs. Samples whose command the bag lacks (a recorder that joined the run late)
 are waited for briefly and not held against the controller.
 
-Exit status: 0 done; 1 lockstep answers missing or different; 2 bad input (bag, parameter).
+Before it waits for anything, lockstep checks that the recorded commands can be reproduced
+sample by sample (``lockstep_check``; a bag without recorded commands is only driven, never
+checked). It refuses, with one line and exit status 2, a bag
+
+- whose recorded ``/diagnostics`` say it was not a lockstep run: ``sim_node`` in a mode other
+  than ``lockstep``, ``controller_node`` with ``sync: latest``, or ``driver_emulator``;
+- or whose commands are not one per recorded sensor sample: a command whose sample the bag
+  does not hold on every lockstep topic (the recording lost controller input: a realtime run
+  or a recorder that started late), two commands for one sample, or a sample between the
+  first and the last command that got none (the plant did not wait for the controller).
+
+Exit status: 0 done; 1 lockstep answers missing or different; 2 bad input (bag, parameter, a
+bag that cannot be replayed in lockstep).
 """
 
+from collections import Counter
 from dataclasses import dataclass
 import json
 import sys
@@ -44,6 +64,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock
 
@@ -51,6 +72,7 @@ from .errors import BagError
 from .metadata import normalise_topic, qos_list
 from .reader import iter_raw, open_reader
 from .typesys import has_header, header_stamp_ns, import_msg_class, register_bag_types
+from .typesys import typestore
 from ..errors import StartupError
 from ..runtime.cli import ArgumentParser, EXIT_BAD_INPUT, split_ros_args
 from ..runtime.declare import declare_string_array
@@ -59,14 +81,27 @@ from ..runtime.publish_guard import PublishGuard
 from ..runtime.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 from ..runtime.start import refuse_undeclared, ros_init, startup_message
 
-__all__ = ['BagPlayer', 'PlayerConfig', 'main', 'publisher_qos']
+__all__ = ['BagPlayer', 'INTERNAL_TOPICS', 'is_internal', 'PlayerConfig', 'main',
+           'publisher_qos']
 
-#: Default sensor topics replayed in lockstep (../shared/INTERFACE.md).
+#: Default sensor topics replayed in lockstep (the controller's inputs, docs/interface.md).
 LOCKSTEP_TOPICS = ('/imu/data', '/odom', '/joint_states')
 #: Samples held back while waiting for the late topics of an earlier one [samples].
 REORDER_WINDOW = 1000
 #: Longest wait for the answer to a sample whose command the bag lacks [s].
 UNRECORDED_WAIT = 0.25
+#: ROS-internal topics replayed only when ``topics`` names them (hidden topics neither).
+INTERNAL_TOPICS = ('/rosout', '/parameter_events')
+_DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+
+
+def is_internal(topic):
+    """
+    Return True for a topic the player replays only when named: ROS-internal, not run data.
+
+    :param topic: absolute topic name
+    """
+    return topic in INTERNAL_TOPICS or topic_or_service_is_hidden(topic)
 
 
 @dataclass
@@ -100,6 +135,7 @@ class PlayerConfig:
     command_topic: str          #: the answer topic
     lockstep_timeout: float     #: longest wait for one answer [s]
     lockstep_report: str        #: JSON file for the lockstep tally; empty for none
+    lockstep_check: bool        #: refuse a bag whose commands cannot be reproduced in lockstep
 
 
 def publisher_qos(offered, depth=1):
@@ -201,7 +237,10 @@ class BagPlayer(Node):
             lockstep_timeout=_float(self, 'lockstep_timeout', 5.0,
                                     'longest wait for one answer [s]', 0.001, 3600.0),
             lockstep_report=_str(self, 'lockstep_report', '',
-                                 'JSON file for the lockstep tally; empty for none'))
+                                 'JSON file for the lockstep tally; empty for none'),
+            lockstep_check=_bool(self, 'lockstep_check', True,
+                                 'refuse, before waiting, a bag whose recorded commands cannot '
+                                 'be reproduced sample by sample (a realtime or hardware run)'))
         refuse_undeclared(self)
         if not cfg.bag:
             raise StartupError('bag', 'no bag given')
@@ -261,6 +300,14 @@ class BagPlayer(Node):
 
         if cfg.lockstep:
             self._setup_lockstep()
+        else:
+            skipped = sorted({c.topic for c in self._reader.connections
+                              if is_internal(c.topic) and not cfg.topics
+                              and c.topic not in cfg.exclude_topics})
+            if skipped:
+                self.get_logger().info(
+                    f"not replaying {', '.join(skipped)}: ROS-internal, not run data (name "
+                    'them in --topics to replay them)')
         names = sorted({remap.get(c.topic, c.topic) for c in self._connections})
         self.get_logger().info(
             f"{'lockstep' if cfg.lockstep else f'x{cfg.rate:g}'} replay of {cfg.bag}: "
@@ -274,7 +321,9 @@ class BagPlayer(Node):
             return False
         if cfg.lockstep:
             return topic in (cfg.topics or cfg.lockstep_topics) and topic != cfg.command_topic
-        return not cfg.topics or topic in cfg.topics
+        if cfg.topics:
+            return topic in cfg.topics
+        return not is_internal(topic)
 
     # -- lockstep -----------------------------------------------------------------------------
 
@@ -285,15 +334,104 @@ class BagPlayer(Node):
                 f'{cfg.bag}: the lockstep trigger topic {cfg.lockstep_trigger} is not in the '
                 'bag (or not selected)')
         commands = [c for c in self._reader.connections if c.topic == cfg.command_topic]
+        stamps = []
         if commands:
             for _, _, data in iter_raw(self._reader, commands):
                 stamp = header_stamp_ns(data)
                 if stamp is not None:
+                    stamps.append(stamp)
                     self._recorded_commands.setdefault(stamp, bytes(data))
+        if stamps and cfg.lockstep_check:
+            problem = self._declared_not_lockstep() or self._not_one_per_sample(stamps)
+            if problem:
+                raise BagError(f'{cfg.bag} cannot be replayed in lockstep: {problem}; replay '
+                               'it timed (without --lockstep)')
+            self.get_logger().info(
+                f'lockstep: {len(stamps)} recorded {cfg.command_topic}, one per recorded '
+                'sensor sample')
         cmd_type = commands[0].msgtype if commands else 'sensor_msgs/msg/JointState'
         self._command_sub = self.create_subscription(
             import_msg_class(cmd_type), cfg.command_topic, self._on_answer, COMMAND_QOS,
             raw=True)
+
+    def _declared_not_lockstep(self):
+        """
+        Return why the recorded ``/diagnostics`` say the run was not in lockstep, or ''.
+
+        ``sim_node: plant`` carries the sim's ``mode``, ``controller_node: control`` its
+        ``sync``; ``driver_emulator`` (the hardware's stand-in) runs on the wall clock.
+        """
+        conns = [c for c in self._reader.connections
+                 if c.msgtype == _DIAGNOSTICS_TYPE and c.topic.rsplit('/', 1)[-1] == 'diagnostics']
+        store = typestore()
+        seen = set()
+        for _, _, data in iter_raw(self._reader, conns):
+            try:
+                msg = store.deserialize_cdr(bytes(data), _DIAGNOSTICS_TYPE)
+            except Exception:  # noqa: B902 - an undecodable status declares nothing
+                continue
+            for status in msg.status:
+                node = status.name.partition(':')[0].strip().rsplit('/', 1)[-1]
+                values = {kv.key: kv.value for kv in status.values}
+                if node == 'driver_emulator':
+                    return 'it was recorded from driver_emulator (wall clock, sensors not ' \
+                           'in sample sets)'
+                if node == 'sim_node' and 'mode' in values:
+                    if values['mode'] != 'lockstep':
+                        return (f"sim_node ran in mode {values['mode']} (its recorded "
+                                '/diagnostics say so), not waiting for the controller')
+                    seen.add(node)
+                if node == 'controller_node' and 'sync' in values:
+                    if values['sync'] == 'latest':
+                        return ('controller_node ran with sync latest (its recorded '
+                                '/diagnostics say so): it stepped on its timer, not on each '
+                                'sensor sample')
+                    seen.add(node)
+            if seen >= {'sim_node', 'controller_node'}:
+                break
+        return ''
+
+    def _not_one_per_sample(self, commands):
+        """
+        Return how the recorded commands are not one per recorded sensor sample, or ''.
+
+        In a lockstep run recorded losslessly, every command answers a sample the bag holds
+        on every lockstep topic, no sample is answered twice, and the plant waited for each
+        answer: no sample between the first and the last command went unanswered.
+
+        :param commands: ``header.stamp`` [ns] of every recorded command, in bag order
+        """
+        cfg = self.cfg
+        sensors = [c for c in self._connections if c.id in self._stamped]
+        expected = {c.topic for c in sensors}
+        topics = {}
+        for conn, _, data in iter_raw(self._reader, sensors):
+            stamp = header_stamp_ns(data)
+            if stamp is not None:
+                topics.setdefault(stamp, set()).add(conn.topic)
+        complete = {s for s, got in topics.items() if got >= expected}
+        counts = Counter(commands)
+        no_clock = not any(c.topic == '/clock' and c.msgcount for c in self._reader.connections)
+        hint = (' (the bag has no /clock: a wall-clock run, hardware or driver_emulator)'
+                if no_clock else '')
+        lacking = sorted(s for s in counts if s not in complete)
+        if lacking:
+            return (f'{len(lacking)} of {len(counts)} recorded {cfg.command_topic} answer '
+                    'sensor samples the bag does not hold on every one of '
+                    f"{', '.join(sorted(expected))} (first stamped {lacking[0] * 1e-9:.3f} s): "
+                    f'the recording lost controller input, as a realtime run does{hint}')
+        twice = sorted(s for s, n in counts.items() if n > 1)
+        if twice:
+            return (f'{len(twice)} sensor samples were answered more than once (first stamped '
+                    f'{twice[0] * 1e-9:.3f} s): a second controller, or one stepping on a '
+                    f'timer{hint}')
+        first, last = min(counts), max(counts)
+        skipped = sorted(s for s in complete if first < s < last and s not in counts)
+        if skipped:
+            return (f'{len(skipped)} sensor samples between the first and the last recorded '
+                    f'command got none (first stamped {skipped[0] * 1e-9:.3f} s): the plant did '
+                    f'not wait for the controller, as in a realtime run{hint}')
+        return ''
 
     def _on_answer(self, data):
         stamp = header_stamp_ns(data)
@@ -591,6 +729,9 @@ def _parse_cli(argv):
     parser.add_argument('--lockstep-report', metavar='JSON', help='write the lockstep tally')
     parser.add_argument('--lockstep-timeout', type=float, metavar='S',
                         help='longest wait for one answer')
+    parser.add_argument('--no-lockstep-check', action='store_true',
+                        help='replay in lockstep even a bag whose commands were not recorded '
+                             'one per sensor sample (a realtime or hardware run)')
     return parser.parse_args(argv)
 
 
@@ -613,6 +754,8 @@ def _overrides(opts):
         overrides.append(Parameter('publish_clock', value=False))
     if opts.lockstep:
         overrides.append(Parameter('lockstep', value=True))
+    if opts.no_lockstep_check:
+        overrides.append(Parameter('lockstep_check', value=False))
     return overrides
 
 

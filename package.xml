@@ -44,13 +44,13 @@
   <exec_depend>python3-ruamel.yaml</exec_depend>
   <!-- independent MCAP reader (bagio's chunk check, tests); pulls in the mcap package -->
   <exec_depend>mcap-ros2-support</exec_depend>
-  <!-- parameter sweeps (moto_control.sweep): results table and progress bar -->
+  <!-- parameter sweeps (moto_control.offline.sweep): results table and progress bar -->
   <exec_depend>python3-pandas</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!--
     No rosdep key (checked against ros/rosdistro rosdep/python.yaml), so from pip; the
     README's colcon section installs them:
-      dask[distributed], distributed  (the sweep cluster, moto_control.sweep; only the
+      dask[distributed], distributed  (the sweep cluster, moto_control.offline.sweep; only the
                                        sweep needs it)
       mcap                            (comes with mcap-ros2-support)
   -->

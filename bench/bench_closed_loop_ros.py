@@ -16,7 +16,7 @@ with ``lockstep_min_subscribers:=2``, waits for it too and nothing is lost to di
 Prints: fell or not, the cross-track error from ``/ground_truth/odom`` against the eq. (68)
 path in ENU (max and RMS after the first 5 s), the loop time (tau reaching 40 s, from
 ``/moto/controller_state``), the same figures of the same scenario run offline
-(:func:`moto_control.offline.run_closed_loop`, no ROS) for comparison, peak slip angles
+(:func:`moto_control.offline.loop.run_closed_loop`, no ROS) for comparison, peak slip angles
 (``/ground_truth/state``), the controller step cost (median and p99 of ``step_us [us]``: sensor
 conversion, estimator, field and EIC, without the publishing), the lockstep real-time factor
 (sim time over wall time, first to last sample; the recorder's own load included) and the CPU
@@ -286,9 +286,10 @@ def _drain(rec: Recorder, quiet: float = 0.3, timeout: float = 20.0) -> None:
 
 def cross_track(path, rec: Recorder, t0: float = 5.0) -> np.ndarray:
     """Return the distance of each ground-truth C2 position after ``t0`` to the path (ENU)."""
+    from moto_control.offline import closest_distances
     with rec.lock:
         pts = [(x, y) for t, x, y, _ in rec.gt if t >= t0 * NS]
-    return np.array([path.closest_point(x, y).distance for x, y in pts])
+    return closest_distances(path, pts)
 
 
 def _rms(a) -> float:
@@ -325,23 +326,14 @@ def report(rec: Recorder, path) -> dict:
 
 def offline_figures(duration: float, seed: int) -> dict:
     """Return loop time and cross-track error of the same run offline (no ROS)."""
-    from moto_control.eic import EICConfig
-    from moto_control.offline import run_closed_loop
+    from moto_control.offline import closest_distances, paper_path_following, run_closed_loop
     from moto_control.velocity_field import VelocityFieldGains
-    from moto_dynamics.lagrangian.model import initial_state
-    from moto_dynamics.params import load_params
-    from moto_dynamics.sensors import NoiseConfig
-    p = load_params('table1_racing')
     path = eq68()
-    log = run_closed_loop(p, EICConfig(params=p), initial_state(p, v0=0.1, X=0.0, Y=40.0),
-                          duration, path=path,
-                          vf_gains=VelocityFieldGains(beta1=CTRL_EQ68['beta1'],
-                                                      beta2=CTRL_EQ68['beta2']),
-                          noise=NoiseConfig(), seed=seed)
+    vf = VelocityFieldGains(beta1=CTRL_EQ68['beta1'], beta2=CTRL_EQ68['beta2'])
+    log = run_closed_loop(**paper_path_following(duration, vf, path=path, seed=seed))
     t, tau = log.col('t'), log.col('tau')
     m = t >= 5.0
-    cte = np.array([path.closest_point(X, Y).distance
-                    for X, Y in zip(log.col('X')[m], log.col('Y')[m])])
+    cte = closest_distances(path, zip(log.col('X')[m], log.col('Y')[m]))
     return {'loop_time': float(t[np.argmax(tau >= 40.0)]) if tau.max() >= 40.0 else math.nan,
             'cte_max': float(cte.max()) if cte.size else math.nan, 'cte_rms': _rms(cte)}
 
@@ -381,7 +373,7 @@ def main(argv=None) -> int:
     off = offline_figures(a.duration, a.seed)
     print(f'one loop (tau reaching 40 s): {r["loop_time"]:.1f} s (paper: about 65 s); tau at '
           f'the end {r["tau_end"]:.2f} s')
-    print(f'the same scenario offline (moto_control.offline, no ROS, SAE numbers): loop '
+    print(f'the same scenario offline (moto_control.offline.loop, no ROS, SAE numbers): loop '
           f'{off["loop_time"]:.1f} s, cross-track after 5 s max {off["cte_max"]:.3f} m, RMS '
           f'{off["cte_rms"]:.3f} m (noise drawn alike, applied to the mirror image)')
     print(f'peak slip angles: front {math.degrees(r["slip_front"]):.1f} deg, rear '

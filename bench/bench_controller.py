@@ -22,7 +22,7 @@ import math
 import time
 
 from moto_control.eic import BikeState, eic_init, eic_step, EICConfig
-from moto_control.offline import run_closed_loop
+from moto_control.offline import closest_distances, paper_path_following, run_closed_loop
 from moto_control.references import eq68, eq69, figure_eight, general_track
 from moto_control.velocity_field import VelocityFieldGains
 from moto_dynamics.lagrangian.model import initial_state
@@ -36,15 +36,14 @@ P = load_params('table1_racing')
 def _cte(path, log, t0=5.0):
     """Return the distance to the path (closest point) of each logged sample after t0."""
     m = log.col('t') >= t0
-    return np.array([path.closest_point(X, Y).distance
-                     for X, Y in zip(log.col('X')[m], log.col('Y')[m])])
+    return closest_distances(path, zip(log.col('X')[m], log.col('Y')[m]))
 
 
-def _path_run(path, x0, vf, T, plant=P, seed=1, noise=NoiseConfig(), record_every=2,
-              preset='default'):
-    cfg = EICConfig.preset(preset, params=P)
-    return run_closed_loop(plant, cfg, x0, T, path=path, vf_gains=vf, noise=noise, seed=seed,
-                           record_every=record_every)
+def _path_run(path, start, vf, T, plant=P, seed=1, record_every=2, preset='default'):
+    """Run the paper's path following (``offline.cases``) on ``path`` from ``start``."""
+    return run_closed_loop(**paper_path_following(T, vf, plant=plant, preset=preset,
+                                                  path=path, start=start, seed=seed,
+                                                  record_every=record_every))
 
 
 def _summary(path, log):
@@ -59,11 +58,10 @@ def _summary(path, log):
 def main_run():
     """Eq. (68): the full loop with timing."""
     path = eq68()
-    x0 = initial_state(P, v0=0.1, X=0.0, Y=40.0)
     vf = VelocityFieldGains(beta1=0.0025, beta2=100.0)
-    _path_run(path, x0, vf, 1.0)                        # warm the numba caches
+    _path_run(path, None, vf, 1.0)                      # warm the numba caches
     t0 = time.perf_counter()
-    log = _path_run(path, x0, vf, 60.0)
+    log = _path_run(path, None, vf, 60.0)
     wall = time.perf_counter() - t0
     tau = log.col('tau')
     t = log.col('t')
@@ -111,17 +109,16 @@ def beta2_sweep():
     """Fig. 16: error and progression against beta2."""
     print('== beta2 sweep (eq. 68, 40 s, paper noise) ==')
     path = eq68()
-    x0 = initial_state(P, v0=0.1, X=0.0, Y=40.0)
     for b2 in (0.0, 50.0, 100.0, 200.0, 400.0):
-        log = _path_run(path, x0, VelocityFieldGains(beta2=b2), 40.0, record_every=5)
+        log = _path_run(path, None, VelocityFieldGains(beta2=b2), 40.0, record_every=5)
         m = log.col('t') >= 5.0
         td = log.col('tau_dot')[m]
         extra = f', mean tau_dot {td.mean():.4f}, min {td.min():.3f}' if td.size else ''
         print(f'beta2 = {b2:5.0f}: {_summary(path, log)}{extra}')
     print('printed potential (length_scale 1 m):',
-          _summary(path, _path_run(path, x0, VelocityFieldGains(length_scale=1.0), 40.0)))
+          _summary(path, _path_run(path, None, VelocityFieldGains(length_scale=1.0), 40.0)))
     print('no dV/dt feedforward (printed special trajectory):',
-          _summary(path, _path_run(path, x0, VelocityFieldGains(feedforward=False), 40.0)))
+          _summary(path, _path_run(path, None, VelocityFieldGains(feedforward=False), 40.0)))
 
 
 def agile():
@@ -133,7 +130,7 @@ def agile():
     """
     print('== eq. (69) agile path following ==')
     path = eq69()
-    x0 = initial_state(P, v0=0.1, X=0.0, Y=15.0)
+    start = {'v0': 0.1, 'X': 0.0, 'Y': 15.0}
     base = {'beta1': 0.00825, 'beta2': 80.0}
     ff = {'jerk_feedforward': 1.0}
     cases = [('scenario: agile preset, v_max 5, jerk ff', 'agile', {'v_max': 5.0, **ff}),
@@ -144,7 +141,7 @@ def agile():
              ('default EIC and field (paper settings)', 'default', {}),
              ('default EIC, a_lat_max 4', 'default', {'a_lat_max': 4.0})]
     for name, preset, kw in cases:
-        log = _path_run(path, x0, VelocityFieldGains(**base, **kw), 30.0, preset=preset)
+        log = _path_run(path, start, VelocityFieldGains(**base, **kw), 30.0, preset=preset)
         tau, t = log.col('tau'), log.col('t')
         loop = f'loop {t[np.argmax(tau >= 8.0)]:.1f} s' if tau[-1] >= 8.0 else 'no loop'
         m = t >= 5.0
@@ -179,13 +176,12 @@ def robustness():
     print('== robustness: eq. (68), 30 s, plant != model, paper noise, seeded batch ==')
     path = eq68()
     rng = np.random.default_rng(2024)
-    x0 = initial_state(P, v0=0.1, X=0.0, Y=40.0)
     ok, errs = 0, []
     cases = [(fm, fk) for fm in (0.8, 0.9, 1.1, 1.2) for fk in (0.8, 1.2)]
     for i, (fm, fk) in enumerate(cases):
         plant = dataclasses.replace(P, m=P.m * fm, I_x=P.I_x * fm, k_lambda=P.k_lambda * fk,
                                     k_gamma=P.k_gamma * fk, k_phi=P.k_phi * fk)
-        log = _path_run(path, x0, VelocityFieldGains(), 30.0, plant=plant,
+        log = _path_run(path, None, VelocityFieldGains(), 30.0, plant=plant,
                         seed=int(rng.integers(1 << 30)), record_every=5)
         cte = _cte(path, log)
         up = not log.fallen

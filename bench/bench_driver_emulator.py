@@ -199,15 +199,13 @@ def offline_delays(sc, delays, duration) -> list:
     following from a straight start (``curvature0`` 0) only, the scenario numbers used as
     SAE numbers (the ROS run mirrors twice).
     """
-    import dataclasses
     from moto_control.eic import EICConfig
-    from moto_control.offline import run_closed_loop
-    from moto_control.path_errors import cross_track, ERROR_WINDOW_START
-    from moto_control.references.spec import build_reference
+    from moto_control.offline import cross_track, ERROR_WINDOW_START, run_closed_loop
+    from moto_control.offline.cases import noise_from_parameters
+    from moto_control.references import build_reference
     from moto_control.velocity_field import VelocityFieldGains
     from moto_dynamics.lagrangian.model import initial_state
     from moto_dynamics.params import load_params
-    from moto_dynamics.sensors import NoiseConfig
     import numpy as np
     import yaml
     cp, spar = sc.controller_parameters, sc.sim_parameters
@@ -218,8 +216,7 @@ def offline_delays(sc, delays, duration) -> list:
                             jerk_feedforward=cp.get('jerk_feedforward', 1.0))
     spec = yaml.safe_load(Path(cp['reference_file']).read_text())['reference']
     path = build_reference(spec if isinstance(spec, dict) else {'type': spec})
-    noise = NoiseConfig(**{f.name: spar[f'noise_{f.name}'] for f in
-                           dataclasses.fields(NoiseConfig)})
+    noise = noise_from_parameters(spar)
     x0 = initial_state(plant, v0=spar['v0'], X=spar['x0'], Y=spar['y0'], psi=-spar['yaw0'])
     out = []
     for d in delays:

@@ -5,7 +5,7 @@ For ``table1_racing`` and ``pocket_bike``: 50 random references each
 (moto_control.references.random_refs, suite seed 0; circles, lane changes, ISO double lane
 changes, slaloms, Lissajous 8s and closed splines, half tracking and half path following,
 drawn inside 80 % of the envelope's limits), 30 s each, with the paper's sensor noise,
-through moto_control.sweep.run_sweep on a local dask cluster of 2 worker processes.
+through moto_control.offline.sweep.run_sweep on a local dask cluster of 2 worker processes.
 
 Prints per bike: cases, fraction still up at the end, the 95th percentile and the largest
 "max cross-track error" (after the 5 s entry transient, over the cases that stayed up), then
@@ -15,13 +15,13 @@ timed assertions.
 
 The envelope is ``moto_control.envelope.load_envelope(bike)`` (the parameter file with its
 ``_envelope`` block; ``python -m moto_control.envelope`` prints it). The controller is the
-node's default (``moto_control.sweep.controller_for``: ``eic_preset`` bike).
+node's default (``moto_control.offline.sweep.controller_for``: ``eic_preset`` bike).
 
 Multibody sets (``--multibody``: after the two bikes; ``--multibody-only``: those alone): the
 same kind of suite drawn in the envelope of the matched Lagrangian set that the controller runs
-on (``moto_control.sweep.MULTIBODY_MODELS``: ``nehaoua_2013`` on ``nehaoua_2013_eic``,
+on (``moto_control.offline.sweep.MULTIBODY_MODELS``: ``nehaoua_2013`` on ``nehaoua_2013_eic``,
 ``pocket_bike_multibody`` on ``pocket_bike``), each case run on the multibody plant through
-the simulator core (case ``plant: multibody``, ``moto_control.sim_loop``; upright straight
+the simulator core (case ``plant: multibody``, ``moto_control.offline.loop``; upright straight
 entries). The multibody plant integrates at 1 kHz with its inner loops and runs about 5-15x
 slower than real time on this machine: use a small N there.
 
@@ -29,8 +29,9 @@ slower than real time on this machine: use a small N there.
 the speeds are drawn from ``[v_min, 1.7 v*]``; the Lissajous, whose speed varies by more than
 that band, is left out of the kinds).
 
-``--serial``: run the cases one after another in this process (``moto_control.sweep.run_case``,
-the same rows) instead of on the dask cluster: one computing process, for a loaded machine.
+``--serial``: run the cases one after another in this process
+(``moto_control.offline.sweep.run_case``, the same rows) instead of on the dask cluster: one
+computing process, for a loaded machine.
 
 Run: ``make bench`` or ``.venv/bin/python bench/bench_envelope.py [N] [DURATION]
 [--multibody | --multibody-only] [--serial] [--v-max-factor=F] [--suite-seed=S]
@@ -52,8 +53,10 @@ import sys
 import time
 
 from moto_control.envelope import load_envelope
-from moto_control.references.random_refs import ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN, random_suite
-from moto_control.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_sweep, summarise
+from moto_control.offline.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_sweep
+from moto_control.offline.sweep import summarise
+from moto_control.references.random_refs import ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN
+from moto_control.references.random_refs import random_suite
 import numpy as np
 import pandas as pd
 import yaml

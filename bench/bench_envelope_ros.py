@@ -5,12 +5,13 @@ For ``pocket_bike`` and ``table1_racing``: the first ``N`` (default 5) cases of 
 ``bench/bench_envelope.py`` runs (``random_suite(load_envelope(bike), 50, seed=0,
 duration=30.0, bike=bike)``), each run twice:
 
-- offline: :func:`moto_control.sweep.run_case` (plant, sensors, estimator and controller in
-  one process, no ROS);
-- ROS: the case as a scenario (:func:`moto_control.sweep.scenario_for`, written as YAML into
-  ``runs/bench_envelope_ros/<bike>/``) through ``python -m moto_sim_node.demo --scenario F
-  --out D``: sim_node (lockstep), controller_node and bag_recorder as separate processes, then
-  bag_report. The demo runs in its own process group, killed as a whole on ``--timeout``.
+- offline: :func:`moto_control.offline.sweep.run_case` (plant, sensors, estimator and
+  controller in one process, no ROS);
+- ROS: the case as a scenario (:func:`moto_control.offline.sweep.scenario_for`, written as
+  YAML into ``runs/bench_envelope_ros/<bike>/``) through ``python -m moto_sim_node.demo
+  --scenario F --out D``: sim_node (lockstep), controller_node and bag_recorder as separate
+  processes, then bag_report. The demo runs in its own process group, killed as a whole on
+  ``--timeout``.
 
 The two runs are made alike where the scenario allows:
 
@@ -21,9 +22,9 @@ The two runs are made alike where the scenario allows:
   roll 0) for a ``'straight'`` entry on a reference that curves at t = 0 (``from_reference``
   would start there in the plant's steady turn);
 - cross-track error: both figures come from one function,
-  :func:`moto_control.path_errors.cross_track` of the case's reference
+  :func:`moto_control.offline.metrics.cross_track` of the case's reference
   (``reference_polyline``, 0.2 m vertices), over the samples at least
-  :data:`~moto_control.path_errors.ERROR_WINDOW_START` (5 s) after the first (offline: the
+  :data:`~moto_control.offline.metrics.ERROR_WINDOW_START` (5 s) after the first (offline: the
   loop log, first sample at t = 0; ROS: ``/ground_truth/odom`` from the bag, relative to its
   first stamp). bag_report's ``cross_track_error_max_m`` (same window, but against the
   controller's ``/moto/reference_path`` polyline of 0.05 s spacing) is printed next to it as
@@ -61,13 +62,11 @@ import sys
 import time
 
 from moto_control.envelope import load_envelope
-from moto_control.offline import run_closed_loop
-from moto_control.path_errors import cross_track, ERROR_WINDOW_START, finite_max_abs
+from moto_control.offline import case_loop_kwargs, cross_track, ERROR_WINDOW_START
+from moto_control.offline import finite_max_abs, run_closed_loop
+from moto_control.offline.sweep import run_case, scenario_for
+from moto_control.references import build_reference, SaeReference
 from moto_control.references.random_refs import random_suite
-from moto_control.references.spec import build_reference, SaeReference
-from moto_control.sweep import controller_for, plant_params, run_case, scenario_for
-from moto_control.sweep import start_state
-from moto_dynamics.sensors import NoiseConfig
 import numpy as np
 import yaml
 
@@ -100,21 +99,17 @@ def offline_mirrored(case, row):
     """
     Return ``(fallen, cross-track max [m])`` of the offline loop on the mirrored reference.
 
-    As :func:`moto_control.sweep.run_case` runs the case (plant, controller, entry, noise and
-    seed, the row's ``T_run`` and ``transient``), but the reference is mirrored: this is the
+    As :func:`moto_control.offline.sweep.run_case` runs the case
+    (:func:`moto_control.offline.cases.case_loop_kwargs`: plant, controller, entry, noise and
+    seed; the row's ``T_run`` and ``transient``), but the reference is mirrored: this is the
     SAE loop of the ROS run.
 
     :param case: the case
     :param row: its ``run_case`` row
     """
-    plant, nominal = plant_params(case)
     traj = MirroredReference(build_reference(case['spec']))
-    x0, _ = start_state(plant, traj, case.get('entry', 'straight'))
-    cfg, vf = controller_for(nominal, case)
-    kw = ({'reference': traj} if case['mode'] == 'tracking'
-          else {'path': traj, 'vf_gains': vf})
-    log = run_closed_loop(plant, cfg, x0, float(row['T_run']), noise=NoiseConfig(),
-                          seed=int(case['seed']), **kw)
+    kw, _ = case_loop_kwargs(case, traj)
+    log = run_closed_loop(T=float(row['T_run']), **kw)
     t = log.col('t')
     xy = np.column_stack([log.col('X'), log.col('Y')])
     win = t >= t[0] + float(row['transient'])
@@ -177,7 +172,7 @@ def ros_cross_track(case, bag: Path, transient: float):
     """
     Return the largest cross-track error [m] of ``/ground_truth/odom`` in a bag, or None.
 
-    The same computation as :func:`moto_control.sweep.run_case`: ``cross_track`` of the
+    The same computation as :func:`moto_control.offline.sweep.run_case`: ``cross_track`` of the
     case's reference over the samples at least ``transient`` after the first.
 
     :param case: the case

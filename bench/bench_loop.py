@@ -12,7 +12,7 @@ Prints, with the date and the machine's ``uptime`` load at each measurement:
 - **realtime** 100 Hz with the recorder: IMU receipt -> command receipt median / p99 / max in
   a probe in this process (as ``bench/bench_latency.py``), and the controller's own step
   latency from its ``controller_node: deadline`` status, per loop;
-- **offline** closed loop (:func:`moto_control.offline.run_closed_loop`, the default scenario
+- **offline** closed loop (:func:`moto_control.offline.loop.run_closed_loop`, the default scenario
   ``figure8_path_following``'s numbers: eq. 68 path following, Table 1 bike, paper noise):
   sim seconds per wall second.
 
@@ -152,24 +152,15 @@ def realtime_latency(loop: str, seconds: float) -> dict:
 
 def offline_rtf(duration: float) -> dict:
     """Run the default scenario's loop offline (no ROS); return sim seconds per wall second."""
-    from moto_control.eic import EICConfig
-    from moto_control.offline import run_closed_loop
-    from moto_control.references import eq68
+    from moto_control.offline import paper_path_following, run_closed_loop
     from moto_control.velocity_field import VelocityFieldGains
-    from moto_dynamics.lagrangian.model import initial_state
-    from moto_dynamics.params import load_params
-    from moto_dynamics.sensors import NoiseConfig
     from moto_sim_node.logic.scenario import load_scenario
     sc = load_scenario('figure8_path_following')
     ctl = sc.controller_parameters
-    p = load_params('table1_racing')
+    vf = VelocityFieldGains(beta1=ctl.get('beta1', 0.0025), beta2=ctl.get('beta2', 100.0))
 
     def run(T):
-        return run_closed_loop(p, EICConfig(params=p), initial_state(p, v0=0.1, X=0.0, Y=40.0),
-                               T, path=eq68(),
-                               vf_gains=VelocityFieldGains(beta1=ctl.get('beta1', 0.0025),
-                                                           beta2=ctl.get('beta2', 100.0)),
-                               noise=NoiseConfig(), seed=0)
+        return run_closed_loop(**paper_path_following(T, vf, seed=0))
     run(0.5)            # warm-up: compilation and caches
     t0 = time.perf_counter()
     log = run(duration)

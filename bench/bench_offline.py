@@ -2,7 +2,7 @@
 Offline closed-loop real-time factor (issue 11): plant, sensors, estimator and controller, no ROS.
 
 :func:`offline_rtf` returns the real-time factor of one shipped scenario
-(``config/scenarios/NAME.yaml``) run through :func:`moto_control.offline.run_closed_loop`:
+(``config/scenarios/NAME.yaml``) run through :func:`moto_control.offline.loop.run_closed_loop`:
 simulated time over the loop's wall time (``LoopLog.wall``: the loop only, not the set-up),
 the median over ``repeats`` runs after one warm-up run (numba caches, trajectory caches),
 and the same over the process's CPU time (``time.process_time``) for a loaded machine.
@@ -15,7 +15,7 @@ the preset), the velocity field's gains, the estimator's noise levels, the sim's
 levels and seed. The start is ``start:`` (upright) or, for ``from_reference``, the plant's
 steady turn on the reference (:func:`moto_dynamics.lagrangian.steady_turn.start_state`).
 The scenario's ENU numbers are used as SAE numbers unchanged (the offline convention: the
-curves come out mirrored), as :mod:`moto_control.offline` says.
+curves come out mirrored), as :mod:`moto_control.offline.loop` says.
 
 :data:`CASES` are the four issue-11 cases: tracking and path following on ``pocket_bike``
 and ``table1_racing``. Run::
@@ -38,12 +38,12 @@ from typing import Dict, Optional
 from moto_control.eic import EICConfig, EICGains
 from moto_control.estimator import EstimatorConfig
 from moto_control.offline import run_closed_loop
-from moto_control.references.spec import build_reference
+from moto_control.offline.cases import noise_from_parameters
+from moto_control.references import build_reference
 from moto_control.velocity_field import VelocityFieldGains
 from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.lagrangian.steady_turn import start_state
 from moto_dynamics.params import load_params
-from moto_dynamics.sensors import NoiseConfig
 from moto_sim_node.logic.scenario import load_scenario
 from moto_sim_node.runtime.parameters import CONTROLLER_PARAMETERS
 import numpy as np
@@ -63,7 +63,7 @@ _GAIN_NAMES = ('b1', 'b2', 'b3', 'a1', 'a2', 'beta')
 
 def scenario_loop_kwargs(name: str, duration: Optional[float] = None) -> Dict:
     """
-    Return the :func:`~moto_control.offline.run_closed_loop` arguments of a scenario.
+    Return the :func:`~moto_control.offline.loop.run_closed_loop` arguments of a scenario.
 
     :param name: a shipped scenario's name or a scenario file
     :param duration: simulated time [s] (None: the scenario's)
@@ -82,8 +82,7 @@ def scenario_loop_kwargs(name: str, duration: Optional[float] = None) -> Dict:
     dt = 1.0 / v['rate_hz']
     est = EstimatorConfig(dt=dt, roll=v['noise_roll'], yaw=v['noise_yaw'],
                           gyro=v['noise_gyro'], velocity=v['noise_velocity'])
-    noise = NoiseConfig(**{f.name: sim[f'noise_{f.name}']
-                           for f in dataclasses.fields(NoiseConfig)})
+    noise = noise_from_parameters(sim)
     traj = build_reference(raw['reference'])
     start = raw.get('start', 'from_reference')
     if start == 'from_reference' or not start:
@@ -106,7 +105,7 @@ def scenario_loop_kwargs(name: str, duration: Optional[float] = None) -> Dict:
 
 
 def run_scenario(name: str, duration: Optional[float] = None, **overrides):
-    """Run a scenario offline; return its :class:`~moto_control.offline.LoopLog`."""
+    """Run a scenario offline; return its :class:`~moto_control.offline.loop.LoopLog`."""
     kw = scenario_loop_kwargs(name, duration)
     kw.update(overrides)
     return run_closed_loop(**kw)

@@ -1,8 +1,8 @@
 """
 moto_control: trajectories, controllers and estimation for the riderless bike (no ROS imports).
 
-One module per controller or tool; each module's docstring gives its state order, units and
-the paper's equation numbers. This package must import with no rclpy on the path
+One module or subpackage per controller or tool; each module's docstring gives its state
+order, units and the paper's equation numbers. This package must import with no rclpy on the path
 (test/test_core_imports_without_ros.py checks it). Everything is SAE (x forward, y right,
 z down), SI.
 
@@ -23,9 +23,11 @@ z down), SI.
 - :mod:`moto_control.reengage`: acquiring a reference from a moving bike (a controller that
   starts, restarts or leaves its safe command: tau of the nearest point ahead, or a re-timed
   tracking reference).
-- :mod:`moto_control.offline`: the closed loop without ROS (tests and benchmarks).
-- :mod:`moto_control.path_errors`: cross-track error against a reference's path.
-- :mod:`moto_control.sweep`: closed-loop sweeps of random references on dask.distributed.
+- :mod:`moto_control.offline`: the closed loop without ROS (tests, benchmarks, sweeps): one
+  harness (``offline.loop``: the Lagrangian plant directly or any plant through the
+  simulator core), the runs' set-ups (``offline.cases``), their metrics (``offline.metrics``:
+  cross-track error against a reference's path) and closed-loop sweeps of random references
+  on dask.distributed (``offline.sweep``).
 - :mod:`moto_control.envelope`: a bike's operating envelope and the reference check against it.
 - :mod:`moto_control.balance`: the lean-steer test law of the smoke demo.
 """

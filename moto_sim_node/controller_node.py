@@ -19,7 +19,7 @@ WARN naming the topic (:class:`~.runtime.publish_guard.PublishGuard`); the loop 
 
 The control law is :mod:`moto_control` (no ROS): the sensor-only estimator, the velocity
 field (65)-(67) in ``path_following`` mode, and the EIC step (43)-(61), exactly as the
-offline loop :func:`moto_control.offline.run_closed_loop` runs them. This node converts
+offline loop :func:`moto_control.offline.loop.run_closed_loop` runs them. This node converts
 messages through :mod:`moto_dynamics.frames` (the one SAE/REP 103 adapter): the reference is
 given in ``odom`` (ENU) numbers as they stand and is mirrored into the controller's SAE axes
 (``Y -> -Y``), so the bike drives the curve as written in ``odom``.

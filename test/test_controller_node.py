@@ -692,7 +692,7 @@ def test_lockstep_runs_are_repeatable_and_equal_the_offline_loop():
     """
     Two identical lockstep runs give identical commands; noise-free, the ROS loop is offline.
 
-    The offline loop (moto_control.offline, SAE, the ENU numbers used unchanged) is the mirror
+    The offline loop (moto_control.offline.loop, SAE, the ENU numbers used unchanged) is the mirror
     image of the ROS run in SAE, i.e. the same numbers in ENU: the frames adapter, the mirrored
     reference, the estimator period, tau and the stamps all agree to rounding.
     """

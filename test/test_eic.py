@@ -563,7 +563,7 @@ def test_phi_e_slew_limit():
 def test_upright_start_on_a_curve_in_path_following_with_the_slew():
     """A spline at 6.5 m/s (27 deg of lean) entered upright: falls at 0.72 s, slewed up."""
     from moto_control.eic import capsize_rate
-    from moto_control.sweep import run_case
+    from moto_control.offline.sweep import run_case
     case = {'bike': 'pocket_bike', 'kind': 'spline', 'mode': 'path_following',
             'entry': 'straight', 'seed': 1971161591, 'duration': 6.0, 'transient': 3.0,
             'spec': {'type': 'waypoints', 'closed': True, 'speed': 6.542588731375194,

@@ -1,10 +1,10 @@
 """
 The fast offline loop (issue 11) gives the numbers of the code it replaced, bit for bit.
 
-- :func:`moto_control.offline.sensor_reading` equals ``reading_from_samples`` of the
+- :func:`moto_control.offline.loop.sensor_reading` equals ``reading_from_samples`` of the
   ROS-axes samples of :class:`moto_dynamics.sensors.SensorModel` (same seed, every noise
   level on), and leaves the generator where the three samples leave it;
-- :func:`moto_control.offline.run_closed_loop` with the plain-Python controller
+- :func:`moto_control.offline.loop.run_closed_loop` with the plain-Python controller
   (``compiled=False``) equals, to the last bit, :func:`_reference_loop` below: the loop as
   it was before issue 11 (sensor samples and back, the log built row by row), on both modes
   and both bikes, with and without noise;

@@ -1,5 +1,5 @@
 """
-Random references and the dask sweep (moto_control.references.random_refs, moto_control.sweep).
+Random references and the dask sweep (references.random_refs, offline.sweep).
 
 The envelope is a stand-in with the interface of ``moto_control.envelope`` (name, v_min,
 v_max, phi_limit(v), a_lat_limit(v), R_min(v), wheelbase), its limits depending on the
@@ -12,11 +12,11 @@ row as run locally (all but the wall times).
 import json
 import math
 
-from moto_control.path_errors import cross_track
+from moto_control.offline import cross_track, plant_params
+from moto_control.offline.sweep import run_case, run_sweep, scenario_for, WALL_FIELDS
 from moto_control.references import build_reference, Circle
 from moto_control.references.random_refs import (ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN,
                                                  random_reference, random_suite)
-from moto_control.sweep import plant_params, run_case, run_sweep, scenario_for, WALL_FIELDS
 import numpy as np
 import pytest
 import yaml
@@ -180,7 +180,7 @@ def test_cli_writes_table_and_plots(tmp_path):
     """The CLI on the pocket bike's envelope: table, cases, summary, two plots, scenarios."""
     import pandas as pd
 
-    from moto_control import sweep
+    from moto_control.offline import sweep
     out = tmp_path / 'sweep'
     assert sweep.main(['--bike', 'pocket_bike', '--n', '2', '--seed', '1', '--out', str(out),
                        '--workers', '1', '--duration', '1.5', '--no-progress']) == 0

@@ -92,8 +92,8 @@ import os
 from pathlib import Path
 import sys
 
-from moto_control.path_errors import ERROR_WINDOW_START, finite_max_abs as _finite_max_abs
-from moto_control.path_errors import polyline_errors, rms as _rms
+from moto_control.offline import ERROR_WINDOW_START, finite_max_abs as _finite_max_abs
+from moto_control.offline import polyline_errors, rms as _rms
 from moto_dynamics import frames
 import numpy as np
 

@@ -7,7 +7,7 @@ Closed-loop sweeps of random references on dask.distributed (issue 8; no ROS).
 flat row; :func:`run_sweep` runs many on a ``LocalCluster`` (or a given scheduler) and keeps
 the rows in case order. Usage::
 
-    python -m moto_control.sweep --bike pocket_bike --n 50 --seed 0 --out runs/sweep
+    python -m moto_control.offline.sweep --bike pocket_bike --n 50 --seed 0 --out runs/sweep
         [--scheduler ADDR] [--workers 2] [--duration 30] [--modes tracking path_following]
 
 writes ``table.csv`` (one row per case), ``cases.yaml`` (the inputs, each ``spec`` a
@@ -32,10 +32,10 @@ optional
 ``perturb`` (factors on the *plant's* ``m, k_gamma, k_phi, k_lambda, h, I_x``; the controller
 keeps the nominal set), ``plant`` (``'lagrangian'``, the default: the Lagrangian plant of
 ``bike``; or ``'multibody'``: the multibody set ``plant_params``, e.g. ``nehaoua_2013``,
-through the simulator core, :func:`moto_control.sim_loop.run_sim_loop`, with the controller on
+through the simulator core, :func:`moto_control.offline.loop.run_sim_loop`, with the controller on
 ``bike``, its matched Lagrangian set, :data:`MULTIBODY_MODELS`; upright straight entry, no
 ``perturb``), ``transient`` [s] (left out of the error figures; default
-:data:`~moto_control.path_errors.ERROR_WINDOW_START`), ``design`` (copied into the row as
+:data:`~moto_control.offline.metrics.ERROR_WINDOW_START`), ``design`` (copied into the row as
 ``design_*``).
 
 Row figures: ``fallen``, ``t_end`` [s], ``cross_track_max`` and ``cross_track_rms`` [m]
@@ -46,7 +46,6 @@ ref_R_min, ref_v_at_R_min`` (the speed where it is tightest), ``ref_lean_max``.
 """
 
 import argparse
-import dataclasses
 import json
 import math
 from pathlib import Path
@@ -55,108 +54,26 @@ import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 from moto_dynamics import frames
-from moto_dynamics.lagrangian.model import initial_state, S
-from moto_dynamics.params import load_params
-from moto_dynamics.sensors import NoiseConfig
+from moto_dynamics.lagrangian.model import S
 import numpy as np
 
-from .eic import EICConfig
-from .offline import run_closed_loop
-from .path_errors import cross_track, ERROR_WINDOW_START, finite_max_abs, rms
-from .references.random_refs import G, MODES, path_samples
-from .references.spec import build_reference, SaeReference
-from .velocity_field import VelocityFieldGains
+from .cases import case_loop_kwargs, PERTURBABLE, plant_params
+from .loop import run_closed_loop, run_sim_loop
+from .metrics import cross_track, ERROR_WINDOW_START, finite_max_abs, rms
+from ..references.random_refs import G, MODES, path_samples
+from ..references.spec import build_reference, SaeReference
 
-__all__ = ['MULTIBODY_MODELS', 'PERTURBABLE', 'PLANTS', 'WALL_FIELDS', 'controller_for',
-           'plant_params', 'plot_sweep',
-           'run_case', 'run_sweep', 'scenario_for', 'start_state', 'summarise', 'main']
+__all__ = ['MULTIBODY_MODELS', 'PLANTS', 'WALL_FIELDS', 'plot_sweep', 'run_case', 'run_sweep',
+           'scenario_for', 'summarise', 'main']
 
 #: Plant models of a case (``plant``): the Lagrangian plant of the controller's own set
-#: (perturbed), or a multibody set through the simulator core (:mod:`moto_control.sim_loop`).
+#: (perturbed), or a multibody set through the simulator core (:mod:`moto_control.offline.loop`).
 PLANTS = ('lagrangian', 'multibody')
 #: The multibody sets and the Lagrangian set each one's controller runs on (its matched
 #: model, as scenario figure8_multibody does): a case's ``bike`` when ``plant_params`` is one.
 MULTIBODY_MODELS = {'nehaoua_2013': 'nehaoua_2013_eic', 'pocket_bike_multibody': 'pocket_bike'}
-#: Plant parameters a case may scale by a factor (``perturb``).
-PERTURBABLE = ('m', 'k_gamma', 'k_phi', 'k_lambda', 'h', 'I_x')
 #: Row fields that vary from run to run of the same case.
 WALL_FIELDS = ('wall_time', 'loop_wall_time')
-
-
-def plant_params(case: Mapping[str, Any]):
-    """
-    Return ``(plant, nominal)`` parameters: the case's bike, the plant with ``perturb``.
-
-    :param case: the case
-    """
-    nominal = load_params(case['bike'])
-    factors = dict(case.get('perturb') or {})
-    bad = set(factors) - set(PERTURBABLE)
-    if bad:
-        raise ValueError(f'perturb: unknown parameter(s) {sorted(bad)}; allowed {PERTURBABLE}')
-    plant = dataclasses.replace(nominal, **{k: getattr(nominal, k) * float(f)
-                                            for k, f in factors.items()})
-    return plant, nominal
-
-
-def controller_for(params, case: Mapping[str, Any]):
-    """
-    Return ``(EICConfig, VelocityFieldGains)`` for a case (one place to swap the tuning).
-
-    The node's defaults: the EIC derived from the bike's nominal model
-    (``EICConfig.preset('bike')``) and the velocity field with its jerk feedforward on
-    (``controller_node``'s ``jerk_feedforward`` default, 1). A case's ``controller`` mapping
-    may name ``eic_preset`` and :class:`EICConfig` or :class:`VelocityFieldGains` fields.
-
-    :param params: the controller's model (nominal parameters)
-    :param case: the case
-    """
-    design = dict(case.get('controller') or {})
-    preset = design.pop('eic_preset', 'bike')
-    vf_names = {f.name for f in dataclasses.fields(VelocityFieldGains)}
-    vf_kw = {'jerk_feedforward': 1.0}
-    vf_kw.update({k: v for k, v in design.items() if k in vf_names})
-    eic_kw = {k: v for k, v in design.items() if k not in vf_names}
-    return EICConfig.preset(preset, params=params, **eic_kw), VelocityFieldGains(**vf_kw)
-
-
-def _steady_state_fn():
-    try:
-        from moto_dynamics.lagrangian.steady_turn import steady_state
-    except ImportError:
-        return None
-    return steady_state
-
-
-def start_state(params, traj, entry: str):
-    """
-    Return ``(x0, entry_used)``: the plant state at the reference's start.
-
-    ``'straight'``: upright, rolling freely at the start speed, heading along the reference.
-    ``'steady'``: ``steady_state(params, v, kappa)`` of ``moto_dynamics.lagrangian.steady_turn``
-    with
-    the signed curvature of the start point (> 0 turning from +X to +Y), moved to the start
-    point and turned so that the rear contact's velocity is along the reference; without
-    that module (or on a straight start) the straight start, ``entry_used`` saying so.
-
-    :param params: plant parameters
-    :param traj: the reference
-    :param entry: ``'straight'`` or ``'steady'``
-    """
-    if entry not in ('straight', 'steady'):
-        raise ValueError(f"entry must be 'straight' or 'steady', got {entry!r}")
-    D = traj.evaluate(0.0)
-    v0 = float(math.hypot(D[1, 0], D[1, 1]))
-    course = float(math.atan2(D[1, 1], D[1, 0]))
-    kappa = float((D[1, 0] * D[2, 1] - D[1, 1] * D[2, 0]) / v0 ** 3)
-    steady = _steady_state_fn() if entry == 'steady' else None
-    if steady is None or abs(kappa) < 1e-9:
-        return initial_state(params, v0=v0, X=float(D[0, 0]), Y=float(D[0, 1]),
-                             psi=course), 'straight'
-    x0 = np.array(steady(params, v0, kappa), dtype=float)
-    x0[S.X], x0[S.Y] = D[0, 0], D[0, 1]
-    x0[S.psi] = course - math.atan2(x0[S.v_ry], x0[S.v_rx])
-    return x0, 'steady'
 
 
 def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[str, Any]:
@@ -245,20 +162,17 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
             raise ValueError('perturb: the multibody plant takes no perturbation')
         entry = 'straight'                 # the multibody plant starts upright and straight
         row['plant_params'] = case['plant_params']
-    x0, entry_used = start_state(plant, traj, entry)
+    kw, entry_used = case_loop_kwargs(case, traj, entry, (plant, nominal))
     row['entry_used'] = entry_used
     row['steady_fallback'] = case.get('entry') == 'steady' and entry_used != 'steady'
     T = float(case.get('duration', 30.0))
     if not math.isfinite(enu.period):
         T = min(T, enu.t_end - 0.05)        # an open reference ends
     row['T_run'] = T
-    cfg, vf = controller_for(nominal, case)
-    kw = {'reference': traj} if mode == 'tracking' else {'path': traj, 'vf_gains': vf}
     if plant_model == 'multibody':
-        log = _multibody_loop(case, x0, cfg, T, kw)
+        log = _multibody_loop(case, kw, T)
     else:
-        log = run_closed_loop(plant, cfg, x0, T, noise=NoiseConfig(), seed=int(case['seed']),
-                              **kw)
+        log = run_closed_loop(T=T, **kw)
     t = log.col('t')
     xy = np.column_stack([log.col('X'), log.col('Y')])
     transient = float(case.get('transient', ERROR_WINDOW_START))
@@ -280,16 +194,17 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     return row
 
 
-def _multibody_loop(case, x0, cfg, T, kw):
+def _multibody_loop(case, kw, T):
     """Run the case on its multibody plant (``plant_params``) through the simulator core."""
     from moto_dynamics.simulator import InitialState, make_plant, Simulator
-    from .sim_loop import run_sim_loop
+    x0 = kw['x0']
     x, y = frames.position_to_ros(float(x0[S.X]), float(x0[S.Y]))
     start = InitialState(x=x, y=y, yaw=frames.yaw_to_ros(float(x0[S.psi])),
                          v0=float(x0[S.v_rx]))
-    sim = Simulator(make_plant('multibody', case['plant_params']), start, noise=NoiseConfig(),
-                    seed=int(case['seed']))
-    return run_sim_loop(sim, cfg, T, **kw)
+    sim = Simulator(make_plant('multibody', case['plant_params']), start, noise=kw['noise'],
+                    seed=kw['seed'])
+    mode = {k: kw[k] for k in ('reference', 'path', 'vf_gains') if k in kw}
+    return run_sim_loop(sim, kw['cfg'], T, **mode)
 
 
 def _error_row(case, exc):
@@ -395,7 +310,7 @@ def plot_sweep(df, env, out: Path) -> List[Path]:
     if len(down):
         ax.scatter(down[speed], down['ref_R_min'], marker='x', c='red', s=40, label='fell')
     if env is not None:
-        from .references.random_refs import MARGIN, R_lo
+        from ..references.random_refs import MARGIN, R_lo
         vs = np.linspace(env.v_min, env.v_max, 100)
         ax.plot(vs, [R_lo(env, v, 1.0) for v in vs], 'k-', label='envelope: smallest R')
         ax.plot(vs, [R_lo(env, v, MARGIN) for v in vs], 'k--',
@@ -427,7 +342,7 @@ def plot_sweep(df, env, out: Path) -> List[Path]:
 
 
 def _parse(argv):
-    ap = argparse.ArgumentParser(prog='python -m moto_control.sweep',
+    ap = argparse.ArgumentParser(prog='python -m moto_control.offline.sweep',
                                  description='Closed-loop sweep of random references.')
     ap.add_argument('--bike', default='pocket_bike', help='parameter set name or file')
     ap.add_argument('--n', type=int, default=50, help='number of cases')
@@ -450,7 +365,7 @@ def main(argv=None) -> int:
     """Run the CLI (see the module docstring); return the exit status."""
     args = _parse(argv)
     import yaml
-    from .references.random_refs import ALL_KINDS, KINDS, MARGIN, random_suite
+    from ..references.random_refs import ALL_KINDS, KINDS, MARGIN, random_suite
     from moto_control.envelope import load_envelope
     from moto_control.errors import MotoControlError
     from moto_dynamics.errors import MotoDynamicsError

@@ -1,12 +1,22 @@
 """
-Offline closed loop: plant, sensors, estimator and controller without ROS (tests and bench).
+The offline closed loop without ROS: one harness, two plants' paths (tests, sweeps, benches).
 
-One control period ``dt`` (default 10 ms, 100 Hz): sample the sensors at the plant state (or
-take the true state when ``noise`` is None), estimate, run the controller (EIC tracking of a
-time reference, or velocity-field path following), hold the command over the period while
-the plant integrates (RK4 at its own step). The controller never reads the plant state when
-sensors are used. All coordinates SAE; scenario numbers given in ENU are used as SAE numbers
-unchanged (the curves come out mirrored, as the interface contract says).
+Both entry points run the same controller core each period (:func:`_reference_point`:
+the velocity field in path following, the time reference in tracking; then the EIC step)
+after the same estimator set-up (:func:`_estimator_config`), and log into a
+:class:`LoopLog`:
+
+- :func:`run_closed_loop`: the Lagrangian plant stepped directly (the fast path: >= 100x
+  real time with the compiled EIC step).
+- :func:`run_sim_loop`: any plant through the simulator core that ``sim_node`` wraps.
+
+:func:`run_closed_loop`, one control period ``dt`` (default 10 ms, 100 Hz): sample the
+sensors at the plant state (or take the true state when ``noise`` is None), estimate, run
+the controller (EIC tracking of a time reference, or velocity-field path following), hold
+the command over the period while the plant integrates (RK4 at its own step). The
+controller never reads the plant state when sensors are used. All coordinates SAE; scenario
+numbers given in ENU are used as SAE numbers unchanged (the curves come out mirrored, as the
+interface contract says).
 """
 
 from collections import deque
@@ -16,22 +26,26 @@ import operator
 import time
 from typing import Optional
 
+from moto_dynamics import frames
 from moto_dynamics.lagrangian.model import evaluate, LagrangianPlant, OUT, S
 from moto_dynamics.lagrangian.steady_turn import start_state
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import NoiseConfig, SensorModel
 import numpy as np
 
-from .eic import BikeState, eic_init, eic_step_function, EICConfig, EICFlags
-from .estimator import estimator_init, estimator_update, EstimatorConfig
-from .estimator import SensorReading
-from .velocity_field import VelocityFieldGains, vf_step
+from ..eic import BikeState, eic_init, eic_step_function, EICConfig, EICFlags
+from ..estimator import estimator_init, estimator_update, EstimatorConfig
+from ..estimator import reading_from_samples, SensorReading
+from ..velocity_field import VelocityFieldGains, vf_step
 
-__all__ = ['LoopLog', 'true_bike_state', 'sensor_reading', 'run_closed_loop']
+__all__ = ['LoopLog', 'SIM_COLS', 'true_bike_state', 'sensor_reading', 'run_closed_loop',
+           'run_sim_loop']
 
 _COLS = ('t', 'X', 'Y', 'psi', 'phi', 'phi_dot', 'v_rx', 'v_ry', 'steer', 'phi_e', 'tau',
          'tau_dot', 'gamma_f', 'gamma_r', 'lam_s_f', 'lam_s_r', 'sat_flags', 'ref_X', 'ref_Y',
          'flags')
+#: Columns of the log of :func:`run_sim_loop`.
+SIM_COLS = ('t', 'X', 'Y', 'phi', 'steer', 'v_rx', 'tau', 'ref_X', 'ref_Y')
 
 
 @dataclass
@@ -135,6 +149,33 @@ class _LastEvaluation:
         return self.value
 
 
+def _check_mode(reference, path) -> None:
+    """Refuse anything but exactly one of a tracking reference or a path."""
+    if (reference is None) == (path is None):
+        raise ValueError('give exactly one of reference (tracking) or path (path following)')
+
+
+def _estimator_config(noise: NoiseConfig, dt: float) -> EstimatorConfig:
+    """Return the estimator's default configuration for sensors with ``noise`` at ``dt``."""
+    return EstimatorConfig(dt=dt, roll=max(noise.roll, 1e-4), yaw=max(noise.yaw, 1e-4),
+                           velocity=max(noise.velocity, 1e-3))
+
+
+def _reference_point(reference, path, vf, tau: float, xb: BikeState, t: float, dt: float):
+    """
+    Return ``(tau_next, ref, tau_dot)``: the reference the EIC step tracks this period.
+
+    Path following (``path``): the velocity field's point at the estimate, tau advanced by
+    it; tracking: ``reference`` at ``t``, tau unchanged and ``tau_dot`` 1.
+    """
+    if path is not None:
+        c, s = math.cos(xb.psi), math.sin(xb.psi)
+        Xd, Yd = c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry
+        tau_n, ref, fp = vf_step(path, vf, tau, xb.X, xb.Y, dt, Xd, Yd)
+        return tau_n, ref, fp.lambda1
+    return tau, reference.evaluate(t), 1.0
+
+
 def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarray,
                     T: float, reference=None, path=None,
                     vf_gains: Optional[VelocityFieldGains] = None,
@@ -163,13 +204,13 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         beyond the one-period hold of the sampled loop (a sensor-to-actuator latency of
         ``command_delay * dt``); until the first command arrives the steering rate is 0 and
         the wheel-speed commands are the wheels' initial spin rates [1]
-    :param compiled: the EIC step compiled (:func:`moto_control.eic.compiled.eic_step_jit`, the
-        same commands to rounding) or the plain-Python reference
+    :param compiled: the EIC step compiled (:func:`moto_control.eic.compiled.eic_step_jit`,
+        the same commands to rounding) or the plain-Python reference
         (:func:`moto_control.eic.eic_step`); None: compiled where numba is on
         (``MOTO_NO_JIT`` unset) and :mod:`moto_control.eic.compiled` knows the configuration
+        (:func:`moto_control.eic.eic_step_function`)
     """
-    if (reference is None) == (path is None):
-        raise ValueError('give exactly one of reference (tracking) or path (path following)')
+    _check_mode(reference, path)
     if x0 is None:
         if reference is None:
             raise ValueError('x0=None (start on the reference) needs a tracking reference')
@@ -181,9 +222,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     if noise is not None:
         sensors = SensorModel(plant_params, noise, seed)
         if est_cfg is None:
-            est_cfg = EstimatorConfig(dt=dt, roll=max(noise.roll, 1e-4),
-                                      yaw=max(noise.yaw, 1e-4),
-                                      velocity=max(noise.velocity, 1e-3))
+            est_cfg = _estimator_config(noise, dt)
 
     o = np.empty(len(OUT))
     dx = np.empty(len(S))
@@ -218,14 +257,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         t0 = perf_counter()
         if k > 0 and z is not None:
             est, xb = estimator_update(est_cfg, est, z)
-        tau_dot = 1.0
-        if path is not None:
-            c, s = math.cos(xb.psi), math.sin(xb.psi)
-            Xd, Yd = c * xb.v_rx - s * xb.v_ry, s * xb.v_rx + c * xb.v_ry
-            tau_n, ref, fp = vf_step(path, vf, tau, xb.X, xb.Y, dt, Xd, Yd)
-            tau_dot = fp.lambda1
-        else:
-            ref = reference.evaluate(t)
+        tau_n, ref, tau_dot = _reference_point(reference, path, vf, tau, xb, t, dt)
         st, out = step(cfg, st, xb, ref, dt)
         step_us[k] = (perf_counter() - t0) * 1e6
         if k % record_every == 0:
@@ -243,13 +275,89 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         om_f = out.omega_f if isfinite(out.omega_f) else omega_max
         pending.append((out.steer_rate, om_f, out.omega_r))
         plant.step(pending.popleft(), dt)
-        if path is not None:
-            tau = tau_n
+        tau = tau_n
         if plant.fallen:
             break
     wall = time.perf_counter() - wall0
     return LoopLog(_COLS, _log_table(rows, xs, outs), bool(plant.fallen), plant.t,
                    step_us[:k + 1], wall)
+
+
+def run_sim_loop(sim, cfg: EICConfig, T: float, reference=None, path=None,
+                 vf_gains: Optional[VelocityFieldGains] = None,
+                 est_cfg: Optional[EstimatorConfig] = None,
+                 compiled: Optional[bool] = False) -> LoopLog:
+    """
+    Run the controller against a :class:`~moto_dynamics.simulator.Simulator` for ``T`` [s].
+
+    The simulator core (the one ``sim_node`` wraps: a Lagrangian or a multibody plant,
+    :func:`moto_dynamics.simulator.make_plant`, its sensors in ROS axes with their noise)
+    against the controller core as ``controller_node`` runs it, in lockstep at the
+    simulator's rate: each period the samples are read in the controller's SAE axes
+    (:func:`~moto_control.estimator.reading_from_samples`, through
+    :mod:`moto_dynamics.frames`), estimated, the reference taken (:func:`_reference_point`)
+    and the EIC step's command goes back in ROS signs (``frames.command_from_sae``; a
+    passive front wheel's command names only ``steering`` and ``rear_wheel``), held over
+    the period. Stops early when the plant falls.
+
+    The reference (``reference`` or ``path``) is in the controller's SAE axes (for a
+    scenario's ENU curve: :class:`~moto_control.references.spec.SaeReference`). The log has
+    the columns :data:`SIM_COLS`: ``t, X, Y, phi, steer, v_rx, tau`` (ground truth, SAE: the
+    multibody plant's C2; ``steer`` the estimate) and ``ref_X, ref_Y`` (the reference point,
+    SAE); no step timings (``step_us`` empty).
+
+    :param sim: the simulator at its start (plant, initial state, noise and seed set)
+    :param cfg: controller configuration (its ``params`` are the controller's model)
+    :param T: duration [s]
+    :param reference: time-parameterised ``Trajectory`` in SAE axes (tracking mode)
+    :param path: path ``Trajectory`` in tau, SAE axes (path following, with ``vf_gains``)
+    :param vf_gains: velocity-field gains
+    :param est_cfg: estimator configuration (default: from the simulator's noise levels)
+    :param compiled: the EIC step, as :func:`run_closed_loop` takes it (default the
+        plain-Python reference, as ``sim_node``'s lockstep partner ran it)
+    """
+    from moto_dynamics.simulator import ACTUATED_NAMES, COMMAND_NAMES  # the sim's, on use
+    _check_mode(reference, path)
+    vf = vf_gains or VelocityFieldGains()
+    step = eic_step_function(compiled)
+    dt = float(sim.period)
+    if est_cfg is None:
+        est_cfg = _estimator_config(sim.sensors.noise, dt)
+    if path is not None:
+        path = _LastEvaluation(path)
+    names = ACTUATED_NAMES if sim.front_passive else COMMAND_NAMES
+    n = int(round(T / dt))
+    rows = []
+    tau = 0.0
+    est = st = None
+    wall0 = time.perf_counter()
+    for k in range(n):
+        s = sim.sample()
+        gt = s.truth_odom
+        X, Y = frames.position_from_ros(gt.x, gt.y)
+        z = reading_from_samples(s.imu, s.odom, s.encoders)
+        if est is None:
+            est = estimator_init(est_cfg, z)
+        est, xb = estimator_update(est_cfg, est, z)
+        if st is None:
+            st = eic_init(cfg, xb)
+        tau_n, ref, _ = _reference_point(reference, path, vf, tau, xb, k * dt, dt)
+        st, out = step(cfg, st, xb, ref, dt)
+        refp = path.evaluate(tau)[0] if path is not None else ref[0]
+        rows.append((k * dt, X, Y, frames.roll_from_ros(gt.roll), xb.steer, gt.v_x, tau,
+                     refp[0], refp[1]))
+        u = frames.command_from_sae((out.steer_rate, out.omega_f, out.omega_r))
+        if sim.front_passive:
+            cmd = (u[0], u[2])
+        else:
+            cmd = tuple(u)
+        sim.command(names, [float(c_) for c_ in cmd])
+        sim.advance()
+        tau = tau_n
+        if sim.fallen:
+            break
+    wall = time.perf_counter() - wall0
+    return LoopLog(SIM_COLS, np.array(rows), bool(sim.fallen), sim.t, np.zeros(0), wall)
 
 
 def _log_table(rows, xs, outs) -> np.ndarray:

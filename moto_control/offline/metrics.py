@@ -1,19 +1,20 @@
 """
-Path errors from positions: distance to a reference polyline (no ROS; used by bag_report, sweep).
+Closed-loop metrics: path errors from positions (no ROS; used by bag_report, sweep, benches).
 
 The cross-track error is the distance from a position to the nearest point of the reference
 *path* (a polyline through it), not to the moving reference point: a bike that lags along the
 path but is on it has no cross-track error. :func:`reference_polyline` samples a
 :class:`~moto_control.references.Trajectory` into such a polyline (closed again for a
-periodic reference).
+periodic reference). :func:`closest_distances` measures the same against the curve itself
+(:meth:`~moto_control.references.Trajectory.closest_point`, one search a point: slower).
 """
 
 import math
 
 import numpy as np
 
-__all__ = ['ERROR_WINDOW_START', 'cross_track', 'finite_max_abs', 'polyline_errors',
-           'reference_polyline', 'rms']
+__all__ = ['ERROR_WINDOW_START', 'closest_distances', 'cross_track', 'finite_max_abs',
+           'polyline_errors', 'reference_polyline', 'rms']
 
 #: Samples before this time after the first are left out of the error statistics [s].
 ERROR_WINDOW_START = 5.0
@@ -105,3 +106,13 @@ def cross_track(traj, xy, spacing: float = 0.2) -> np.ndarray:
     :param spacing: vertex spacing of the path polyline [m]
     """
     return polyline_errors(xy, reference_polyline(traj, spacing))[1]
+
+
+def closest_distances(traj, points) -> np.ndarray:
+    """
+    Return the distance of each point to the curve: its closest point's (foot's) distance [m].
+
+    :param traj: a :class:`~moto_control.references.Trajectory`
+    :param points: ``(x, y)`` pairs [m]
+    """
+    return np.array([traj.closest_point(x, y).distance for x, y in points])

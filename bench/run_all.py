@@ -11,7 +11,8 @@ lines are kept when the script fails. After each script, ``docs/benchmarks.md`` 
 ``--output``) gets one section for it: the script, the date (UTC), the git commit (short hash,
 ``+dirty`` when tracked files other than the output differ from it), the machine (CPU model,
 cores, RAM, OS, Python), the load average before and after, the wall time, the exit status
-and the output in a code block. Sections of scripts that did not run are kept as they were;
+and the output in a code block. Sections of scripts that did not run are kept as they were
+(a script that never ran gets a stub saying so, so that links to its section resolve);
 sections of scripts that no longer exist are dropped. The file says it is generated.
 
 The exit status is 1 if any script failed (a failing script does not stop the others), 130
@@ -222,14 +223,24 @@ def read_sections(path):
     return sections
 
 
+def stub_section(name):
+    """Return the section of a script that has not run yet (so links to it resolve)."""
+    return (f'<!-- bench: {name} -->\n## {name}\n\nNot run yet on this tree: '
+            f'`.venv/bin/python bench/run_all.py {name}` (or `make bench`) writes this '
+            'section.\n')
+
+
 def _summary_line(section):
     fields = dict(re.findall(r'^- (date|exit status|commit): (.*)$', section, re.MULTILINE))
+    if not fields:
+        return 'not run yet'
     return ', '.join(fields.get(k, '?') for k in ('date', 'commit', 'exit status'))
 
 
 def write_file(path, sections, existing):
-    """Write the header, a contents list and the sections of the existing scripts, sorted."""
-    names = sorted(n for n in sections if n in existing)
+    """Write the header, a contents list and a section per existing script, sorted."""
+    sections = {n: sections.get(n) or stub_section(n) for n in existing}
+    names = sorted(sections)
     toc = ['| script | date, commit, status |', '|---|---|']
     for name in names:
         anchor = re.sub(r'[^\w-]', '', name.lower())

@@ -21,11 +21,19 @@ if JIT_ENABLED:
         JIT_ENABLED = False
 
 if JIT_ENABLED:
-    def njit(fn):
-        """Compile ``fn`` in nopython mode with caching."""
-        return _numba.njit(cache=True, fastmath=False, error_model='numpy')(fn)
+    def njit(fn=None, *, nogil: bool = False):
+        """
+        Compile ``fn`` in nopython mode with caching (as a bare decorator or with ``nogil``).
+
+        ``nogil``: the compiled function releases the GIL, so threads run it in parallel.
+        """
+        def compile_(f):
+            return _numba.njit(cache=True, fastmath=False, error_model='numpy', nogil=nogil)(f)
+        return compile_ if fn is None else compile_(fn)
 else:
-    def njit(fn):
+    def njit(fn=None, *, nogil: bool = False):
         """Return ``fn`` unchanged, with ``py_func`` pointing at itself."""
-        fn.py_func = fn
-        return fn
+        def keep(f):
+            f.py_func = f
+            return f
+        return keep if fn is None else keep(fn)

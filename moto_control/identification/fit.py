@@ -134,6 +134,8 @@ class FitResult:
     evaluations: int = 0
     wall: float = 0.0
     notes: Tuple[str, ...] = ()
+    #: the held-out segments and their predictions (identified, initial), for plots
+    validation: Optional[Tuple[Segments, np.ndarray, np.ndarray]] = None
 
 
 def fit_percent(y: np.ndarray, y_hat: np.ndarray) -> float:
@@ -368,6 +370,7 @@ def fit(initial: LagrangianParams, ride: Ride, fixed: Optional[Mapping[str, floa
         y_val = _measured(ride, seg_val)
         y_new = predict(params.to_array(), ride, seg_val)
         y_old = predict(initial.to_array(), ride, seg_val)
+        result.validation = (seg_val, y_new, y_old)
         for c in CHANNELS:
             i = CH[c]
             if np.isfinite(y_val[..., i]).sum() > 10:

@@ -39,7 +39,8 @@ import numpy as np
 
 from ..errors import MotoControlError
 
-__all__ = ['CHANNELS', 'CH', 'command_channels', 'DEFAULT_SIGMA', 'IdentificationError',
+__all__ = ['CHANNELS', 'CH', 'command_channels', 'concat_rides', 'DEFAULT_SIGMA',
+           'IdentificationError',
            'imu_channels', 'joint_channels', 'measured_states', 'odom_channels', 'Ride',
            'ride_from_streams', 'Segments', 'segments']
 
@@ -205,6 +206,39 @@ def ride_from_streams(command: Dict[str, np.ndarray], imu: Optional[Dict[str, np
         s[name] = max(float(value), DEFAULT_SIGMA[name])
     return Ride(grid - grid[0], u, y, valid, period,
                 np.array([s[c] for c in CHANNELS]), source)
+
+
+def concat_rides(rides: Sequence[Ride]) -> Ride:
+    """
+    Return one ride of several (several bags), with a gap between them.
+
+    The rides must share the period; the gap (one period with no command) keeps every
+    segment inside one ride. The noise levels are the largest of the rides'.
+
+    :raises IdentificationError: the periods differ
+    """
+    if len(rides) == 1:
+        return rides[0]
+    period = rides[0].period
+    for r in rides[1:]:
+        if abs(r.period - period) > 1e-6 * period:
+            raise IdentificationError(f'the rides have different periods ({period} s and '
+                                      f'{r.period} s): identify them separately')
+    gap_u = np.zeros((1, 3))
+    gap_y = np.full((1, len(CHANNELS)), np.nan)
+    us, ys, vs = [], [], []
+    for i, r in enumerate(rides):
+        if i:
+            us.append(gap_u)
+            ys.append(gap_y)
+            vs.append(np.zeros(1, dtype=bool))
+        us.append(r.u)
+        ys.append(r.y)
+        vs.append(r.valid)
+    u = np.concatenate(us)
+    return Ride(period * np.arange(len(u)), u, np.concatenate(ys), np.concatenate(vs), period,
+                np.max([r.sigma for r in rides], axis=0),
+                ', '.join(r.source for r in rides if r.source))
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ EXECUTABLES = {
     'ros2_control_bridge': 'moto_sim_node.ros2_control_bridge',
     'driver_emulator': 'moto_sim_node.driver_emulator',
     'bike_operator': 'moto_sim_node.bike_operator',
+    'identify': 'moto_sim_node.identify',
 }
 
 

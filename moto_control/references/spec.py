@@ -31,7 +31,8 @@ Kinds (``type``), fields in SI (angles in rad; an angle may be written ``{deg: x
   ``speed``: a periodic quintic through the points.
 - ``general_track``: the Sec. 4.3 closed track; optional ``v_max, a_lat_max, a_long_max``.
 - ``eight_r25``: the Sec. 4.3 "8" of two 25 m loops; optional ``radius, v_mean,
-  v_amplitude``.
+  v_amplitude, center_distance, transition`` (a compact "8" for a small bike: e.g. radius 6,
+  centres 16 m apart).
 
 Every problem raises :class:`~moto_control.errors.TrajectoryError` naming the field.
 """
@@ -66,7 +67,7 @@ _FIELDS = {
                ('lead', 'tail', 'X_0', 'Y_0', 'theta_0')),
     'double_lane_change': (('speed',), ('scale', 'lead', 'tail', 'X_0', 'Y_0', 'theta_0')),
     'general_track': ((), ('v_max', 'a_lat_max', 'a_long_max')),
-    'eight_r25': ((), ('radius', 'v_mean', 'v_amplitude')),
+    'eight_r25': ((), ('radius', 'v_mean', 'v_amplitude', 'center_distance', 'transition')),
 }
 _ANGLES = {'phi_x', 'phi_y', 'theta_0', 'angle'}
 

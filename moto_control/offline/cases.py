@@ -38,17 +38,21 @@ PAPER_START = {'v0': 0.1, 'X': 0.0, 'Y': 40.0}
 
 def plant_params(case: Mapping[str, Any]):
     """
-    Return ``(plant, nominal)`` parameters: the case's bike, the plant with ``perturb``.
+    Return ``(plant, nominal)`` parameters: the case's bike with ``perturb``, the controller's.
+
+    ``nominal``, the controller's model, is the case's ``controller_bike`` (a set name or
+    path: e.g. an identified set riding the true bike) or else the ``bike`` itself.
 
     :param case: the case
     """
-    nominal = load_params(case['bike'])
+    bike = load_params(case['bike'])
+    nominal = load_params(case['controller_bike']) if case.get('controller_bike') else bike
     factors = dict(case.get('perturb') or {})
     bad = set(factors) - set(PERTURBABLE)
     if bad:
         raise ValueError(f'perturb: unknown parameter(s) {sorted(bad)}; allowed {PERTURBABLE}')
-    plant = dataclasses.replace(nominal, **{k: getattr(nominal, k) * float(f)
-                                            for k, f in factors.items()})
+    plant = dataclasses.replace(bike, **{k: getattr(bike, k) * float(f)
+                                         for k, f in factors.items()})
     return plant, nominal
 
 

@@ -112,8 +112,8 @@ def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[s
 
 def _flat_inputs(case: Mapping[str, Any]) -> Dict[str, Any]:
     """Return the case's inputs as flat row fields."""
-    row = {k: case[k] for k in ('index', 'bike', 'kind', 'mode', 'entry', 'seed', 'duration')
-           if k in case}
+    row = {k: case[k] for k in ('index', 'bike', 'controller_bike', 'kind', 'mode', 'entry',
+                                'seed', 'duration') if k in case}
     spec = case['spec']
     row['ref_type'] = spec.get('type')
     for k, v in spec.items():

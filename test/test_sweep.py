@@ -240,3 +240,37 @@ def test_scenario_for_starts_as_the_case_enters():
     assert scenario_for(dict(circle, entry='steady'), entry='straight')['start'] == up
     lane = random_reference(ENV, np.random.default_rng(1), kind='lane_change')
     assert scenario_for(dict(circle, spec=lane, entry='straight'))['start'] == 'from_reference'
+
+
+def test_cli_on_ones_own_bike_file(tmp_path, monkeypatch):
+    """``--bike ~/bikes/my_bike.yaml``: case and scenario names use the stem; scenarios load."""
+    from moto_control.offline import sweep
+    from moto_dynamics.params import config_dir
+    from moto_sim_node.logic.scenario import load_scenario
+    monkeypatch.setenv('HOME', str(tmp_path))
+    (tmp_path / 'bikes').mkdir()
+    bike = tmp_path / 'bikes' / 'my_bike.yaml'
+    bike.write_text((config_dir() / 'params' / 'pocket_bike.yaml').read_text()
+                    .replace('m: 50.0', 'm: 53.0'))
+    out = tmp_path / 'sweep'
+    assert sweep.main(['--bike', '~/bikes/my_bike.yaml', '--n', '1', '--seed', '1',
+                       '--out', '~/sweep', '--workers', '1', '--duration', '1.0',
+                       '--no-progress']) == 0
+    cases = yaml.safe_load((out / 'cases.yaml').read_text())
+    assert [c['bike'] for c in cases] == [str(bike)]
+    files = sorted((out / 'scenarios').glob('*.yaml'))
+    assert [f.name for f in files] == ['sweep_my_bike_000_circle.yaml']
+    monkeypatch.chdir(tmp_path / 'sweep')
+    sc = load_scenario(files[0])
+    assert sc.name == 'sweep_my_bike_000_circle' and sc.plant_params == str(bike)
+    assert set(json.loads((out / 'summary.json').read_text())) == {'my_bike'}
+
+
+def test_cli_refuses_a_missing_bike_file_in_one_line(tmp_path, capsys):
+    """A missing --bike file: one line naming the path tried, exit 2, nothing written."""
+    from moto_control.offline import sweep
+    out = tmp_path / 'sweep'
+    assert sweep.main(['--bike', str(tmp_path / 'none.yaml'), '--out', str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f'{tmp_path}/none.yaml: parameter file not found' in err[0]
+    assert not out.exists()

@@ -1,5 +1,5 @@
 """
-Closed-loop sweeps of random references on dask.distributed (issue 8; no ROS).
+Closed-loop sweeps of random references on dask.distributed (no ROS).
 
 :func:`run_case` runs one case (a plain dict, as
 :func:`~moto_control.references.random_refs.random_suite` makes) offline,
@@ -10,8 +10,10 @@ the rows in case order. Usage::
     python -m moto_control.offline.sweep --bike pocket_bike --n 50 --seed 0 --out runs/sweep
         [--scheduler ADDR] [--workers 2] [--duration 30] [--modes tracking path_following]
 
-writes ``table.csv`` (one row per case), ``cases.yaml`` (the inputs, each ``spec`` a
-scenario ``reference:`` mapping), ``scenarios/*.yaml`` (each case as a demo scenario,
+(``--bike`` a set name of config/params or a path, ``~`` expanded: the cases carry it as an
+absolute path and are named after the file's stem, :func:`bike_label`) writes ``table.csv``
+(one row per case), ``cases.yaml`` (the inputs, each ``spec`` a scenario ``reference:``
+mapping), ``scenarios/*.yaml`` (each case as a demo scenario,
 :func:`scenario_for`: ``make demo DEMO_ARGS='--scenario runs/sweep/scenarios/NAME.yaml'``),
 ``summary.json``, ``envelope_map.png`` (speed x tightest
 radius, coloured by the largest cross-track error, falls marked x, with the envelope's
@@ -55,6 +57,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 from moto_dynamics import frames
 from moto_dynamics.lagrangian.model import S
+from moto_dynamics.params import is_set_name, resolve_config_file
 import numpy as np
 
 from .cases import case_loop_kwargs, PERTURBABLE, plant_params
@@ -63,8 +66,8 @@ from .metrics import cross_track, ERROR_WINDOW_START, finite_max_abs, rms
 from ..references.random_refs import G, MODES, path_samples
 from ..references.spec import build_reference, SaeReference
 
-__all__ = ['MULTIBODY_MODELS', 'PLANTS', 'WALL_FIELDS', 'plot_sweep', 'run_case', 'run_sweep',
-           'scenario_for', 'summarise', 'main']
+__all__ = ['MULTIBODY_MODELS', 'PLANTS', 'WALL_FIELDS', 'bike_label', 'plot_sweep', 'run_case',
+           'run_sweep', 'scenario_for', 'summarise', 'main']
 
 #: Plant models of a case (``plant``): the Lagrangian plant of the controller's own set
 #: (perturbed), or a multibody set through the simulator core (:mod:`moto_control.offline.loop`).
@@ -100,7 +103,8 @@ def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[s
         if abs(kappa) > KAPPA_MIN:      # from_reference would start in the steady turn
             start = {'x': float(D[0, 0]), 'y': float(D[0, 1]),
                      'yaw': float(math.atan2(D[1, 1], D[1, 0])), 'v': v, 'roll': 0.0}
-    return {'name': f"sweep_{case['bike']}_{int(case.get('index', 0)):03d}_{case['kind']}",
+    return {'name': f"sweep_{bike_label(case['bike'])}_{int(case.get('index', 0)):03d}_"
+                    f"{case['kind']}",
             'description': f"random {case['kind']} from moto_control.references.random_refs "
                            f"({case['mode']}, entry {case.get('entry', 'straight')}, "
                            f"seed {case['seed']})",
@@ -108,6 +112,15 @@ def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[s
             'controller': {'mode': case['mode']},
             'reference': case['spec'], 'start': start,
             'duration': float(case.get('duration', 30.0)), 'seed': int(case['seed'])}
+
+
+def bike_label(bike: str) -> str:
+    """
+    Return the name of a case's ``bike`` in case names and summaries: a path's file stem.
+
+    :param bike: a parameter set name (returned as it is) or a path
+    """
+    return str(bike) if is_set_name(str(bike)) else Path(str(bike)).stem
 
 
 def _flat_inputs(case: Mapping[str, Any]) -> Dict[str, Any]:
@@ -275,7 +288,7 @@ def summarise(df) -> Dict[str, Dict[str, float]]:
     :param df: the sweep table
     """
     out = {}
-    for bike, g in df.groupby('bike'):
+    for bike, g in df.groupby(df['bike'].map(bike_label)):
         ok = g[g['fallen'] == False] if 'fallen' in g else g  # noqa: E712 (NaN: raised)
         err = ok['cross_track_max'].dropna() if 'cross_track_max' in ok else []
         out[str(bike)] = {
@@ -318,7 +331,8 @@ def plot_sweep(df, env, out: Path) -> List[Path]:
     ax.set_yscale('log')
     ax.set_xlabel('reference speed where it is tightest [m/s]')
     ax.set_ylabel('tightest radius of the reference [m]')
-    ax.set_title(f'{", ".join(sorted(map(str, df["bike"].unique())))}: {len(df)} cases')
+    ax.set_title(f'{", ".join(sorted(set(map(bike_label, df["bike"].unique()))))}: '
+                 f'{len(df)} cases')
     ax.legend(loc='upper left', fontsize=8)
     fig.tight_layout()
     paths.append(out / 'envelope_map.png')
@@ -344,7 +358,8 @@ def plot_sweep(df, env, out: Path) -> List[Path]:
 def _parse(argv):
     ap = argparse.ArgumentParser(prog='python -m moto_control.offline.sweep',
                                  description='Closed-loop sweep of random references.')
-    ap.add_argument('--bike', default='pocket_bike', help='parameter set name or file')
+    ap.add_argument('--bike', default='pocket_bike',
+                    help='parameter set: a name of config/params or a path (~ expanded)')
     ap.add_argument('--n', type=int, default=50, help='number of cases')
     ap.add_argument('--seed', type=int, default=0, help='suite seed')
     ap.add_argument('--out', default='runs/sweep', help='output directory')
@@ -369,8 +384,10 @@ def main(argv=None) -> int:
     from moto_control.envelope import load_envelope
     from moto_control.errors import MotoControlError
     from moto_dynamics.errors import MotoDynamicsError
+    # a path is made absolute, so that every worker and every written scenario finds it
+    bike = args.bike if is_set_name(args.bike) else str(resolve_config_file(args.bike))
     try:
-        env = load_envelope(args.bike)
+        env = load_envelope(bike)
     except (MotoControlError, MotoDynamicsError) as exc:
         print(f'sweep: --bike {args.bike}: {exc}', file=sys.stderr)
         return 2
@@ -384,8 +401,8 @@ def main(argv=None) -> int:
         print(f'sweep: --margin: must be in (0, 1], got {margin}', file=sys.stderr)
         return 2
     cases = random_suite(env, args.n, args.seed, modes=args.modes, duration=args.duration,
-                         bike=args.bike, kinds=kinds, margin=margin)
-    out = Path(args.out)
+                         bike=bike, kinds=kinds, margin=margin)
+    out = Path(args.out).expanduser()
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'cases.yaml', 'w') as fh:
         yaml.safe_dump(cases, fh, sort_keys=False)

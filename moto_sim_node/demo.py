@@ -35,6 +35,7 @@ import sys
 import time
 
 from .runtime.cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED
+from .runtime.interrupts import interrupt_handler, sigint_handler
 
 __all__ = ['main']
 
@@ -200,20 +201,21 @@ def _wall_split(t_wall, t_run, t_end, run_sim, sim_time) -> dict:
 class Terminated(KeyboardInterrupt):
     """SIGTERM (``kill``, a supervisor, a test's time-out): stop as on Ctrl-C."""
 
-    #: the signal that raises it (cli.defer_interrupts_in_callbacks raises it again)
+    #: the signal that raises it (cli.install_interrupt_hooks raises it again)
     signum = signal.SIGTERM
 
 
-def _on_sigterm(_signum, _frame):
-    raise Terminated()
+#: SIGTERM raises :class:`Terminated` (held back while a C extension initialises, as SIGINT)
+_on_sigterm = interrupt_handler(Terminated)
 
 
 def main(argv=None) -> int:
     """Run a scenario end to end; return the exit status (Ctrl-C: 130 after one line)."""
     # Ctrl-C is a KeyboardInterrupt, even when started with SIGINT ignored (a background job
-    # of a script), as rclpy's handler made it before. SIGTERM too (unlike a terminal's
-    # Ctrl-C it reached the demo only): without this a `kill` left the three children running
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    # of a script), as rclpy's handler made it before, and never lands inside a C extension's
+    # import (moto_sim_node.runtime.interrupts). SIGTERM too (unlike a terminal's Ctrl-C it
+    # reached the demo only): without this a `kill` left the three children running
+    signal.signal(signal.SIGINT, sigint_handler)
     signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return _run(argv)

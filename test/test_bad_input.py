@@ -1,11 +1,14 @@
 """
-Bad input and Ctrl-C, as a user meets them (issue 10): one line and a non-zero exit, no traceback.
+Bad input and Ctrl-C, as a user meets them: one line and a non-zero exit, no traceback.
 
 Every executable is started as a subprocess (``python -m moto_sim_node.<module>``) on this
 session's DDS domain (test/conftest.py). Nodes that cannot start exit 1 after one
 ``cannot start: ...`` line; tools given bad input exit 2 after one ``<tool>: error: ...``
 line; ``demo`` stopped by Ctrl-C exits 130 after ``demo: interrupted``. Processes started
-with their own session are killed as a group at the end.
+with their own session are killed as a group at the end. Each child starts with SIGINT at its
+default, as from a terminal, whatever the test runner inherited (a background ``make test &``
+ignores SIGINT, and so would its children); a Ctrl-C is sent on a condition seen in the
+process (a library it has loaded, a line it has printed), never after a fixed delay.
 """
 
 import os
@@ -78,11 +81,52 @@ SCENARIOS = {'far.yaml': 'reference: {type: eq68}\nstart: {x: 1.0e+300}\nduratio
                           'duration: 5.0\n'}
 
 
-def _start(module, args, **kwargs):
+def _sigint_default():
+    """Start a child with SIGINT at its default, as a terminal does (``preexec_fn``)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _sigint_ignored():
+    """Start a child with SIGINT ignored, as a script's background job (``preexec_fn``)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _start(module, args, preexec_fn=_sigint_default, **kwargs):
     return subprocess.Popen([sys.executable, '-m', executable_module(module), *args],
                             cwd=REPO, env=ros_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True,
-                            **kwargs)
+                            preexec_fn=preexec_fn, **kwargs)
+
+
+def _has_loaded(pid, library: str) -> bool:
+    """Return True when process ``pid`` has mapped a shared object named ``library``."""
+    try:
+        return library in Path(f'/proc/{pid}/maps').read_text()
+    except OSError:
+        return False
+
+
+def _wait_loaded(proc, library: str, timeout: float) -> None:
+    """Wait until ``proc`` has loaded ``library`` (its imports are under way)."""
+    end = time.monotonic() + timeout
+    while not _has_loaded(proc.pid, library):
+        assert proc.poll() is None, proc.communicate()[0]
+        assert time.monotonic() < end, f'{library} not loaded within {timeout} s'
+        time.sleep(0.005)
+
+
+#: numpy's C extension: loaded during an executable's imports, before any ROS set-up
+NUMPY_EXTENSION = '_multiarray_umath'
+
+
+def _signal_state(pid, signum) -> str:
+    """Return 'ignored', 'caught' or 'default': process ``pid``'s disposition of ``signum``."""
+    fields = dict(line.split(':\t', 1) for line in
+                  Path(f'/proc/{pid}/status').read_text().splitlines() if ':\t' in line)
+    bit = 1 << (signum - 1)
+    if int(fields['SigIgn'], 16) & bit:
+        return 'ignored'
+    return 'caught' if int(fields['SigCgt'], 16) & bit else 'default'
 
 
 def _kill_group(proc):
@@ -139,8 +183,8 @@ def test_ctrl_c_during_demo_is_one_line_without_traceback(tmp_path, when):
     out = tmp_path / 'run'
     proc = _start('demo', ['--out', str(out), '--duration', '60'])
     try:
-        if when == 'imports':
-            time.sleep(0.3)
+        if when == 'imports':   # in main(), importing numpy (its C part, often)
+            _wait_loaded(proc, NUMPY_EXTENSION, 120)
         else:
             _wait_file_text(out / 'sim_node.log', 'publishing sample 0', proc, 120)
             time.sleep(1.0)
@@ -148,7 +192,10 @@ def test_ctrl_c_during_demo_is_one_line_without_traceback(tmp_path, when):
         text = proc.communicate(timeout=120)[0]
     finally:
         _kill_group(proc)
-    assert proc.returncode == 130, text
+    # 130, or death by SIGINT (a shell shows 130 for both): run with -m, CPython 3.11 exits by
+    # SIGINT once a KeyboardInterrupt has left an exec() (a dataclass or namedtuple being
+    # built during the imports), even if main() caught it later
+    assert proc.returncode in (130, -signal.SIGINT), text
     assert 'Traceback' not in text and 'KeyboardInterrupt' not in text, text
     assert 'demo: interrupted' in text, text
     for log in out.glob('*.log'):       # the children were interrupted too
@@ -204,7 +251,7 @@ def test_ctrl_c_inside_a_c_callback_is_raised_after_it(tmp_path, hook):
     script = tmp_path / 'swallow.py'
     script.write_text(_SWALLOWED_CTRL_C.format(repo=str(REPO)))
     p = subprocess.run([sys.executable, str(script), hook, '-'], capture_output=True,
-                       text=True, timeout=30)
+                       text=True, timeout=30, preexec_fn=_sigint_default)
     if hook == 'none':       # what Python does alone: a traceback, and the Ctrl-C is lost
         assert 'KeyboardInterrupt' in p.stderr and 'was lost' in p.stdout, (p.stdout, p.stderr)
         return
@@ -219,6 +266,74 @@ def test_ctrl_c_during_the_imports_is_one_line(tmp_path):
     script.write_text(_SWALLOWED_CTRL_C.replace('ctypes.CFUNCTYPE(None)(callback)()', '')
                       .replace('time.sleep(2.0)', 'pass').format(repo=str(REPO)))
     p = subprocess.run([sys.executable, str(script), 'hook', 'imports'], capture_output=True,
-                       text=True, timeout=30)
+                       text=True, timeout=30, preexec_fn=_sigint_default)
     assert p.stderr == 'fake_exe: interrupted while starting\n', p.stderr
     assert p.returncode != 0
+
+
+_CTRL_C_IN_AN_EXTENSION = """
+import os, signal, sys
+sys.path.insert(0, {repo!r})
+sys.argv[0] = os.path.join({repo!r}, 'moto_sim_node', 'fake_exe.py')   # one of ours
+if sys.argv[1] == 'hook':
+    import moto_sim_node  # noqa: F401 - installs the SIGINT handler
+assert 'numpy' not in sys.modules and 'datetime' not in sys.modules
+
+
+class CtrlCWhenNumpyImportsDatetime:
+    def find_spec(self, name, path=None, target=None):
+        if name == 'datetime':      # asked for by numpy's C initialisation
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+
+
+sys.meta_path.insert(0, CtrlCWhenNumpyImportsDatetime())
+try:
+    import numpy  # noqa: F401
+except KeyboardInterrupt:
+    print('interrupted after the C part:', 'numpy._core._multiarray_umath' in sys.modules)
+    sys.exit(130)
+print('the Ctrl-C was lost')
+"""
+
+
+@pytest.mark.parametrize('hook', ['hook', 'none'])
+def test_ctrl_c_inside_a_c_extension_import_is_raised_after_it(tmp_path, hook):
+    """A Ctrl-C while numpy's C part initialises: raised once it is done, not an ImportError."""
+    script = tmp_path / 'extension.py'
+    script.write_text(_CTRL_C_IN_AN_EXTENSION.format(repo=str(REPO)))
+    p = subprocess.run([sys.executable, str(script), hook], capture_output=True, text=True,
+                       timeout=60, preexec_fn=_sigint_default)
+    if hook == 'none':       # what Python and numpy do alone: a page of ImportError
+        assert 'ImportError' in p.stderr and 'datetime' in p.stderr, (p.stdout, p.stderr)
+        return
+    assert p.returncode == 130, (p.stdout, p.stderr)
+    assert p.stdout == 'interrupted after the C part: True\n', p.stdout
+    assert p.stderr == '', p.stderr
+
+
+def test_sigint_stops_an_executable_started_with_sigint_ignored(tmp_path):
+    """``sim_node &`` from a script ignores SIGINT from birth: ``kill -INT`` still stops it."""
+    proc = _start('sim_node', [], preexec_fn=_sigint_ignored)
+    try:
+        _wait_loaded(proc, NUMPY_EXTENSION, 120)    # its imports, long before rclpy.init
+        state = _signal_state(proc.pid, signal.SIGINT)
+        assert state == 'caught', state     # not 'ignored', as it was born
+        os.kill(proc.pid, signal.SIGINT)
+        text = proc.communicate(timeout=60)[0]
+    finally:
+        _kill_group(proc)
+    assert proc.returncode == -signal.SIGINT, (proc.returncode, text)   # as Python exits on it
+    assert 'Traceback' not in text, text
+    assert 'sim_node: interrupted while starting' in text, text
+
+
+def test_another_program_importing_the_package_keeps_its_sigint_disposition():
+    """Only the package's executables take SIGINT over; a program that imports it does not."""
+    code = ('import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); '
+            'import moto_sim_node.runtime.cli, moto_sim_node.demo; '
+            'print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN)')
+    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                       timeout=60, cwd=REPO, env=ros_env())
+    assert p.stdout == 'True\n', (p.stdout, p.stderr)

@@ -56,7 +56,7 @@ WHY = {
          'speeds or more with the steering excitation, or measure h with the tilt test and '
          'give --fix h=VALUE',
     'I_x': 'I_x follows from the pendulum length only with h: measure h (tilt test) and give '
-           '--fix h=VALUE',
+           '--fix h=VALUE; the value written makes the pendulum length the identified one',
     'l_t': 'the ride sees the trail only as l_t/h: measure h (tilt test) and give --fix '
            'h=VALUE, or measure the trail from the fork geometry and give --fix l_t=VALUE',
     'k_gamma': 'too little cornering: ride tighter or faster turns (lateral acceleration of '
@@ -69,6 +69,9 @@ WHY = {
     'tau_wheel': 'too few speed steps: ride speed steps',
 }
 _PRIOR_SIGMA = math.log(10.0)
+#: Relative standard deviation of the pendulum length beyond which the ride is refused: the
+#: roll was not excited at all.
+_L_REFUSED = 0.2
 _FALLEN_RESIDUAL = 30.0
 
 
@@ -328,6 +331,9 @@ def fit(initial: LagrangianParams, ride: Ride, fixed: Optional[Mapping[str, floa
     initial_values = {name: _value(initial, name) for name in CANDIDATES}
     initial_values['I_x'] = initial.I_x
     values0 = {name: fixed.get(name, initial_values[name]) for name in CANDIDATES}
+    if 'L' not in fixed:        # the initial I_x with the starting h (a fixed h moves L)
+        h0 = values0['h']
+        values0['L'] = (initial.I_x + initial.m * h0 * h0) / (initial.m * h0)
     base = initial
     free = [c for c in candidates if c not in fixed]
     say(f'identify: {len(seg_fit)} segments of {length_s} s to fit, {len(seg_val)} held out; '
@@ -336,10 +342,13 @@ def fit(initial: LagrangianParams, ride: Ride, fixed: Optional[Mapping[str, floa
     cost0 = 0.5 * float(np.sum(problem.data_residuals(np.zeros(len(free))) ** 2))
     theta, _ = _solve(problem, progress)
     est = _estimates(problem, theta, fixed, initial_values, notes)
-    if 'L' in est and not est['L'].determined and 'L' not in fixed:
+    if 'L' in est and 'L' not in fixed and not est['L'].rel_std <= _L_REFUSED:
         raise IdentificationError(f'L not determined (std {100 * est["L"].rel_std:.1f} %): '
                                   + WHY['L'])
     undetermined = [n for n in free if not est[n].determined and n != 'L']
+    if 'L' in est and not est['L'].determined and 'L' not in fixed:
+        notes.append(f'the pendulum length has a standard deviation of '
+                     f'{100 * est["L"].rel_std:.1f} %: ' + WHY['L'])
     evaluations = problem.evaluations
     if undetermined:
         say(f'identify: not determined: {", ".join(undetermined)}; fitting again without them')

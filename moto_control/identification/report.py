@@ -57,7 +57,9 @@ def parameter_set(result: FitResult, initial: Mapping[str, Any], name: str,
     out['sources'] = sources
     for f in fields(LagrangianParams):
         key = f.name
-        if key in WRITTEN and key in est and (est[key].determined or key in fixed):
+        if key in WRITTEN:
+            # the fit put every undetermined value back to the initial (or fixed) one; I_x
+            # is what makes the pendulum length the identified one with the h written
             out[key] = _g(float(getattr(result.params, key)))
         elif key in initial:
             out[key] = initial[key]

@@ -1,5 +1,5 @@
 """
-Online model check: does the bike respond as the controller's parameter set predicts?
+Online model check: whether the bike responds as the controller's parameter set predicts.
 
 :class:`ModelCheck` keeps the last seconds of what the controller measured and commanded
 (SAE channels of :mod:`moto_control.identification.ride`, the commands it sent) and, when

@@ -19,10 +19,12 @@ Run: ``python tools/loop_stability.py BIKE [--set FIELD=VALUE ...] [--speeds 1.5
 
 import argparse
 import math
+import sys
 
 from moto_control.eic import eic_init, EICConfig, EICState, v_star
 from moto_control.eic.compiled import eic_step_jit
 from moto_control.offline import true_bike_state
+from moto_dynamics.errors import ParameterError
 from moto_dynamics.lagrangian.model import initial_state, LagrangianPlant, S
 from moto_dynamics.params import load_params
 import numpy as np
@@ -77,7 +79,11 @@ def main(argv=None):
     ap.add_argument('--set', nargs='*', default=[], metavar='FIELD=VALUE')
     ap.add_argument('--speeds', nargs='*', type=float, default=[1.5, 2.0, 3.0, 4.0, 6.0])
     a = ap.parse_args(argv)
-    params = load_params(a.bike)
+    try:
+        params = load_params(a.bike)
+    except ParameterError as exc:
+        print(f'loop_stability: error: {exc}', file=sys.stderr)
+        return 2
     over = {k: float(v) for k, v in (s.split('=', 1) for s in a.set)}
     cfg = EICConfig.preset('bike', params=params, **over)
     vs = v_star(params.to_array().tolist())
@@ -85,7 +91,8 @@ def main(argv=None):
         r, s = dominant_mode(params, cfg, f * vs)
         print(f'{a.bike} {over or ""} {f:.2f} v* ({f * vs:.2f} m/s): |z| {r:.4f}, '
               f's {s.real:+.2f} {abs(s.imag):.1f}j /s', flush=True)
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -61,8 +61,9 @@ def lockstep_run(config: str, duration: float, out: Path, tree: Path = REPO) -> 
     """
     load = _load()
     options = CONFIGS.get(config, [])
-    proc = subprocess.run([sys.executable, '-m', 'moto_sim_node.demo', '--duration',
-                           f'{duration:g}', '--out', str(out)] + options,
+    proc = subprocess.run([sys.executable, '-m', 'moto_sim_node.demo', '--scenario',
+                           'figure8_path_following', '--duration', f'{duration:g}', '--out',
+                           str(out)] + options,
                           cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     summary_file = out / 'summary.json'
     if not summary_file.exists():

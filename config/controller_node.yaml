@@ -15,11 +15,14 @@
     mode: path_following          # path_following (velocity field, eqs. 65-67) | tracking (EIC, 43-61)
     # the reference in odom (ENU) numbers as they stand: a type name (eq68, eq69,
     # general_track, eight_r25) or a YAML mapping as a string, e.g.
-    # "{type: circle, radius: 40.0, speed: 8.0}" (moto_control/reference_spec.py). Refused at
+    # "{type: circle, radius: 40.0, speed: 8.0}" (moto_control/references/spec.py). Refused at
     # start-up if it is not C^4 or is infeasible for the bike (roll, steer, speed, accel.).
-    reference: eq68
+    # The default is the pocket bike's figure-8 (config/scenarios/pocket_figure8.yaml); the
+    # paper's eq68 runs faster than the pocket bike's 8 m/s top speed: with it, set
+    # params_file to table1_racing.
+    reference: "{type: lissajous, A_x: 12.0, omega_x: 0.25, A_y: 18.0, omega_y: 0.125}"
     reference_file: ''            # a scenario YAML whose reference: section is used instead
-    params_file: table1_racing    # the controller's model: config/params/<name>.yaml or a path
+    params_file: pocket_bike      # the controller's model: config/params/<name>.yaml or a path
     rate_hz: 100.0                # control rate [Hz]; in sync exact the sensor rate (estimator dt)
     sync: exact                   # exact (simulator: answer each stamp) | latest (hardware timer)
 

@@ -8,7 +8,7 @@
   ros__parameters:
     model: lagrangian             # lagrangian | multibody (11 DoF, servo and wheel-speed loops)
     params_file: ''               # config/params/<name>.yaml or a path; '' = the model's default
-                                  # (lagrangian: table1_racing, multibody: nehaoua_2013)
+                                  # (lagrangian: pocket_bike, multibody: nehaoua_2013)
     mode: realtime                # realtime | lockstep
     rate_factor: 1.0              # realtime: sim seconds per wall second [1]
     rate_hz: 100.0                # sensor and control rate [Hz], a whole number of plant steps

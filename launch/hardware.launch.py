@@ -34,8 +34,8 @@ The controller's model (its ``params_file``), one rule:
    applies to ``controller_node`` (``/**``, ``/**/controller_node``,
    ``/<namespace>/controller_node``; the last such key in the file wins, as in rcl);
 3. otherwise ``pocket_bike``. With ``controller_params_file`` left empty the shipped
-   ``config/controller_node.yaml`` is used, and its ``params_file`` (``table1_racing``, the
-   simulator's default) does not count: the bring-up is for the pocket bike.
+   ``config/controller_node.yaml`` is used, and its ``params_file`` (the nodes' default,
+   documented there) does not count: the bring-up is for the pocket bike.
 
 The chosen model is given to the controller after the parameter file, with ``sync: latest``,
 ``use_sim_time: false`` and ``auto_arm: false``, so these are what the node runs with; with

@@ -1,5 +1,5 @@
 """
-The operating envelope of a bike, computed from its Lagrangian parameter set (issue 8).
+The operating envelope of a bike, computed from its Lagrangian parameter set.
 
 What a reference may ask of the bike, each limit from a quantity of the set (SI units):
 
@@ -475,19 +475,28 @@ def main(argv=None) -> int:
     ap.add_argument('params', nargs='*', default=['pocket_bike', 'table1_racing'],
                     help='parameter set names (config/params) or paths')
     args = ap.parse_args(argv)
-    for i, name in enumerate(args.params):
-        try:
-            env = load_envelope(name)
-        except (MotoDynamicsError, EnvelopeError) as exc:
-            print(f'envelope: {exc}', file=sys.stderr)
-            return 2
-        if i:
-            print()
-        print(env.table())
-        v_dlc, sc = dlc_speed_limit(env)
-        mid = 0.5 * (env.v_min + env.v_max)
-        print(f'ISO 3888-1 double lane change scaled by l / 2.7 m = {sc:.2f}: inside up to '
-              f'{v_dlc:.2f} m/s (mid speed {mid:.2f} m/s)')
+    try:
+        for i, name in enumerate(args.params):
+            try:
+                env = load_envelope(name)
+            except (MotoDynamicsError, EnvelopeError) as exc:
+                print(f'envelope: {exc}', file=sys.stderr)
+                return 2
+            if i:
+                print()
+            print(env.table())
+            v_dlc, sc = dlc_speed_limit(env)
+            mid = 0.5 * (env.v_min + env.v_max)
+            print(f'ISO 3888-1 double lane change scaled by l / 2.7 m = {sc:.2f}: inside up to '
+                  f'{v_dlc:.2f} m/s (mid speed {mid:.2f} m/s)')
+        sys.stdout.flush()      # a reader that closed early (| head) shows here at the latest
+    except BrokenPipeError:
+        # the reader has what it wanted: end quietly (128 + SIGPIPE, as a killed writer),
+        # stdout pointed at /dev/null so that the exit's own flush finds nothing to write
+        import os
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     return 0
 
 

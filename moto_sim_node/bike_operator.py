@@ -61,7 +61,8 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from .msgs.contract import TOPIC_DIAGNOSTICS, TOPIC_ESTOP
-from .runtime.cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED, split_ros_args
+from .runtime.cli import (ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED, quiet_broken_pipe,
+                          split_ros_args)
 from .runtime.qos import DIAGNOSTICS_QOS, LATCHED_QOS
 from .runtime.start import ros_init
 
@@ -230,6 +231,7 @@ def _status(node: Node, executor, opts) -> int:
     return 0
 
 
+@quiet_broken_pipe
 def main(args=None) -> int:
     """Run one operator command; return its exit code (see the module docstring)."""
     own, ros_args = split_ros_args(sys.argv if args is None else args)

@@ -83,9 +83,8 @@ from moto_dynamics.errors import MotoDynamicsError
 from moto_dynamics.params import load_params, resolve_config_file
 from nav_msgs.msg import Odometry, Path
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
@@ -99,6 +98,7 @@ from .msgs import cdr
 from .msgs.contract import (TOPIC_COMMAND, TOPIC_CONTROLLER_STATE, TOPIC_DIAGNOSTICS, TOPIC_ESTOP,
                             TOPIC_IMU, TOPIC_JOINT_STATES, TOPIC_ODOM, TOPIC_REFERENCE,
                             TOPIC_REFERENCE_PATH)
+from .runtime.declare import declare_table
 from .runtime.diagnostics import deadline_monitor, deadline_status, log_deadline
 from .runtime.liveness import PlantStreams
 from .runtime.parameters import (CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS,
@@ -112,8 +112,6 @@ __all__ = ['ControllerNode', 'ControllerNodeConfig', 'main', 'NODE_NAME', 'STATE
            'LIMIT_FLAGS']
 
 NODE_NAME = 'controller_node'
-MODES = ('path_following', 'tracking')
-SYNCS = ('exact', 'latest')
 COMMAND_NAMES = ['steering', 'front_wheel', 'rear_wheel']
 #: ``/moto/command`` names of a bike with a passive front wheel (no front actuator).
 ACTUATED_NAMES = ['steering', 'rear_wheel']
@@ -123,7 +121,6 @@ SERVICE_ARM = 'moto/arm'
 #: moto/estop: reliable, transient local, depth 1 (a late-joining controller gets it)
 ESTOP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-REFERENCE_ANCHORS = ('odom', 'bike')
 #: the diagnostic level of each supervisor state (a stop for a fault is raised to ERROR)
 _STATE_LEVEL = {sv.DISARMED: DiagnosticStatus.OK, sv.ARMED: DiagnosticStatus.OK,
                 sv.ENGAGED: DiagnosticStatus.OK, sv.DEGRADED: DiagnosticStatus.WARN,
@@ -287,6 +284,9 @@ class _JumpCheck:
 class ControllerNode(Node):
     """Thin ROS wrapper around the moto_control estimator, velocity field and EIC step."""
 
+    #: the parameters it declares (``declare_table``; ``--help`` lists them)
+    PARAMETERS = _PARAMS
+
     def __init__(self, **kwargs):
         """
         Declare, validate and copy the parameters; build the reference; wire the topics.
@@ -303,39 +303,13 @@ class ControllerNode(Node):
             raise
 
     # ------------------------------------------------------------------ set-up
-    def _declare(self) -> dict:
-        values = {}
-        for name, default, text, rng in _PARAMS:
-            live = name in CONTROLLER_LIVE_PARAMETERS
-            desc = ParameterDescriptor(
-                description=text + ('' if live else CONTROLLER_READ_ONLY_NOTE),
-                read_only=not live)
-            if rng is not None:
-                desc.floating_point_range = [FloatingPointRange(
-                    from_value=float(rng[0]), to_value=float(rng[1]), step=0.0)]
-            try:
-                values[name] = self.declare_parameter(name, default, desc).value
-            except InvalidParameterTypeException as exc:
-                hint = ' (write floating-point values with a decimal point, e.g. 100.0)' \
-                    if isinstance(default, float) else ''
-                raise StartupError(name, f'{exc}{hint}') from None
-            except Exception as exc:   # range violation of an override
-                raise StartupError(name, str(exc)) from None
-        return values
-
     def _setup(self) -> None:
-        v = self._declare()
+        # mode, sync and reference_anchor are checked against their choices here
+        v = declare_table(self, self.PARAMETERS, read_only_note=CONTROLLER_READ_ONLY_NOTE)
         refuse_undeclared(self)     # a typo such as ratehz:=50.0 is not ignored silently
         self._deadline = deadline_monitor(self)
         self._eval_every = max(1, int(round(v['rate_hz'] / v['evaluation_rate_hz']))) \
             if v['evaluation_rate_hz'] > 0 else 1
-        if v['mode'] not in MODES:
-            raise StartupError('mode', f"must be one of {list(MODES)}, got {v['mode']!r}")
-        if v['sync'] not in SYNCS:
-            raise StartupError('sync', f"must be one of {list(SYNCS)}, got {v['sync']!r}")
-        if v['reference_anchor'] not in REFERENCE_ANCHORS:
-            raise StartupError('reference_anchor', f'must be one of {list(REFERENCE_ANCHORS)}, '
-                                                   f"got {v['reference_anchor']!r}")
         try:
             model = load_params(v['params_file'])
             self._envelope = load_envelope(v['params_file'])

@@ -7,16 +7,17 @@ allows with a progress line, shuts everything down cleanly and runs ``bag_report
 
     python -m moto_sim_node.demo [--scenario NAME|PATH] [--out DIR] [--duration S]
 
-``--scenario`` is a file in ``config/scenarios/`` (default ``figure8_path_following``: eq. 68
-path following with the paper's noise) or any path; ``--out`` (default ``runs/latest``)
-receives ``bag/`` (rosbag2, MCAP), ``report/*.png``, ``summary.json`` and the processes'
-logs. Start-up order, so that the bag holds every message from the first: the recorder; the
-controller (it publishes nothing before sensor data), and a wait until the recorder subscribes
-to its topics; the sim, which in lockstep waits for the command publisher and three subscribers
-per sensor topic (controller, recorder, and this process's gate); once the recorder also
-subscribes to every sim topic, the gate opens and sample 0 goes out. Exit status: 0 the bike
-stayed up, 1 it fell (the bag and report are still written), 2 a set-up error (bad scenario,
-a process failed).
+``--scenario`` is a file in ``config/scenarios/`` (default :data:`DEFAULT_SCENARIO`,
+``pocket_figure8``: the pocket bike's velocity-field path following of a 24 m x 36 m figure-8
+with the paper's sensor noise; ``figure8_path_following`` is the paper's eq. 68 run) or any
+path; ``--out`` (default ``runs/latest``) receives ``bag/`` (rosbag2, MCAP), ``report/*.png``,
+``summary.json`` and the processes' logs. Start-up order, so that the bag holds every message
+from the first: the recorder; the controller (it publishes nothing before sensor data), and a
+wait until the recorder subscribes to its topics; the sim, which in lockstep waits for the
+command publisher and three subscribers per sensor topic (controller, recorder, and this
+process's gate); once the recorder also subscribes to every sim topic, the gate opens and
+sample 0 goes out. Exit status: 0 the bike stayed up, 1 it fell (the bag and report are still
+written), 2 a set-up error (bad scenario, a process failed).
 
 The run is isolated: unless ``ROS_DOMAIN_ID`` is set, it picks a random domain in 100-200
 (printed, so ``ros2 topic echo`` or Foxglove can join it), and discovery is localhost-only
@@ -34,10 +35,14 @@ import subprocess
 import sys
 import time
 
-from .runtime.cli import ArgumentParser, EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED
+from .runtime.cli import (ArgumentParser, EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTED,
+                          EXIT_TERMINATED, quiet_broken_pipe, silence_stdout)
 from .runtime.interrupts import interrupt_handler, sigint_handler
 
-__all__ = ['main']
+__all__ = ['DEFAULT_SCENARIO', 'main']
+
+#: the scenario ``make demo`` runs: the product's bike, the pocket bike
+DEFAULT_SCENARIO = 'pocket_figure8'
 
 # relative names, as the nodes use them (resolved in the root namespace here); /clock is global
 _SIM_TOPICS = ('/clock', 'imu/data', 'odom', 'joint_states', 'ground_truth/odom',
@@ -209,6 +214,7 @@ class Terminated(KeyboardInterrupt):
 _on_sigterm = interrupt_handler(Terminated)
 
 
+@quiet_broken_pipe
 def main(argv=None) -> int:
     """Run a scenario end to end; return the exit status (Ctrl-C: 130 after one line)."""
     # Ctrl-C is a KeyboardInterrupt, even when started with SIGINT ignored (a background job
@@ -232,8 +238,9 @@ def _run(argv) -> int:
     from .logic.scenario import list_scenarios, load_scenario, ScenarioError
     ap = ArgumentParser(prog='demo', description='Run a scenario: sim_node, '
                         'controller_node and bag_recorder, then bag_report.')
-    ap.add_argument('--scenario', default='figure8_path_following',
-                    help=f'a name in config/scenarios ({", ".join(list_scenarios())}) or a path')
+    ap.add_argument('--scenario', default=DEFAULT_SCENARIO,
+                    help=f'a name in config/scenarios ({", ".join(list_scenarios())}) or a path '
+                         f'(default {DEFAULT_SCENARIO}: the pocket bike)')
     ap.add_argument('--out', type=Path, default=Path('runs/latest'), help='output directory')
     ap.add_argument('--duration', type=float, default=None,
                     help='override the scenario duration [s of sim time]')
@@ -355,13 +362,16 @@ def _run(argv) -> int:
     except RuntimeError as exc:
         print(f'\ndemo: {exc}', file=sys.stderr)
         status = EXIT_BAD_INPUT
+    except BrokenPipeError:     # `demo | head`: the reader is gone; stop the run quietly
+        silence_stdout()
+        status = EXIT_BROKEN_PIPE
     finally:
         _stop_all(procs, interrupted=status == EXIT_INTERRUPTED)
         loop.shutdown()
         mon.destroy_node()
         rclpy.try_shutdown()
     wall = time.monotonic() - t_wall
-    stopped = (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED)
+    stopped = (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_BROKEN_PIPE)
     if status in stopped and not (bag / 'metadata.yaml').exists():
         return status
     print('demo: report ...')

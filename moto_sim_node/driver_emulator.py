@@ -115,6 +115,9 @@ def _every(base_hz: int, rate: float, name: str) -> int:
 class DriverEmulator(Node):
     """The Simulator behind driver-like topics: own rates, latency, jitter, drops, watchdog."""
 
+    #: the parameters it declares (``declare_table``; ``--help`` lists them)
+    PARAMETERS = DRIVER_EMULATOR_PARAMETERS
+
     def __init__(self, **kwargs):
         """Declare the parameters (DRIVER_EMULATOR_PARAMETERS), build the plant, wire topics."""
         super().__init__(NODE_NAME, **kwargs)
@@ -125,7 +128,7 @@ class DriverEmulator(Node):
             raise
 
     def _setup(self) -> None:
-        v = declare_table(self, DRIVER_EMULATOR_PARAMETERS)
+        v = declare_table(self, self.PARAMETERS)
         refuse_undeclared(self)
         self.v = v
         try:

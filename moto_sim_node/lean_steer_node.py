@@ -39,13 +39,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from moto_control.balance import lean_steer_rate, LeanSteerGains
 from moto_dynamics import frames
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
-from .errors import StartupError
 from .msgs.contract import (TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_IMU, TOPIC_JOINT_STATES,
                             TOPIC_ODOM)
+from .runtime.declare import declare_table
+from .runtime.parameters import LEAN_STEER_PARAMETERS, SYNCS
 from .runtime.publish_guard import PublishGuard
 from .runtime.qos import command_publisher, DIAGNOSTICS_QOS, sensor_subscription
 from .runtime.start import run_node
@@ -53,8 +53,6 @@ from .runtime.start import run_node
 __all__ = ['LeanSteerConfig', 'LeanSteerNode', 'main', 'SYNCS']
 
 NODE_NAME = 'lean_steer_node'
-#: the values of the ``sync`` parameter
-SYNCS = ('exact', 'latest')
 _NS = 1_000_000_000
 
 
@@ -70,19 +68,15 @@ class LeanSteerConfig:
     stale_timeout: float
 
 
-def _float_param(node: Node, name: str, default: float, unit: str, lo: float, hi: float):
-    desc = ParameterDescriptor(
-        description=f'{name} [{unit}]',
-        floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)])
-    return node.declare_parameter(name, default, desc).value
-
-
 def _stamp(msg) -> tuple:
     return msg.header.stamp.sec, msg.header.stamp.nanosec
 
 
 class LeanSteerNode(Node):
     """Steer into the lean at a constant wheel speed, per sample (exact) or on a timer."""
+
+    #: the parameters it declares (``declare_table``; ``--help`` lists them)
+    PARAMETERS = LEAN_STEER_PARAMETERS
 
     def __init__(self, **kwargs):
         """Declare parameters, copy them into :class:`LeanSteerConfig`, wire topics."""
@@ -94,21 +88,12 @@ class LeanSteerNode(Node):
             raise
 
     def _setup(self) -> None:
-        sync = self.declare_parameter('sync', 'exact', ParameterDescriptor(
-            description='exact (answer each sample set with one stamp; lockstep sim) or '
-                        'latest (timer at rate_hz on the newest samples; drivers)')).value
-        if sync not in SYNCS:
-            raise StartupError('sync', f'must be one of {list(SYNCS)}, got {sync!r}')
+        v = declare_table(self, self.PARAMETERS)     # sync: one of SYNCS
+        sync = v['sync']
         self.cfg = LeanSteerConfig(
-            speed=_float_param(self, 'speed', 6.0, 'm/s', 0.0, 30.0),
-            wheel_radius=_float_param(self, 'wheel_radius', 0.3, 'm', 0.05, 1.0),
-            gains=LeanSteerGains(
-                k_phi=_float_param(self, 'k_phi', 10.0, '1/s', 0.0, 100.0),
-                k_phidot=_float_param(self, 'k_phidot', 2.0, '1', 0.0, 100.0),
-                k_steer=_float_param(self, 'k_steer', 2.0, '1/s', 0.0, 100.0)),
-            sync=sync,
-            rate_hz=_float_param(self, 'rate_hz', 100.0, 'Hz', 1.0, 1000.0),
-            stale_timeout=_float_param(self, 'stale_timeout', 0.1, 's', 0.001, 3600.0))
+            speed=v['speed'], wheel_radius=v['wheel_radius'],
+            gains=LeanSteerGains(k_phi=v['k_phi'], k_phidot=v['k_phidot'], k_steer=v['k_steer']),
+            sync=sync, rate_hz=v['rate_hz'], stale_timeout=v['stale_timeout'])
         lossless = sync == 'exact'
         self._imu = None
         self._joints = None

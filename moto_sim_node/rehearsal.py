@@ -34,6 +34,8 @@ import threading
 import time
 from typing import Dict, List, Optional, Tuple
 
+from .runtime.cli import quiet_broken_pipe
+
 __all__ = ['CASES', 'Case', 'FIRST_RIDE_FILE', 'main', 'ride', 'RideResult']
 
 REPO = Path(__file__).resolve().parent.parent
@@ -277,6 +279,7 @@ def _row(case: Case, r: RideResult) -> str:
             f'{" -> ".join(r.states)} |')
 
 
+@quiet_broken_pipe
 def main(argv=None) -> int:
     """Run the cases named (default: all) and print the fault table."""
     ap = argparse.ArgumentParser(prog='rehearsal', description=__doc__.split('\n\n')[0])

@@ -50,7 +50,7 @@ from .errors import StartupError
 from .msgs.contract import (TOPIC_COMMAND, TOPIC_DIAGNOSTICS, TOPIC_JOINT_STATES, TOPIC_STEERING,
                             TOPIC_WHEELS)
 from .runtime.declare import declare_table
-from .runtime.parameters import BRIDGE_PARAMETERS
+from .runtime.parameters import BRIDGE_PARAMETERS, STEERING_INTERFACES
 from .runtime.publish_guard import PublishGuard
 from .runtime.qos import COMMAND_NEWEST_QOS, DIAGNOSTICS_QOS, SENSOR_BEST_EFFORT_QOS
 from .runtime.start import refuse_undeclared, run_node
@@ -58,7 +58,7 @@ from .runtime.start import refuse_undeclared, run_node
 __all__ = ['NODE_NAME', 'Ros2ControlBridge', 'main']
 
 NODE_NAME = 'ros2_control_bridge'
-INTERFACES = ('position', 'velocity')
+INTERFACES = STEERING_INTERFACES
 WHEELS = ('front_wheel', 'rear_wheel')
 #: forward_command_controller subscribes with rclcpp::SystemDefaultsQoS (reliable, depth 10)
 CONTROLLER_COMMAND_QOS = QoSProfile(depth=10)
@@ -68,6 +68,9 @@ _OK, _WARN, _ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatu
 
 class Ros2ControlBridge(Node):
     """Turn ``moto/command`` into the ``commands`` of two ros2_control command controllers."""
+
+    #: the parameters it declares (``declare_table``; ``--help`` lists them)
+    PARAMETERS = BRIDGE_PARAMETERS
 
     def __init__(self, **kwargs):
         """Declare the parameters (BRIDGE_PARAMETERS) and wire the topics."""
@@ -79,11 +82,8 @@ class Ros2ControlBridge(Node):
             raise
 
     def _setup(self) -> None:
-        v = declare_table(self, BRIDGE_PARAMETERS)
+        v = declare_table(self, self.PARAMETERS)     # steering_interface: one of INTERFACES
         refuse_undeclared(self)
-        if v['steering_interface'] not in INTERFACES:
-            raise StartupError('steering_interface', f'must be one of {list(INTERFACES)}, '
-                                                     f"got {v['steering_interface']!r}")
         wheels = list(v['wheel_joints'])
         if not wheels or any(w not in WHEELS for w in wheels) or len(set(wheels)) < len(wheels):
             raise StartupError('wheel_joints', f'must name front_wheel and/or rear_wheel once '

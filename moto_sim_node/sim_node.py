@@ -1,5 +1,5 @@
 """
-The plant node ``sim_node``: the riderless bike on the ROS graph (../shared/INTERFACE.md).
+The plant node ``sim_node``: the riderless bike on the ROS graph (docs/interface.md).
 
 The node is thin: :class:`moto_dynamics.simulator.Simulator` holds the plant (``model``:
 ``lagrangian``, the default, or ``multibody``, whose steering servo and wheel-speed inner loops
@@ -129,16 +129,15 @@ from moto_sim_node.msgs.contract import (FRAME_BASE_FOOTPRINT, FRAME_BASE_LINK, 
                                          TOPIC_JOINT_STATES, TOPIC_ODOM)
 from moto_sim_node.msgs.tf_publisher import TfPublisher
 from moto_sim_node.runtime import qos
+from moto_sim_node.runtime.declare import declare_table
 from moto_sim_node.runtime.diagnostics import deadline_monitor, deadline_status, log_deadline
 from moto_sim_node.runtime.liveness import command_age_problem, extra_publishers
-from moto_sim_node.runtime.parameters import SIM_PARAMETERS
+from moto_sim_node.runtime.parameters import DEFAULT_PARAMS, SIM_MODES, SIM_PARAMETERS
 from moto_sim_node.runtime.publish_guard import PublishGuard
 from moto_sim_node.runtime.start import refuse_undeclared, run_node
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import (InvalidParameterTypeException, ParameterException)
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
@@ -154,9 +153,7 @@ NODE_NAME = 'sim_node'
 # /clock is global by ROS convention
 SENSOR_TOPICS = (TOPIC_IMU, TOPIC_ODOM, TOPIC_JOINT_STATES)
 
-#: default parameter set of each model (``params_file`` left empty)
-DEFAULT_PARAMS = {'lagrangian': 'table1_racing', 'multibody': 'nehaoua_2013'}
-MODES = ('realtime', 'lockstep')
+MODES = SIM_MODES
 #: longest stall of the machine that realtime pacing catches up on; beyond it the pacing is
 #: re-based (sim time then falls behind the wall clock, and the diagnostics say so) [s wall]
 MAX_CATCHUP_WALL = 0.5
@@ -165,23 +162,6 @@ LOCKSTEP_POLL_PERIOD = 0.02
 _NS = 1_000_000_000
 _OK, _WARN, _ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 _INITIAL_PARAMS = ('x0', 'y0', 'yaw0', 'v0', 'roll0', 'curvature0')
-
-
-def _frange(lo: float, hi: float) -> list:
-    """Return a FloatingPointRange list for a descriptor [lo, hi]."""
-    return [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
-
-
-def _irange(lo: int, hi: int) -> list:
-    """Return an IntegerRange list for a descriptor [lo, hi]."""
-    return [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-
-
-def _parameter_table() -> list:
-    """Return ``(name, default, description, range, read_only)`` of every parameter."""
-    return [(name, default, text, None if rng is None else
-             (_frange if isinstance(default, float) else _irange)(*rng), read_only)
-            for name, default, text, rng, read_only in SIM_PARAMETERS]
 
 
 @dataclass(frozen=True)
@@ -224,6 +204,9 @@ def _check_value(name: str, value, plant=None) -> str:
 class SimNode(Node):
     """ROS wrapper of :class:`moto_dynamics.simulator.Simulator`."""
 
+    #: the parameters it declares (``declare_table``; ``--help`` lists them)
+    PARAMETERS = SIM_PARAMETERS
+
     def __init__(self, **kwargs):
         """
         Declare and validate the parameters, build the simulator, start publishing.
@@ -244,23 +227,7 @@ class SimNode(Node):
         """Declare the parameters, build the simulator, the publishers and the timers."""
         self._plant_params = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        for name, default, text, rng, read_only in _parameter_table():
-            desc = ParameterDescriptor(description=text, read_only=read_only)
-            if rng is not None:
-                if isinstance(default, float):
-                    desc.floating_point_range = rng
-                else:
-                    desc.integer_range = rng
-            if name in ('model', 'mode'):
-                desc.additional_constraints = 'one of: ' + ', '.join(
-                    MODELS if name == 'model' else MODES)
-            try:
-                self.declare_parameter(name, default, desc)
-            except InvalidParameterTypeException as exc:
-                raise StartupError(name, f'{exc} (write floating-point values with a decimal '
-                                   'point, e.g. 100.0)') from None
-            except ParameterException as exc:
-                raise StartupError(name, str(exc)) from None
+        declare_table(self, self.PARAMETERS)
         refuse_undeclared(self)     # a typo such as ratehz:=50.0 is not ignored silently
         self.config = self._read_config()
         cfg = self.config
@@ -357,7 +324,7 @@ class SimNode(Node):
 
     def _read_config(self) -> SimNodeConfig:
         """Copy the declared parameters once into a SimNodeConfig."""
-        g = {n: self.get_parameter(n).value for n, *_ in _parameter_table()}
+        g = {n: self.get_parameter(n).value for n, *_ in self.PARAMETERS}
         try:
             noise = NoiseConfig(**{f.name: g[f'noise_{f.name}'] for f in fields(NoiseConfig)})
         except ValueError as exc:  # pragma: no cover - the descriptor ranges catch it first

@@ -33,9 +33,9 @@ def _demo(tmp_path, *args):
     return subprocess.CompletedProcess(cmd, p.returncode, stdout, stderr), out
 
 
-def test_short_default_run_writes_bag_report_and_summary(tmp_path):
+def test_short_eq68_run_writes_bag_report_and_summary(tmp_path):
     """A 6 s eq. (68) run: exit 0, every sample recorded, plots and summary written."""
-    proc, out = _demo(tmp_path, '--duration', '6')
+    proc, out = _demo(tmp_path, '--scenario', 'figure8_path_following', '--duration', '6')
     assert proc.returncode == 0, proc.stdout + proc.stderr
     s = json.loads((out / 'summary.json').read_text())
     assert s['scenario'] == 'figure8_path_following'
@@ -73,8 +73,8 @@ def test_short_default_run_writes_bag_report_and_summary(tmp_path):
 def test_a_fall_still_writes_the_bag_and_report_and_exits_1(tmp_path):
     """A bike started at 0.1 m/s with 0.5 rad of roll falls; exit 1, bag and report exist."""
     sc = tmp_path / 'fall.yaml'
-    sc.write_text('reference: {type: eq68}\nstart: {x: 0.0, y: 40.0, yaw: 0.0, v: 0.1, '
-                  'roll: 0.5}\nduration: 10.0\n')
+    sc.write_text('plant: {params: table1_racing}\nreference: {type: eq68}\n'
+                  'start: {x: 0.0, y: 40.0, yaw: 0.0, v: 0.1, roll: 0.5}\nduration: 10.0\n')
     proc, out = _demo(tmp_path, '--scenario', str(sc))
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert 'FELL' in proc.stdout

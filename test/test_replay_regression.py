@@ -20,8 +20,9 @@ def _ros_value(v):
 def test_lockstep_replay_of_a_demo_run_is_bit_identical(tmp_path):
     """Record 4 s of eq. (68) path following, replay its sensors to a fresh controller_node."""
     out = tmp_path / 'run'
-    demo = subprocess.run([sys.executable, '-m', 'moto_sim_node.demo', '--duration', '4',
-                           '--out', str(out)], capture_output=True, text=True, timeout=200)
+    demo = subprocess.run([sys.executable, '-m', 'moto_sim_node.demo', '--scenario',
+                           'figure8_path_following', '--duration', '4', '--out', str(out)],
+                          capture_output=True, text=True, timeout=200)
     assert demo.returncode == 0, demo.stdout + demo.stderr
     recorded = json.loads((out / 'summary.json').read_text())['message_counts']
     params = load_scenario('figure8_path_following').controller_parameters

@@ -84,7 +84,7 @@ def test_missing_scenario_lists_the_shipped_ones():
 def test_numbers_no_bike_can_have_are_refused_with_the_nodes_ranges(tmp_path, text, field):
     """The ranges the nodes check (runtime.parameters) refuse the field at load time."""
     f = tmp_path / 'bad.yaml'
-    f.write_text('reference: {type: eq68}\n' + text)
+    f.write_text('plant: {params: table1_racing}\nreference: {type: eq68}\n' + text)
     with pytest.raises(ScenarioError) as info:
         load_scenario(f)
     msg = str(info.value)
@@ -99,17 +99,36 @@ def test_a_start_taken_from_the_reference_is_checked_too(tmp_path):
         load_scenario(f)
 
 
+class _DeclaringNode:
+    """Stands in for an rclpy node: keeps what declare_table declares."""
+
+    def __init__(self):
+        self.descriptors = {}
+
+    def declare_parameter(self, name, value, descriptor):
+        from types import SimpleNamespace
+        self.descriptors[name] = descriptor
+        return SimpleNamespace(value=value)
+
+
 def test_scenario_ranges_are_the_node_descriptors_ranges():
     """One source: the nodes declare their descriptors from the tables the scenario checks."""
     from moto_sim_node import controller_node, sim_node
     from moto_sim_node.runtime import parameters
-    assert controller_node._PARAMS is parameters.CONTROLLER_PARAMETERS
-    declared = {row[0]: row[3] for row in sim_node._parameter_table()}
-    for name, _, _, rng, _ in parameters.SIM_PARAMETERS:
-        if rng is None:
-            assert declared[name] is None, name
-        else:
-            assert (declared[name][0].from_value, declared[name][0].to_value) == rng, name
+    from moto_sim_node.runtime.declare import declare_table
+    assert controller_node.ControllerNode.PARAMETERS is parameters.CONTROLLER_PARAMETERS
+    assert sim_node.SimNode.PARAMETERS is parameters.SIM_PARAMETERS
+    for table in (parameters.SIM_PARAMETERS, parameters.CONTROLLER_PARAMETERS):
+        node = _DeclaringNode()
+        declare_table(node, table)
+        for name, default, _, rng, read_only, *_ in table:
+            desc = node.descriptors[name]
+            declared = list(desc.floating_point_range) + list(desc.integer_range)
+            assert desc.read_only is read_only, name
+            if rng is None:
+                assert not declared, name
+            else:
+                assert (declared[0].from_value, declared[0].to_value) == rng, name
 
 
 def test_the_tables_and_the_scenario_check_need_no_ros():

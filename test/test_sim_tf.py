@@ -192,7 +192,8 @@ def test_without_tf2_msgs_the_sim_warns_and_keeps_running(monkeypatch):
         topics = {name for name, _ in node.get_topic_names_and_types()}
         assert '/robot_description' in topics and '/odom' in topics
         assert '/tf' not in topics and '/tf_static' not in topics
-        assert node._tf.description.data == (REPO / 'urdf' / 'table1_racing.urdf').read_text()
+        # the default bike's robot model
+        assert node._tf.description.data == (REPO / 'urdf' / 'pocket_bike.urdf').read_text()
     finally:
         if node is not None:
             node.destroy_node()

@@ -4,7 +4,9 @@ Rewrite multi-line docstrings so the summary starts on the second line (pep257 D
 ament_pep257 ignores D212 and so enforces D213. Usage: ``python tools/fix_d213.py FILE...``.
 """
 
+import argparse
 import ast
+import os
 import sys
 
 
@@ -40,6 +42,20 @@ def fix(path):
     return len(edits)
 
 
+def main(argv=None) -> int:
+    """Fix the files named on the command line; print each with its count of changes."""
+    ap = argparse.ArgumentParser(prog='fix_d213.py', description=__doc__.strip().splitlines()[0])
+    ap.add_argument('files', nargs='+', metavar='FILE', help='Python files to rewrite in place')
+    args = ap.parse_args(argv)
+    try:
+        for p in args.files:
+            print(p, fix(p))
+        sys.stdout.flush()
+    except BrokenPipeError:     # `| head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    return 0
+
+
 if __name__ == '__main__':
-    for p in sys.argv[1:]:
-        print(p, fix(p))
+    sys.exit(main())

@@ -47,6 +47,7 @@ Exit status: 0 done; 1 lockstep answers missing or different; 2 bad input (bag, 
 bag that cannot be replayed in lockstep).
 """
 
+import argparse
 from collections import Counter
 from dataclasses import dataclass
 import json
@@ -55,8 +56,6 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
@@ -74,9 +73,11 @@ from .reader import iter_raw, open_reader
 from .typesys import has_header, header_stamp_ns, import_msg_class, register_bag_types
 from .typesys import typestore
 from ..errors import StartupError
-from ..runtime.cli import ArgumentParser, EXIT_BAD_INPUT, split_ros_args
-from ..runtime.declare import declare_string_array
+from ..runtime.cli import (ArgumentParser, EXIT_BAD_INPUT, parameter_help, quiet_broken_pipe,
+                           split_ros_args)
+from ..runtime.declare import declare_table
 from ..runtime.event_loop import make_loop
+from ..runtime.parameters import EVENT_LOOP_PARAMETERS, PLAYER_LOCKSTEP_TOPICS, PLAYER_PARAMETERS
 from ..runtime.publish_guard import PublishGuard
 from ..runtime.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, SENSOR_QOS
 from ..runtime.start import refuse_undeclared, ros_init, startup_message
@@ -85,7 +86,7 @@ __all__ = ['BagPlayer', 'INTERNAL_TOPICS', 'is_internal', 'PlayerConfig', 'main'
            'publisher_qos']
 
 #: Default sensor topics replayed in lockstep (the controller's inputs, docs/interface.md).
-LOCKSTEP_TOPICS = ('/imu/data', '/odom', '/joint_states')
+LOCKSTEP_TOPICS = PLAYER_LOCKSTEP_TOPICS
 #: Samples held back while waiting for the late topics of an earlier one [samples].
 REORDER_WINDOW = 1000
 #: Longest wait for the answer to a sample whose command the bag lacks [s].
@@ -157,31 +158,6 @@ def publisher_qos(offered, depth=1):
                       reliability=reliability, durability=DurabilityPolicy.VOLATILE)
 
 
-def _float(node, name, default, description, lo, hi):
-    desc = ParameterDescriptor(
-        description=description, type=ParameterType.PARAMETER_DOUBLE,
-        floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi),
-                                                 step=0.0)])
-    return float(node.declare_parameter(name, float(default), desc).value)
-
-
-def _int(node, name, default, description, lo, hi):
-    desc = ParameterDescriptor(
-        description=description, type=ParameterType.PARAMETER_INTEGER,
-        integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
-    return int(node.declare_parameter(name, int(default), desc).value)
-
-
-def _str(node, name, default, description):
-    desc = ParameterDescriptor(description=description, type=ParameterType.PARAMETER_STRING)
-    return str(node.declare_parameter(name, default, desc).value)
-
-
-def _bool(node, name, default, description):
-    desc = ParameterDescriptor(description=description, type=ParameterType.PARAMETER_BOOL)
-    return bool(node.declare_parameter(name, default, desc).value)
-
-
 def _parse_remap(rules):
     pairs = []
     for rule in rules:
@@ -197,50 +173,27 @@ def _parse_remap(rules):
 class BagPlayer(Node):
     """Replay a bag raw, timed or in lockstep with a controller."""
 
+    #: the parameters it declares (``declare_table``; ``--help`` lists them)
+    PARAMETERS = PLAYER_PARAMETERS
+
     def __init__(self, **kwargs):
         """Declare parameters, open the bag, create the publishers; ``kwargs`` go to Node."""
         super().__init__('bag_player', **kwargs)
+        v = declare_table(self, self.PARAMETERS)
+
+        def topics(names):
+            return tuple(normalise_topic(t) for t in names if t.strip())
+
         cfg = PlayerConfig(
-            bag=_str(self, 'bag', '', 'bag directory (or .mcap / .db3 file) to replay'),
-            rate=_float(self, 'rate', 1.0, 'playback speed factor [1]', 1e-3, 1e3),
-            topics=tuple(normalise_topic(t) for t in declare_string_array(
-                self, 'topics', 'topics to replay; empty for all') if t.strip()),
-            exclude_topics=tuple(normalise_topic(t) for t in declare_string_array(
-                self, 'exclude_topics', 'topics never replayed') if t.strip()),
-            remap=_parse_remap(declare_string_array(
-                self, 'remap', 'topic remappings FROM:=TO')),
-            loop=_bool(self, 'loop', False, 'start over at the end of the bag'),
-            start_offset=_float(self, 'start_offset', 0.0,
-                                'skip this much bag time at the start [s]', 0.0, 1e9),
-            publish_clock=_bool(self, 'publish_clock', True, 'publish /clock from bag time'),
-            clock_rate=_float(self, 'clock_rate', 100.0,
-                              '/clock messages per wall second [Hz]; 0 before every message',
-                              0.0, 1e4),
-            start_delay=_float(self, 'start_delay', 0.5,
-                               'wait after creating the publishers, for discovery [s]',
-                               0.0, 60.0),
-            wait_for_subscribers=_int(self, 'wait_for_subscribers', 0,
-                                      'wait until every topic has this many subscribers',
-                                      0, 1000),
-            wait_timeout=_float(self, 'wait_timeout', 10.0,
-                                'longest wait for subscribers or a controller [s]', 0.0, 3600.0),
-            lockstep=_bool(self, 'lockstep', False,
-                           'replay sample by sample, waiting for each answering command'),
-            lockstep_topics=tuple(normalise_topic(t) for t in declare_string_array(
-                self, 'lockstep_topics', 'sensor topics replayed in lockstep; empty for '
-                + ', '.join(LOCKSTEP_TOPICS)) if t.strip()) or LOCKSTEP_TOPICS,
-            lockstep_trigger=normalise_topic(_str(
-                self, 'lockstep_trigger', '/imu/data',
-                'the sensor topic whose sample each command answers')),
-            command_topic=normalise_topic(_str(
-                self, 'command_topic', '/moto/command', 'the answering command topic')),
-            lockstep_timeout=_float(self, 'lockstep_timeout', 5.0,
-                                    'longest wait for one answer [s]', 0.001, 3600.0),
-            lockstep_report=_str(self, 'lockstep_report', '',
-                                 'JSON file for the lockstep tally; empty for none'),
-            lockstep_check=_bool(self, 'lockstep_check', True,
-                                 'refuse, before waiting, a bag whose recorded commands cannot '
-                                 'be reproduced sample by sample (a realtime or hardware run)'))
+            topics=topics(v['topics']), exclude_topics=topics(v['exclude_topics']),
+            remap=_parse_remap(v['remap']),
+            lockstep_topics=topics(v['lockstep_topics']) or LOCKSTEP_TOPICS,
+            lockstep_trigger=normalise_topic(v['lockstep_trigger']),
+            command_topic=normalise_topic(v['command_topic']),
+            **{f: v[f] for f in ('bag', 'rate', 'loop', 'start_offset', 'publish_clock',
+                                 'clock_rate', 'start_delay', 'wait_for_subscribers',
+                                 'wait_timeout', 'lockstep', 'lockstep_timeout',
+                                 'lockstep_report', 'lockstep_check')})
         refuse_undeclared(self)
         if not cfg.bag:
             raise StartupError('bag', 'no bag given')
@@ -711,7 +664,12 @@ class BagPlayer(Node):
 
 
 def _parse_cli(argv):
-    parser = ArgumentParser(prog='bag_player', description='Replay a rosbag2 bag.')
+    parser = ArgumentParser(
+        prog='bag_player', description='Replay a rosbag2 bag.',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog='parameters (--ros-args -p NAME:=VALUE or --params-file FILE; the options above '
+               'set some of them):\n'
+               + parameter_help(PLAYER_PARAMETERS + EVENT_LOOP_PARAMETERS))
     parser.add_argument('bag', nargs='?', help='bag directory, or .mcap / .db3 file')
     parser.add_argument('-r', '--rate', type=float, help='playback speed factor')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='topics to replay')
@@ -759,6 +717,7 @@ def _overrides(opts):
     return overrides
 
 
+@quiet_broken_pipe
 def main(args=None):
     """Replay a bag until it ends (or forever with loop); return the exit code."""
     own, ros_args = split_ros_args(sys.argv if args is None else args)

@@ -61,6 +61,7 @@ How it records:
   start a new ``<bag>_<i>.mcap`` in the same directory, as rosbag2 does.
 """
 
+import argparse
 from dataclasses import dataclass
 import datetime
 import signal
@@ -68,8 +69,7 @@ import struct
 import sys
 import time
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.exceptions import InvalidHandle, ParameterException
@@ -86,11 +86,13 @@ from .errors import BagError, BagWriteError
 from .metadata import normalise_topic, qos_time
 from .reader import recover_bag
 from .typesys import import_msg_class, message_definition
-from .writer import BagWriter, MIN_CHUNK, ROSBAGS_MAX_CHUNK
+from .writer import BagWriter
 from ..errors import StartupError
-from ..runtime.cli import ArgumentParser, EXIT_BAD_INPUT, split_ros_args
-from ..runtime.declare import declare_string_array
+from ..runtime.cli import (ArgumentParser, EXIT_BAD_INPUT, parameter_help, quiet_broken_pipe,
+                           split_ros_args)
+from ..runtime.declare import declare_table
 from ..runtime.event_loop import make_loop
+from ..runtime.parameters import EVENT_LOOP_PARAMETERS, RECORDER_PARAMETERS
 from ..runtime.qos import SENSOR_QOS
 from ..runtime.start import refuse_undeclared, ros_init, startup_message
 
@@ -195,68 +197,30 @@ def subscription_qos(offered):
     return qos
 
 
-def _descriptor(description, ptype, *, lo=None, hi=None, read_only=False):
-    desc = ParameterDescriptor(description=description, type=ptype, read_only=read_only)
-    if lo is not None and ptype == ParameterType.PARAMETER_DOUBLE:
-        desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
-                                                        step=0.0)]
-    elif lo is not None and ptype == ParameterType.PARAMETER_INTEGER:
-        desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-    return desc
-
-
 class BagRecorder(Node):
     """Record topics raw into a rosbag2 directory with MCAP storage."""
+
+    #: the parameters it declares (``declare_table``; ``--help`` lists them)
+    PARAMETERS = RECORDER_PARAMETERS
 
     def __init__(self, **kwargs):
         """Declare parameters, open the bag, start discovery; ``kwargs`` go to ``Node``."""
         super().__init__('bag_recorder', **kwargs)
-        dbl, integer = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER
-        string, boolean = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_BOOL
-        p = self.declare_parameter
-        output = p('output', '', _descriptor(
-            'bag directory to create; empty for rosbag2_<date>-<time> in the working directory',
-            string, read_only=True)).value
-        topics = declare_string_array(self, 'topics', 'topics to record; empty for all')
-        exclude = declare_string_array(self, 'exclude_topics', 'topics never recorded')
-        cfg = RecorderConfig(
-            output=output or datetime.datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S'),
+        v = declare_table(self, self.PARAMETERS)    # compression: 'none' or 'zstd'
+
+        def topics(names):
             # relative names resolve in the recorder's namespace (-r __ns:=/bike1: 'odom' is
             # /bike1/odom), as every node's topics do
-            topics=tuple(normalise_topic(t, self.get_namespace(), self.get_name())
-                         for t in topics if t.strip()),
-            exclude_topics=tuple(normalise_topic(t, self.get_namespace(), self.get_name())
-                                 for t in exclude if t.strip()),
-            include_hidden_topics=p('include_hidden_topics', False, _descriptor(
-                'also record hidden topics (a name segment starting with _)', boolean)).value,
-            discovery_period=p('discovery_period', 0.2, _descriptor(
-                'ROS graph poll period for new topics [s]', dbl, lo=0.01, hi=60.0)).value,
-            chunk_size=p('chunk_size', ROSBAGS_MAX_CHUNK, _descriptor(
-                'MCAP chunk size, uncompressed [byte]; at most 1048576 (rosbags limit)',
-                integer, lo=MIN_CHUNK, hi=ROSBAGS_MAX_CHUNK)).value,
-            chunk_duration=p('chunk_duration', 1.0, _descriptor(
-                'write the open chunk to disk at least this often [s]; 0 only when full',
-                dbl, lo=0.0, hi=3600.0)).value,
-            compression=p('compression', 'none', _descriptor(
-                "chunk compression: 'none' or 'zstd'", string)).value,
-            max_bag_size=p('max_bag_size', 0, _descriptor(
-                'split to a new file after this many bytes [byte]; 0 never', integer,
-                lo=0, hi=2 ** 62)).value,
-            max_bag_duration=p('max_bag_duration', 0.0, _descriptor(
-                'split to a new file after this much log time [s]; 0 never', dbl,
-                lo=0.0, hi=1e9)).value,
-            status_period=p('status_period', 5.0, _descriptor(
-                'period of the status line (message counts) [s]; 0 never', dbl,
-                lo=0.0, hi=3600.0)).value,
-            drain_timeout=p('drain_timeout', 2.0, _descriptor(
-                'at shutdown, time allowed to take messages still queued [s]', dbl,
-                lo=0.0, hi=60.0)).value,
-            min_wake_interval=p('min_wake_interval', 0.0, _descriptor(
-                'event_loop waitset: shortest time between two wake-ups, so that more '
-                'messages are taken per wake-up (they queue in the KEEP_ALL readers '
-                'meanwhile) [s]; 0 wakes at once', dbl, lo=0.0, hi=1.0)).value)
-        if cfg.compression not in ('none', 'zstd'):
-            raise StartupError('compression', f"{cfg.compression!r} is not 'none' or 'zstd'")
+            return tuple(normalise_topic(t, self.get_namespace(), self.get_name())
+                         for t in names if t.strip())
+
+        cfg = RecorderConfig(
+            output=v['output'] or datetime.datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S'),
+            topics=topics(v['topics']), exclude_topics=topics(v['exclude_topics']),
+            **{f: v[f] for f in ('include_hidden_topics', 'discovery_period', 'chunk_size',
+                                 'chunk_duration', 'compression', 'max_bag_size',
+                                 'max_bag_duration', 'status_period', 'drain_timeout',
+                                 'min_wake_interval')})
         refuse_undeclared(self)
         self.cfg = cfg
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -578,7 +542,11 @@ class _StopRequest:
 
 def _parse_cli(argv):
     parser = ArgumentParser(
-        prog='bag_recorder', description='Record topics into a rosbag2 directory (MCAP).')
+        prog='bag_recorder', description='Record topics into a rosbag2 directory (MCAP).',
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog='parameters (--ros-args -p NAME:=VALUE or --params-file FILE; the options above '
+               'set some of them):\n'
+               + parameter_help(RECORDER_PARAMETERS + EVENT_LOOP_PARAMETERS))
     parser.add_argument('topics', nargs='*', help='topics to record (default: all)')
     parser.add_argument('-o', '--output', help='bag directory to create')
     parser.add_argument('-a', '--all', action='store_true', help='record all topics (default)')
@@ -635,6 +603,7 @@ def _recover(opts):
     return 0
 
 
+@quiet_broken_pipe
 def main(args=None):
     """Record until SIGINT or SIGTERM, then close the bag; return the exit code."""
     own, ros_args = split_ros_args(sys.argv if args is None else args)

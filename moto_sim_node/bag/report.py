@@ -100,7 +100,7 @@ import numpy as np
 from .errors import BagError
 from .reader import iter_raw, open_reader
 from .typesys import register_bag_types, typestore
-from ..runtime.cli import ArgumentParser, EXIT_INTERRUPTED
+from ..runtime.cli import ArgumentParser, EXIT_INTERRUPTED, quiet_broken_pipe
 
 __all__ = ['BagData', 'controller_series', 'ERROR_WINDOW_START', 'FALL_ROLL', 'find_namespace',
            'in_namespace', 'load_bag', 'main', 'make_report', 'polyline_errors', 'summarise']
@@ -835,6 +835,7 @@ def _parse_cli(argv):
     return parser.parse_args(argv)
 
 
+@quiet_broken_pipe
 def main(args=None):
     """Write the report of a bag and print its summary; return the exit code."""
     opts = _parse_cli(sys.argv[1:] if args is None else args)

@@ -9,8 +9,8 @@ names the field and the file::
     plant:
       model: lagrangian                   # lagrangian | multibody (Nehaoua et al., 11 DoF)
       params: table1_racing               # a set in config/params/ or a path, relative to
-                                          # this file, ~ expanded (default: table1_racing;
-                                          # multibody: nehaoua_2013)
+                                          # this file, ~ expanded (default: sim_node's,
+                                          # pocket_bike; multibody: nehaoua_2013)
     controller:
       mode: path_following                # path_following | tracking
       params: table1_racing               # the controller's model (default: the plant's;
@@ -64,7 +64,7 @@ from moto_dynamics.multibody.params import load_multibody_params
 from moto_dynamics.params import is_set_name, load_params, resolve_config_file, shipped_names
 from moto_dynamics.sensors import NoiseConfig
 
-from ..runtime.parameters import parameter_range, range_problem
+from ..runtime.parameters import DEFAULT_PARAMS, parameter_range, range_problem
 
 __all__ = ['Scenario', 'ScenarioError', 'load_scenario', 'scenario_path', 'list_scenarios',
            'params_in_scenario']
@@ -211,8 +211,7 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
     if model not in ('lagrangian', 'multibody'):
         raise ScenarioError(f"{src}: plant.model: must be 'lagrangian' or 'multibody', "
                             f'got {model!r}')
-    plant_params = params_in_scenario(plant.get('params', 'nehaoua_2013' if model == 'multibody'
-                                                else 'table1_racing'), path)
+    plant_params = params_in_scenario(plant.get('params', DEFAULT_PARAMS[model]), path)
     try:
         if model == 'multibody':
             pp = load_multibody_params(plant_params)[0]

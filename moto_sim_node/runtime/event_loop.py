@@ -4,7 +4,7 @@ One event loop for the nodes: a wait set that is cheap per message.
 rclpy's ``SingleThreadedExecutor`` gathers every entity of every node, builds a new
 ``_rclpy.WaitSet``, waits, and then runs *one* callback per ``spin_once``: with about 15
 deliveries per lockstep step it rebuilds the wait set and runs its generator and task machinery
-15 times per step (36-70 % of each process's CPU in ``make demo``, issue 11).
+15 times per step (36-70 % of each process's CPU in ``make demo``).
 :class:`EventLoop` instead:
 
 - builds its wait set **once** (again only when a node gains or loses an entity: the recorder
@@ -47,7 +47,6 @@ measured in one run (``bench/bench_loop.py``).
 import inspect
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -55,13 +54,12 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.subscription import Subscription
 from rclpy.utilities import get_default_context
 
-from ..errors import StartupError
+from .declare import declare_table
+from .parameters import EVENT_LOOP_PARAMETERS, EVENT_LOOPS
 
 __all__ = ['EVENT_LOOPS', 'EVENTS_PERIOD', 'EventLoop', 'MAX_TAKE', 'REFRESH_PERIOD',
            'declare_event_loop', 'make_loop', 'spin']
 
-#: the choices of the ``event_loop`` parameter; the first is the default
-EVENT_LOOPS = ('waitset', 'executor')
 #: most messages taken from one subscription per wake-up [messages]
 MAX_TAKE = 1000
 #: how often the nodes' entity lists are compared with the wait set's (a new subscription
@@ -416,18 +414,13 @@ def declare_event_loop(node) -> str:
     """
     Declare the ``event_loop`` parameter on ``node`` (if not yet) and return its value.
 
+    The row is :data:`~moto_sim_node.runtime.parameters.EVENT_LOOP_PARAMETERS`.
+
     :raises StartupError: the value is not one of :data:`EVENT_LOOPS`
     """
     if not node.has_parameter('event_loop'):
-        node.declare_parameter('event_loop', EVENT_LOOPS[0], ParameterDescriptor(
-            description='the node\'s event loop: "waitset" (runtime.event_loop, a kept '
-                        'wait set, everything ready run per wake-up) or "executor" '
-                        '(rclpy SingleThreadedExecutor) [choice]',
-            read_only=True))
-    value = node.get_parameter('event_loop').value
-    if value not in EVENT_LOOPS:
-        raise StartupError('event_loop', f'{value!r} is not one of {", ".join(EVENT_LOOPS)}')
-    return value
+        return declare_table(node, EVENT_LOOP_PARAMETERS)['event_loop']
+    return node.get_parameter('event_loop').value
 
 
 def make_loop(node):

@@ -1,32 +1,61 @@
 """
-The parameter tables of ``sim_node`` and ``controller_node``: names, defaults, units, ranges.
+The parameter tables of every node: names, defaults, units, ranges, choices.
 
-No ROS imports: this is the one source of the ranges for both the nodes and the scenario
-check. The nodes declare every parameter from these tables (a range becomes the
-descriptor's ``FloatingPointRange`` / ``IntegerRange``, which rclpy enforces on an override),
-and :mod:`moto_sim_node.logic.scenario` checks a scenario's numbers against the same ranges before
+No ROS imports: this is the one source of the parameters for the nodes, their ``--help``
+(:func:`moto_sim_node.runtime.cli.node_help`) and the scenario check. Every node declares its
+parameters from its table through :func:`moto_sim_node.runtime.declare.declare_table` (a
+range becomes the descriptor's ``FloatingPointRange`` / ``IntegerRange``, which rclpy enforces
+on an override; choices become its ``additional_constraints`` and are checked), and
+:mod:`moto_sim_node.logic.scenario` checks a scenario's numbers against the same ranges before
 any node runs, naming the scenario field (:func:`range_problem`).
+
+A row is ``(name, default, description, (lo, hi) or None, read_only)`` or, for a string
+parameter with a fixed set of values, ``(..., read_only, choices)``. The default's type is the
+parameter's type (``float``: double, write ``100.0``; ``int``; ``bool``; ``str``); a ``list``
+default is a string array (``[]``: empty). The description names the unit in brackets.
 """
 
 from dataclasses import fields
 import math
 
 from moto_dynamics.sensors import NoiseConfig
+from moto_dynamics.simulator import MODELS
 
-__all__ = ['BRIDGE_PARAMETERS', 'CONTROLLER_LIVE_PARAMETERS', 'CONTROLLER_PARAMETERS',
-           'CONTROLLER_READ_ONLY_NOTE', 'DRIVER_EMULATOR_PARAMETERS', 'parameter_range',
-           'range_problem', 'SIM_PARAMETERS']
+__all__ = ['BRIDGE_PARAMETERS', 'CONTROLLER_LIVE_PARAMETERS', 'CONTROLLER_MODES',
+           'CONTROLLER_PARAMETERS', 'CONTROLLER_READ_ONLY_NOTE', 'DEFAULT_BIKE',
+           'DEFAULT_PARAMS', 'DRIVER_EMULATOR_PARAMETERS', 'EVENT_LOOP_PARAMETERS',
+           'EVENT_LOOPS', 'LEAN_STEER_PARAMETERS', 'PLAYER_LOCKSTEP_TOPICS', 'PLAYER_PARAMETERS',
+           'RECORDER_PARAMETERS', 'REFERENCE_ANCHORS', 'SIM_MODES', 'SYNCS', 'parameter_range',
+           'range_problem', 'SIM_PARAMETERS', 'STEERING_INTERFACES']
+
+#: the parameter set of the product's bike: the default of sim_node (lagrangian),
+#: controller_node and driver_emulator
+DEFAULT_BIKE = 'pocket_bike'
+#: sim_node: the parameter set of each model when ``params_file`` is left empty
+DEFAULT_PARAMS = {'lagrangian': DEFAULT_BIKE, 'multibody': 'nehaoua_2013'}
+#: sim_node ``mode``
+SIM_MODES = ('realtime', 'lockstep')
+#: controller_node ``mode``
+CONTROLLER_MODES = ('path_following', 'tracking')
+#: controller_node and lean_steer_node ``sync``
+SYNCS = ('exact', 'latest')
+#: controller_node ``reference_anchor``
+REFERENCE_ANCHORS = ('odom', 'bike')
+#: ros2_control_bridge ``steering_interface``
+STEERING_INTERFACES = ('position', 'velocity')
+#: the choices of every node's ``event_loop`` parameter; the first is the default
+EVENT_LOOPS = ('waitset', 'executor')
 
 _TWO_PI = 2.0 * math.pi
 _sim = [
     ('model', 'lagrangian', 'plant model: lagrangian (seed 002, the default) or '
      'multibody (seed 000, 11 DoF, with steering-servo and wheel-speed inner loops)',
-     None, True),
+     None, True, MODELS),
     ('params_file', '', 'plant parameter set: a name in config/params/ (without .yaml) '
-     "or a path to a YAML file; empty: the model's default (lagrangian: table1_racing, "
-     'multibody: nehaoua_2013)', None, True),
+     "or a path to a YAML file; empty: the model's default (lagrangian: "
+     f"{DEFAULT_PARAMS['lagrangian']}, multibody: {DEFAULT_PARAMS['multibody']})", None, True),
     ('mode', 'realtime', 'realtime (paced by the wall clock times rate_factor) or '
-     'lockstep (one period per command, as fast as possible)', None, True),
+     'lockstep (one period per command, as fast as possible)', None, True, SIM_MODES),
     ('rate_factor', 1.0, 'realtime mode: sim seconds per wall second [1]',
      (0.01, 100.0), True),
     ('rate_hz', 100.0, 'sensor and control rate [Hz]; its period must be a whole '
@@ -72,7 +101,6 @@ _sim += [
      'ground_truth/state): every round(rate_hz / evaluation_rate_hz)-th sample; 0: every '
      'sample (the default) [Hz]', (0.0, 1000.0), True),
 ]
-#: sim_node: ``(name, default, description, (lo, hi) or None, read_only)``
 _sim.append(
     ('publish_joint_tf', True, 'also broadcast the links of the joints steering, front_wheel '
      'and rear_wheel on tf from /joint_states (false when a robot_state_publisher does it)',
@@ -81,24 +109,30 @@ _sim.append(
     ('command_max_age', 0.1, 'realtime: a command whose stamp (the sample it answers) is '
      'further behind the sim time than this is late and not applied [s]', (0.001, 3600.0),
      True))
+#: sim_node: ``(name, default, description, (lo, hi) or None, read_only[, choices])``
 SIM_PARAMETERS = tuple(_sim)
 del _sim
 
-#: controller_node: ``(name, default, description, (lo, hi) or None)``
-CONTROLLER_PARAMETERS = (
+#: controller_node's default reference: the pocket bike's figure-8 of
+#: config/scenarios/pocket_figure8.yaml (24 m x 36 m, path speeds 1.5-3.75 m/s)
+DEFAULT_REFERENCE = '{type: lissajous, A_x: 12.0, omega_x: 0.25, A_y: 18.0, omega_y: 0.125}'
+
+#: controller_node: ``(name, default, description, (lo, hi) or None[, choices])``; read_only
+#: is added below (:data:`CONTROLLER_LIVE_PARAMETERS`)
+_controller = (
     ('mode', 'path_following', 'path_following (velocity field, eqs. 65-67) or tracking '
-     '(time-parameterised EIC, eqs. 43-61)', None),
-    ('reference', 'eq68', 'reference: a type name (eq68, eq69, general_track, eight_r25) or a '
-     'YAML mapping {type: ..., fields} in odom (ENU) numbers; see moto_control.references.spec',
-     None),
+     '(time-parameterised EIC, eqs. 43-61)', None, CONTROLLER_MODES),
+    ('reference', DEFAULT_REFERENCE, 'reference: a type name (eq68, eq69, general_track, '
+     'eight_r25) or a YAML mapping {type: ..., fields} in odom (ENU) numbers; see '
+     'moto_control.references.spec', None),
     ('reference_file', '', 'optional scenario YAML whose reference: section is used instead '
      'of the reference parameter', None),
-    ('params_file', 'table1_racing', "the controller's model: a name in config/params/ or a "
+    ('params_file', DEFAULT_BIKE, "the controller's model: a name in config/params/ or a "
      'path', None),
     ('rate_hz', 100.0, 'control rate [Hz]: the sensor rate in sync exact; the estimator and '
      'EIC integration step is 1/rate_hz', (1.0, 1000.0)),
     ('sync', 'exact', 'exact (answer each complete sample set, same stamp) or latest (timer '
-     'at rate_hz, latest samples; for hardware)', None),
+     'at rate_hz, latest samples; for hardware)', None, SYNCS),
     ('b1', 0.0, 'external position gain of (51) [1/s^3]; 0: from eic_preset (bike: '
      'poles at 0.33 of the capsize rate)', (0.0, 1e4)),
     ('b2', 0.0, 'external velocity gain of (51) [1/s^2]; 0: from eic_preset', (0.0, 1e4)),
@@ -181,7 +215,7 @@ CONTROLLER_PARAMETERS = (
      'top speed of params_file', (0.0, 100.0)),
     ('reference_anchor', 'odom', "odom: the reference's numbers as written in odom; bike: "
      "the reference moved rigidly so that its start lies at the bike's position and heading "
-     'when the controller engages', None),
+     'when the controller engages', None, REFERENCE_ANCHORS),
     ('engage_speed', -1.0, 'armed: engage (ride the reference) from this speed on [m/s]; '
      'below it the steering is centred and the rear wheel follows the push; -1: the envelope '
      'v_min (1.5 v*); 0: at once (the EIC starts the bike from any speed)', (-1.0, 100.0)),
@@ -220,6 +254,11 @@ CONTROLLER_LIVE_PARAMETERS = frozenset((
     'encoder_loss_timeout'))
 #: why a controller_node parameter outside :data:`CONTROLLER_LIVE_PARAMETERS` is read-only
 CONTROLLER_READ_ONLY_NOTE = ' (read-only: set at start-up; restart the node to change it)'
+#: controller_node: ``(name, default, description, (lo, hi) or None, read_only[, choices])``,
+#: read-only unless in :data:`CONTROLLER_LIVE_PARAMETERS`
+CONTROLLER_PARAMETERS = tuple((name, default, text, rng, name not in CONTROLLER_LIVE_PARAMETERS,
+                               *choices) for name, default, text, rng, *choices in _controller)
+del _controller
 
 _TABLES = {'sim_node': SIM_PARAMETERS, 'controller_node': CONTROLLER_PARAMETERS}
 
@@ -249,12 +288,12 @@ def range_problem(node: str, name: str, value: float) -> str:
     return ''
 
 
-#: ros2_control_bridge: ``(name, default, description, (lo, hi) or None, read_only)``
+#: ros2_control_bridge: ``(name, default, description, (lo, hi) or None, read_only[, choices])``
 BRIDGE_PARAMETERS = (
     ('steering_interface', 'position', 'the steering controller of ros2_control: position '
      '(forward_command_controller on a position interface; the steer-rate command is '
      'integrated from the measured angle) or velocity (JointGroupVelocityController: the '
-     'steer rate as it is)', None, True),
+     'steer rate as it is)', None, True, STEERING_INTERFACES),
     ('wheel_joints', ['rear_wheel'], 'joints of the wheel JointGroupVelocityController, in the '
      'order of its joints parameter (front_wheel, rear_wheel); a wheel the command does not '
      'name gets 0', None, True),
@@ -269,7 +308,7 @@ BRIDGE_PARAMETERS = (
 #: driver_emulator: ``(name, default, description, (lo, hi) or None, read_only)``
 DRIVER_EMULATOR_PARAMETERS = (
     ('model', 'lagrangian', 'plant model: lagrangian or multibody', None, True),
-    ('params_file', 'pocket_bike', 'plant parameter set: a name in config/params/ or a path',
+    ('params_file', DEFAULT_BIKE, 'plant parameter set: a name in config/params/ or a path',
      None, True),
     ('imu_rate', 200.0, 'IMU driver rate (imu/data) [Hz]; the plant is sampled at this rate',
      (1.0, 1000.0), True),
@@ -314,3 +353,91 @@ DRIVER_EMULATOR_PARAMETERS = (
 ) + tuple((f'noise_{f.name}', float(f.default), f'noise standard deviation of '
            f'{f.metadata["doc"]} [{f.metadata["unit"]}]', (0.0, 100.0), True)
           for f in fields(NoiseConfig))
+
+#: every node's ``event_loop`` parameter (:mod:`moto_sim_node.runtime.event_loop`)
+EVENT_LOOP_PARAMETERS = (
+    ('event_loop', EVENT_LOOPS[0], 'the node\'s event loop: "waitset" (runtime.event_loop, a '
+     'kept wait set, everything ready run per wake-up) or "executor" (rclpy '
+     'SingleThreadedExecutor) [choice]', None, True, EVENT_LOOPS),
+)
+
+#: lean_steer_node: ``(name, default, description, (lo, hi) or None, read_only[, choices])``
+LEAN_STEER_PARAMETERS = (
+    ('sync', 'exact', 'exact (answer each sample set with one stamp; lockstep sim) or latest '
+     '(timer at rate_hz on the newest samples; drivers)', None, False, SYNCS),
+    ('speed', 6.0, 'speed [m/s]', (0.0, 30.0), False),
+    ('wheel_radius', 0.3, 'wheel_radius [m]', (0.05, 1.0), False),
+    ('k_phi', 10.0, 'k_phi [1/s]', (0.0, 100.0), False),
+    ('k_phidot', 2.0, 'k_phidot [1]', (0.0, 100.0), False),
+    ('k_steer', 2.0, 'k_steer [1/s]', (0.0, 100.0), False),
+    ('rate_hz', 100.0, 'rate_hz [Hz]', (1.0, 1000.0), False),
+    ('stale_timeout', 0.1, 'stale_timeout [s]', (0.001, 3600.0), False),
+)
+
+#: the MCAP chunk sizes bag_recorder accepts [byte] (moto_sim_node.bag.writer's MIN_CHUNK and
+#: ROSBAGS_MAX_CHUNK, the rosbags limit)
+RECORDER_CHUNK_RANGE = (1024, 2 ** 20)
+#: bag_recorder ``compression``
+RECORDER_COMPRESSIONS = ('none', 'zstd')
+
+#: bag_recorder: ``(name, default, description, (lo, hi) or None, read_only[, choices])``
+RECORDER_PARAMETERS = (
+    ('output', '', 'bag directory to create; empty for rosbag2_<date>-<time> in the working '
+     'directory', None, True),
+    ('topics', [], 'topics to record; empty for all', None, False),
+    ('exclude_topics', [], 'topics never recorded', None, False),
+    ('include_hidden_topics', False, 'also record hidden topics (a name segment starting with '
+     '_)', None, False),
+    ('discovery_period', 0.2, 'ROS graph poll period for new topics [s]', (0.01, 60.0), False),
+    ('chunk_size', RECORDER_CHUNK_RANGE[1], 'MCAP chunk size, uncompressed [byte]; at most '
+     f'{RECORDER_CHUNK_RANGE[1]} (rosbags limit)', RECORDER_CHUNK_RANGE, False),
+    ('chunk_duration', 1.0, 'write the open chunk to disk at least this often [s]; 0 only when '
+     'full', (0.0, 3600.0), False),
+    ('compression', 'none', "chunk compression: 'none' or 'zstd'", None, False,
+     RECORDER_COMPRESSIONS),
+    ('max_bag_size', 0, 'split to a new file after this many bytes [byte]; 0 never',
+     (0, 2 ** 62), False),
+    ('max_bag_duration', 0.0, 'split to a new file after this much log time [s]; 0 never',
+     (0.0, 1e9), False),
+    ('status_period', 5.0, 'period of the status line (message counts) [s]; 0 never',
+     (0.0, 3600.0), False),
+    ('drain_timeout', 2.0, 'at shutdown, time allowed to take messages still queued [s]',
+     (0.0, 60.0), False),
+    ('min_wake_interval', 0.0, 'event_loop waitset: shortest time between two wake-ups, so '
+     'that more messages are taken per wake-up (they queue in the KEEP_ALL readers meanwhile) '
+     '[s]; 0 wakes at once', (0.0, 1.0), False),
+)
+
+#: bag_player: the sensor topics replayed in lockstep when ``lockstep_topics`` is empty
+PLAYER_LOCKSTEP_TOPICS = ('/imu/data', '/odom', '/joint_states')
+
+#: bag_player: ``(name, default, description, (lo, hi) or None, read_only[, choices])``
+PLAYER_PARAMETERS = (
+    ('bag', '', 'bag directory (or .mcap / .db3 file) to replay', None, False),
+    ('rate', 1.0, 'playback speed factor [1]', (1e-3, 1e3), False),
+    ('topics', [], 'topics to replay; empty for all', None, False),
+    ('exclude_topics', [], 'topics never replayed', None, False),
+    ('remap', [], 'topic remappings FROM:=TO', None, False),
+    ('loop', False, 'start over at the end of the bag', None, False),
+    ('start_offset', 0.0, 'skip this much bag time at the start [s]', (0.0, 1e9), False),
+    ('publish_clock', True, 'publish /clock from bag time', None, False),
+    ('clock_rate', 100.0, '/clock messages per wall second [Hz]; 0 before every message',
+     (0.0, 1e4), False),
+    ('start_delay', 0.5, 'wait after creating the publishers, for discovery [s]', (0.0, 60.0),
+     False),
+    ('wait_for_subscribers', 0, 'wait until every topic has this many subscribers', (0, 1000),
+     False),
+    ('wait_timeout', 10.0, 'longest wait for subscribers or a controller [s]', (0.0, 3600.0),
+     False),
+    ('lockstep', False, 'replay sample by sample, waiting for each answering command', None,
+     False),
+    ('lockstep_topics', [], 'sensor topics replayed in lockstep; empty for '
+     + ', '.join(PLAYER_LOCKSTEP_TOPICS), None, False),
+    ('lockstep_trigger', '/imu/data', 'the sensor topic whose sample each command answers',
+     None, False),
+    ('command_topic', '/moto/command', 'the answering command topic', None, False),
+    ('lockstep_timeout', 5.0, 'longest wait for one answer [s]', (0.001, 3600.0), False),
+    ('lockstep_report', '', 'JSON file for the lockstep tally; empty for none', None, False),
+    ('lockstep_check', True, 'refuse, before waiting, a bag whose recorded commands cannot be '
+     'reproduced sample by sample (a realtime or hardware run)', None, False),
+)

@@ -2,7 +2,9 @@
 Start-up and shutdown of the ROS executables: bad input is one line, never a traceback.
 
 - :func:`run_node` is the ``main()`` of a node (talker pattern, CONVENTIONS.md item 9):
-  ``rclpy.init``, construct, spin (in the loop the node's ``event_loop`` parameter names:
+  ``-h``/``--help`` prints the usage and the node's parameter table (the factory's
+  ``PARAMETERS``, :mod:`.parameters`) and returns 0 before ``rclpy.init`` (no node, no DDS);
+  otherwise ``rclpy.init``, construct, spin (in the loop the node's ``event_loop`` parameter names:
   :mod:`~.event_loop`), clean up. Bad ROS arguments (a malformed ``-p``, a missing
   ``--params-file``), a bad or undeclared parameter (:class:`StartupError`,
   ``ParameterException``) become one FATAL line ``cannot start: ...`` and exit code
@@ -14,18 +16,21 @@ Start-up and shutdown of the ROS executables: bad input is one line, never a tra
 """
 
 import difflib
+import inspect
 import re
+import sys
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
-from .cli import EXIT_STARTUP
+from .cli import EXIT_STARTUP, node_help, quiet_broken_pipe, wants_help
 from .event_loop import declare_event_loop, make_loop
+from .parameters import EVENT_LOOP_PARAMETERS
 from ..errors import StartupError
 
-__all__ = ['rcl_message', 'refuse_undeclared', 'ros_init', 'run_node', 'startup_message',
-           'undeclared_parameters']
+__all__ = ['print_node_help', 'rcl_message', 'refuse_undeclared', 'ros_init', 'run_node',
+           'startup_message', 'undeclared_parameters']
 
 #: override prefixes that rclpy itself consumes (QoS overrides of publishers/subscriptions)
 _RCLPY_PREFIXES = ('qos_overrides.',)
@@ -104,16 +109,41 @@ def startup_message(exc: Exception) -> str:
     return str(exc)
 
 
+def _summary(factory) -> str:
+    """Return the first paragraph of the docstring of the factory's module."""
+    doc = inspect.getdoc(inspect.getmodule(factory)) or inspect.getdoc(factory) or ''
+    return doc.strip().split('\n\n')[0]
+
+
+@quiet_broken_pipe
+def print_node_help(factory, name: str) -> int:
+    """
+    Print the ``--help`` of the node ``factory`` builds; return 0 (no rclpy, no DDS).
+
+    :param factory: the node class; its ``PARAMETERS`` table (plus ``event_loop``) is listed
+    :param name: the executable's name
+    """
+    table = tuple(getattr(factory, 'PARAMETERS', ())) + EVENT_LOOP_PARAMETERS
+    sys.stdout.write(node_help(name, _summary(factory), table))
+    return 0
+
+
 def run_node(factory, name: str, args=None, *, before_spin=None) -> int:
     """
     Construct the node with ``factory()`` and spin it until Ctrl-C or shutdown.
 
-    :param factory: callable returning the node (called after ``rclpy.init``)
+    ``-h`` or ``--help`` before ``--ros-args``: print the usage and the parameters
+    (:func:`print_node_help`) and return 0, without ``rclpy.init``.
+
+    :param factory: callable returning the node (called after ``rclpy.init``); its
+        ``PARAMETERS`` attribute is the table the node declares (for ``--help``)
     :param name: the node's name (logger of the one-line refusal)
-    :param args: command line for ``rclpy.init``
+    :param args: command line for ``rclpy.init`` (``None``: ``sys.argv``)
     :param before_spin: optional callable run once the node is built (e.g. ``gc.freeze``)
     :returns: 0, or :data:`EXIT_STARTUP` after a ``cannot start: ...`` line
     """
+    if wants_help(sys.argv if args is None else args):
+        return print_node_help(factory, name)
     problem = ros_init(args)
     if problem:
         _fatal(name, f'cannot start: {problem}')

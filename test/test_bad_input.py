@@ -18,8 +18,8 @@ import subprocess
 import sys
 import time
 
+from helpers.ros import executable_module, REPO, ros_env, sigint_default
 import pytest
-from test_bag_helpers import executable_module, REPO, ros_env
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -81,17 +81,12 @@ SCENARIOS = {'far.yaml': 'reference: {type: eq68}\nstart: {x: 1.0e+300}\nduratio
                           'duration: 5.0\n'}
 
 
-def _sigint_default():
-    """Start a child with SIGINT at its default, as a terminal does (``preexec_fn``)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def _sigint_ignored():
     """Start a child with SIGINT ignored, as a script's background job (``preexec_fn``)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _start(module, args, preexec_fn=_sigint_default, **kwargs):
+def _start(module, args, preexec_fn=sigint_default, **kwargs):
     return subprocess.Popen([sys.executable, '-m', executable_module(module), *args],
                             cwd=REPO, env=ros_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True,
@@ -251,7 +246,7 @@ def test_ctrl_c_inside_a_c_callback_is_raised_after_it(tmp_path, hook):
     script = tmp_path / 'swallow.py'
     script.write_text(_SWALLOWED_CTRL_C.format(repo=str(REPO)))
     p = subprocess.run([sys.executable, str(script), hook, '-'], capture_output=True,
-                       text=True, timeout=30, preexec_fn=_sigint_default)
+                       text=True, timeout=30, preexec_fn=sigint_default)
     if hook == 'none':       # what Python does alone: a traceback, and the Ctrl-C is lost
         assert 'KeyboardInterrupt' in p.stderr and 'was lost' in p.stdout, (p.stdout, p.stderr)
         return
@@ -266,7 +261,7 @@ def test_ctrl_c_during_the_imports_is_one_line(tmp_path):
     script.write_text(_SWALLOWED_CTRL_C.replace('ctypes.CFUNCTYPE(None)(callback)()', '')
                       .replace('time.sleep(2.0)', 'pass').format(repo=str(REPO)))
     p = subprocess.run([sys.executable, str(script), 'hook', 'imports'], capture_output=True,
-                       text=True, timeout=30, preexec_fn=_sigint_default)
+                       text=True, timeout=30, preexec_fn=sigint_default)
     assert p.stderr == 'fake_exe: interrupted while starting\n', p.stderr
     assert p.returncode != 0
 
@@ -304,7 +299,7 @@ def test_ctrl_c_inside_a_c_extension_import_is_raised_after_it(tmp_path, hook):
     script = tmp_path / 'extension.py'
     script.write_text(_CTRL_C_IN_AN_EXTENSION.format(repo=str(REPO)))
     p = subprocess.run([sys.executable, str(script), hook], capture_output=True, text=True,
-                       timeout=60, preexec_fn=_sigint_default)
+                       timeout=60, preexec_fn=sigint_default)
     if hook == 'none':       # what Python and numpy do alone: a page of ImportError
         assert 'ImportError' in p.stderr and 'datetime' in p.stderr, (p.stdout, p.stderr)
         return

@@ -4,6 +4,8 @@ moto_sim_node.bag reader, writer and metadata without DDS: the writer's chunks a
 Every bag written here is read back by rosbags and by mcap (an independent reader).
 """
 
+from helpers.bags import qos, serialize
+from helpers.ros import stamp
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from moto_sim_node.bag.errors import BagError
@@ -17,7 +19,6 @@ from moto_sim_node.runtime.qos import LATCHED_QOS, SENSOR_QOS
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
-from test_bag_helpers import qos, serialize, stamp
 import yaml
 
 IMU = 'sensor_msgs/msg/Imu'

@@ -22,6 +22,8 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from helpers.bags import serialize, T0_NS, write_bag
+from helpers.ros import RosNode, run_tool, stamp, start_tool, wait_for
 from moto_sim_node.bag.player import BagPlayer
 from moto_sim_node.bag.reader import open_reader
 from moto_sim_node.bag.typesys import header_stamp_ns, typestore
@@ -33,8 +35,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from test_bag_helpers import RosNode, run_tool, serialize, stamp, start_tool, T0_NS, wait_for
-from test_bag_helpers import write_bag
 
 N = 11            # messages per topic in the timed bag, one every PERIOD
 PERIOD = 100_000_000  # [ns]

@@ -16,6 +16,7 @@ import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from helpers.ros import RosNode, run_tool, stamp, start_tool, wait_for
 from mcap.exceptions import McapError
 from mcap.reader import make_reader, NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
@@ -29,7 +30,6 @@ from rclpy.duration import Duration
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from test_bag_helpers import RosNode, run_tool, stamp, start_tool, wait_for
 import yaml
 
 N = 3000  # messages per sensor topic in the zero-loss run

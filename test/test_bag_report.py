@@ -1,7 +1,7 @@
 """
 bag_report on synthetic bags written with rosbags: known errors, plots, bad inputs.
 
-The circle run (:class:`test_bag_helpers.CircleRun`) has a cross-track error of exactly 0.5 m
+The circle run (:class:`helpers.bags.CircleRun`) has a cross-track error of exactly 0.5 m
 after the first 5 s (2.0 m before), an along-track error of ``R * LEAD`` = 2.0 m, and known
 roll, steer and slip maxima.
 """
@@ -9,6 +9,8 @@ roll, steer and slip maxima.
 import json
 import math
 
+from helpers.bags import CircleRun, T0_NS, write_bag
+from helpers.ros import run_tool, stamp
 from moto_sim_node.bag import report as bag_report
 
 from moto_sim_node.bag.errors import BagError
@@ -16,7 +18,6 @@ from moto_sim_node.bag.reader import open_reader
 import numpy as np
 import pytest
 from rosgraph_msgs.msg import Clock
-from test_bag_helpers import CircleRun, run_tool, stamp, T0_NS, write_bag
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 #: Chord sagitta of the 2000-vertex reference circle plus float noise [m].

@@ -14,13 +14,12 @@ import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from helpers.ros import RosNode, run_tool, start_tool, stop_group, wait_for
 import moto_sim_node.bike_operator as operator
 from moto_sim_node.runtime.qos import DIAGNOSTICS_QOS, LATCHED_QOS
 import pytest
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
-
-from test_bag_helpers import RosNode, run_tool, start_tool, stop_group, wait_for
 
 #: namespaces of this run (other test runs on the machine may share the ROS domain)
 NS = f'op{os.getpid()}'

@@ -22,14 +22,14 @@ import tempfile
 import threading
 import time
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from helpers.controller import NS, PERIOD_NS, sample_set, sample_stamp as _stamp
+from helpers.ros import wait_until
 from moto_control.eic import EICConfig
 from moto_control.estimator import EstimatorConfig
 from moto_control.offline import run_closed_loop
 from moto_control.references import eq68
 from moto_control.velocity_field import VelocityFieldGains
-from moto_dynamics import frames
 from moto_dynamics.lagrangian.model import initial_state
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.sensors import NoiseConfig
@@ -49,8 +49,6 @@ from sensor_msgs.msg import Imu, JointState
 
 REPO = Path(__file__).resolve().parent.parent
 P = LagrangianParams()       # the Table 1 set (config/params/table1_racing.yaml)
-NS = 1_000_000_000
-PERIOD_NS = 10_000_000
 NAMES = ['steering', 'front_wheel', 'rear_wheel']
 DIAG_NAME = 'controller_node: control'
 NOT_C4 = ('{type: straights_arcs, items: [{line: 40.0}, {arc: {radius: 30.0, angle: 1.0}}, '
@@ -59,39 +57,6 @@ NOT_C4 = ('{type: straights_arcs, items: [{line: 40.0}, {arc: {radius: 30.0, ang
 
 def _ns(stamp) -> int:
     return stamp.sec * NS + stamp.nanosec
-
-
-def _stamp(k: int) -> Time:
-    sec, nanosec = divmod(k * PERIOD_NS, NS)
-    return Time(sec=sec, nanosec=nanosec)
-
-
-def sample_set(k, v=6.0, roll=0.03, y=40.0, nan=None):
-    """Return (imu, odom, joints) of a bike at ``x = v t`` heading east, leaning ``roll``."""
-    stamp = _stamp(k)
-    imu = Imu()
-    imu.header.stamp, imu.header.frame_id = stamp, 'imu_link'
-    q = frames.quaternion_from_roll_yaw(roll, 0.0)
-    imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = (
-        float(c) for c in q)
-    imu.linear_acceleration.z = 9.81
-    odom = Odometry()
-    odom.header.stamp, odom.header.frame_id = stamp, 'odom'
-    odom.child_frame_id = 'base_footprint'
-    odom.pose.pose.position.x = v * k * PERIOD_NS / NS
-    odom.pose.pose.position.y = y
-    odom.pose.pose.orientation.w = 1.0
-    odom.twist.twist.linear.x = v
-    js = JointState()
-    js.header.stamp = stamp
-    js.name = list(NAMES)
-    js.position = [0.0, 0.0, 0.0]
-    js.velocity = [0.0, v / P.r, v / P.r]
-    if nan == 'imu':
-        imu.angular_velocity.x = math.nan
-    elif nan == 'odom':
-        odom.twist.twist.linear.x = math.nan
-    return imu, odom, js
 
 
 class Feeder(Node):
@@ -138,16 +103,6 @@ class Feeder(Node):
         for i in order:
             if msgs[i] is not None:
                 self.pubs[i].publish(msgs[i])
-
-
-def wait_until(pred, timeout=10.0, what='condition'):
-    """Poll ``pred`` until it is true; fail after ``timeout`` seconds."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.002)
-    raise AssertionError(f'timed out waiting for {what}')
 
 
 @contextmanager

@@ -17,13 +17,11 @@ import statistics
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from helpers.ros import emulator_status, param_args, RosNode, start_tool, stop_group, wait_for
 from moto_sim_node.logic.scenario import load_scenario
 from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
-
-from test_bag_helpers import (emulator_status, param_args, RosNode, start_tool,
-                              stop_group, wait_for)
 
 TIMEOUT = 40.0
 LATENCY = 0.02

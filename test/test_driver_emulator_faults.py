@@ -22,13 +22,12 @@ steering needs the bike up, and it is up there. Also: a bad schedule is refused 
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
+from helpers.ros import param_args, RosNode, run_tool, start_tool, stop_group, wait_for
 from moto_dynamics.params import load_params
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
-
-from test_bag_helpers import param_args, RosNode, run_tool, start_tool, stop_group, wait_for
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -1,9 +1,10 @@
 """
 runtime.event_loop on real DDS: lockstep lossless, sim-time timers, services, stop, signals.
 
-The sim runs in an :class:`EventLoop` beside the probe of ``test_sim_node`` (each test in its
-own ``Context``, CONVENTIONS.md item 14); the signal tests start ``sim_node`` as a process,
-whose ``main()`` spins the event loop (``event_loop`` defaults to ``waitset``).
+The sim runs in an :class:`EventLoop` beside the probe of the sim_node tests
+(:class:`helpers.sim.Probe`; each test in its own ``Context``, CONVENTIONS.md item 14); the
+signal tests start ``sim_node`` as a process, whose ``main()`` spins the event loop
+(``event_loop`` defaults to ``waitset``).
 """
 
 from contextlib import contextmanager
@@ -15,6 +16,8 @@ import sys
 import threading
 import time
 
+from helpers.ros import wait_until
+from helpers.sim import NS, Probe, SENSORS, stamp_ns as _ns
 from moto_sim_node.runtime.event_loop import EventLoop
 from moto_sim_node.sim_node import SimNode
 import pytest
@@ -25,7 +28,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
-from test_sim_node import _ns, NS, Probe, SENSORS, wait_until
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -38,14 +38,13 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from helpers.ros import RosNode, start_tool, stop_group, wait_for
 from moto_sim_node.controller_node import STATE_NAMES
 from moto_sim_node.runtime import qos
 from nav_msgs.msg import Odometry
 import pytest
 from rcl_interfaces.msg import Log
 from sensor_msgs.msg import Imu, JointState
-
-from test_bag_helpers import RosNode, start_tool, stop_group, wait_for
 
 NS = 1_000_000_000
 EQ68_SIM = ('-p', 'mode:=lockstep', '-p', 'x0:=0.0', '-p', 'y0:=40.0', '-p', 'v0:=0.1',

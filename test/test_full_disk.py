@@ -19,6 +19,7 @@ import signal
 import subprocess
 import tempfile
 
+from helpers.ros import RosNode, run_tool, start_tool, wait_for
 from mcap.reader import make_reader
 from moto_sim_node.bag.errors import BagWriteError
 from moto_sim_node.bag.reader import open_reader, recover_bag
@@ -26,7 +27,6 @@ from moto_sim_node.bag.writer import BagWriter
 import pytest
 from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
-from test_bag_helpers import RosNode, run_tool, start_tool, wait_for
 import yaml
 
 ENOSPC = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))

@@ -34,9 +34,9 @@ import sys
 import types
 import xml.etree.ElementTree as ET
 
+from helpers.ros import executable_module
 from moto_sim_node.runtime.parameters import CONTROLLER_PARAMETERS, SIM_PARAMETERS
 import pytest
-from test_bag_helpers import executable_module
 import yaml
 
 REPO = Path(__file__).resolve().parent.parent
@@ -311,7 +311,7 @@ def _evaluate(node_kw, entity_kw, res, tmp_path):
     """
     import rclpy
     from rclpy.context import Context
-    from test_bag_helpers import domain_id
+    from helpers.ros import domain_id
 
     ns = '/'.join(p for p in node_kw['namespace'].split('/') if p)
     fqn = f"/{ns}/{node_kw['name']}" if ns else f"/{node_kw['name']}"

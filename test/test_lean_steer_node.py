@@ -13,14 +13,12 @@ lean_steer_node: one answer per stamp (sync exact), or a timer on the newest sam
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from helpers.ros import emulator_status, param_args, RosNode, start_tool, stop_group, wait_for
 from moto_sim_node.lean_steer_node import LeanSteerNode
 from moto_sim_node.runtime.qos import COMMAND_QOS, SENSOR_QOS
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
-
-from test_bag_helpers import (emulator_status, param_args, RosNode, start_tool,
-                              stop_group, wait_for)
 
 TIMEOUT = 40.0
 JOINTS = ['steering', 'front_wheel', 'rear_wheel']

@@ -14,12 +14,11 @@ runs, which is where a set is applied) and an rclpy ``AsyncParameterClient`` in 
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
+from helpers.ros import RosNode, start_tool, stop_group, wait_for
 from moto_sim_node.runtime.parameters import CONTROLLER_LIVE_PARAMETERS, CONTROLLER_PARAMETERS
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-
-from test_bag_helpers import RosNode, start_tool, stop_group, wait_for
 
 TIMEOUT = 45.0
 

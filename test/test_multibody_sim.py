@@ -244,7 +244,7 @@ def _node_and_probe(overrides):
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from test_sim_node import Probe
+    from helpers.sim import Probe
     from moto_sim_node.sim_node import SimNode
     ctx = Context()
     rclpy.init(context=ctx)

@@ -18,6 +18,8 @@ import signal
 import threading
 import time
 
+from helpers.ros import (ros_context, spinning, start_node as _start, stop_group as _kill_group,
+                         wait_until)
 from moto_control.references import eq68
 from moto_sim_node.bag.metadata import normalise_topic
 from moto_sim_node.bag.report import find_namespace, in_namespace
@@ -27,8 +29,6 @@ from nav_msgs.msg import Odometry
 import pytest
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
-from test_controller_node import wait_until
-from test_qos import _kill_group, _start, ros_context, spinning
 
 NS = 1_000_000_000
 BIKES = {

@@ -31,20 +31,17 @@ import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from helpers.controller import sample_set
+from helpers.ros import ros_context, spinning, start_node as _start, stop_group, wait_until
 from moto_sim_node.controller_node import ControllerNode
 from moto_sim_node.runtime import qos
 from nav_msgs.msg import Odometry
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from test_bag_helpers import stop_group
-from test_controller_node import sample_set, wait_until
 
 REPO = Path(__file__).resolve().parent.parent
 NS = 1_000_000_000
@@ -74,48 +71,11 @@ def _stamp_ns(stamp) -> int:
     return stamp.sec * NS + stamp.nanosec
 
 
-@contextmanager
-def ros_context():
-    """Yield a fresh initialised context; shut it down afterwards."""
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
-
-
-@contextmanager
-def spinning(ctx, *nodes):
-    """Spin ``nodes`` in a thread until the block ends; destroy them afterwards."""
-    ex = SingleThreadedExecutor(context=ctx)
-    for n in nodes:
-        ex.add_node(n)
-    thread = threading.Thread(target=ex.spin, daemon=True)
-    thread.start()
-    try:
-        yield
-    finally:
-        ex.shutdown(timeout_sec=5.0)
-        thread.join(5.0)
-        for n in nodes:
-            n.destroy_node()
-
-
 def _env(extra=None):
     env = dict(os.environ, PYTHONUNBUFFERED='1', **(extra or {}))
     env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + [
         p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
     return env
-
-
-def _start(module, params, log, ros_args=(), env=None):
-    """Start ``python -m moto_sim_node.<module>`` in its own process group."""
-    args = [sys.executable, '-m', f'moto_sim_node.{module}', '--ros-args', *ros_args]
-    for k, v in params.items():
-        args += ['-p', f'{k}:={v}']
-    return subprocess.Popen(args, cwd=REPO, env=_env(env), stdout=log.open('w'),
-                            stderr=subprocess.STDOUT, start_new_session=True)
 
 
 _kill_group = stop_group

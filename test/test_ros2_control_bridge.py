@@ -14,14 +14,13 @@ ros2_control_bridge and joint_state_broadcaster compatibility.
 
 import math
 
+from helpers.ros import RosNode, stamp, start_tool, stop_group, wait_for
 from moto_sim_node.controller_node import _reading
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
-
-from test_bag_helpers import RosNode, stamp, start_tool, stop_group, wait_for
 
 TIMEOUT = 30.0
 

@@ -7,7 +7,6 @@ executor thread; one test starts the node as a subprocess. test/conftest.py puts
 its own DDS domain.
 """
 
-from collections import defaultdict
 from contextlib import contextmanager
 import math
 import os
@@ -17,107 +16,24 @@ import sys
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
+from helpers.ros import wait_until
+from helpers.sim import NAMES, NS, Probe, SENSORS, stamp_ns as _ns
 from moto_dynamics.params import LagrangianParams
 from moto_dynamics.units import G_STANDARD
 from moto_sim_node.errors import StartupError
-from moto_sim_node.runtime import qos
 from moto_sim_node.sim_node import SimNode
-from nav_msgs.msg import Odometry
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
 REPO = Path(__file__).resolve().parent.parent
 P = LagrangianParams()       # the Table 1 set (same as config/params/table1_racing.yaml)
-NAMES = ['steering', 'front_wheel', 'rear_wheel']
-NS = 1_000_000_000
-TOPICS = {
-    '/imu/data': (Imu, qos.SENSOR_QOS), '/odom': (Odometry, qos.SENSOR_QOS),
-    '/joint_states': (JointState, qos.SENSOR_QOS), '/clock': (Clock, qos.CLOCK_QOS),
-    '/ground_truth/odom': (Odometry, qos.GROUND_TRUTH_QOS),
-    '/ground_truth/state': (JointState, qos.GROUND_TRUTH_QOS),
-    '/diagnostics': (DiagnosticArray, qos.DIAGNOSTICS_QOS),
-}
-SENSORS = ('/imu/data', '/odom', '/joint_states')
 STREAMS = SENSORS + ('/ground_truth/odom', '/ground_truth/state')
-
-
-def _ns(stamp) -> int:
-    return stamp.sec * NS + stamp.nanosec
-
-
-class Probe(Node):
-    """Collects every sim output; optionally answers each sensor sample with a command."""
-
-    def __init__(self, context, respond=None, period_ns=10_000_000):
-        """Subscribe to everything; ``respond(k, probe) -> velocity list or (names, vel)``."""
-        super().__init__('probe', context=context)
-        self.lock = threading.Lock()
-        self.msgs = defaultdict(list)
-        self.wall = defaultdict(list)
-        self.respond = respond
-        self.period_ns = period_ns
-        self._seen = defaultdict(set)
-        self._answered = set()
-        for topic, (typ, profile) in TOPICS.items():
-            self.create_subscription(typ, topic, lambda m, t=topic: self._cb(t, m), profile)
-        self.pub = self.create_publisher(JointState, '/moto/command', qos.COMMAND_QOS)
-
-    def _cb(self, topic, msg):
-        with self.lock:
-            self.msgs[topic].append(msg)
-            self.wall[topic].append(time.monotonic())
-        if self.respond is None or topic not in SENSORS:
-            return
-        stamp = _ns(msg.header.stamp)
-        self._seen[stamp].add(topic)
-        if len(self._seen[stamp]) == 3 and stamp not in self._answered:
-            self._answered.add(stamp)
-            answer = self.respond(stamp // self.period_ns, self)
-            if answer is not None:
-                self.command(answer, msg.header.stamp)
-
-    def command(self, answer, stamp=None):
-        """Publish a command: a velocity list for NAMES or a (names, velocity) pair."""
-        names, vel = (NAMES, answer) if not isinstance(answer, tuple) else answer
-        cmd = JointState()
-        if stamp is not None:
-            cmd.header.stamp = stamp
-        cmd.name = list(names)
-        cmd.velocity = [float(v) for v in vel]
-        self.pub.publish(cmd)
-
-    def get(self, topic):
-        """Return a copy of the messages received on ``topic``."""
-        with self.lock:
-            return list(self.msgs[topic])
-
-    def count(self, topic):
-        """Return how many messages arrived on ``topic``."""
-        with self.lock:
-            return len(self.msgs[topic])
-
-    def statuses(self, name='sim_node: command'):
-        """Return every received DiagnosticStatus called ``name``."""
-        return [s for a in self.get('/diagnostics') for s in a.status if s.name == name]
-
-
-def wait_until(pred, timeout=10.0, what='condition'):
-    """Poll ``pred`` until it is true; fail after ``timeout`` seconds."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.005)
-    raise AssertionError(f'timed out waiting for {what}')
 
 
 @contextmanager

@@ -37,9 +37,8 @@ import sys
 import time
 import xml.etree.ElementTree as ET
 
+from helpers.ros import REPO, ros_env, RosNode, start_tool, stop_group
 import pytest
-
-from test_bag_helpers import REPO, ros_env, RosNode, start_tool, stop_group
 
 POLICY = REPO / 'config' / 'sros2' / 'moto_bike.policy.xml'
 #: the qualifiers of each kind of grant list (sros2 policy.xsd); actions are not resolved here

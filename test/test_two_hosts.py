@@ -23,10 +23,9 @@ import shutil
 import subprocess
 import sys
 
+from helpers.ros import executable_module, param_args, REPO, ros_env
 from moto_sim_node.logic.scenario import load_scenario
 import pytest
-
-from test_bag_helpers import executable_module, param_args, REPO, ros_env
 
 TIMEOUT = 45.0
 PROBE = r"""

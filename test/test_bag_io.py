@@ -1,5 +1,5 @@
 """
-moto_sim_node.bag reader, writer and metadata without DDS: the writer's chunks and splits, types, stamps, QoS helpers.
+moto_sim_node.bag without DDS: the writer's chunks and splits, types, stamps, QoS helpers.
 
 Every bag written here is read back by rosbags and by mcap (an independent reader).
 """

@@ -173,15 +173,9 @@ def _declared_parameters(exe):
 
 
 def _topics_used(exe):
-    """Return the relative topic names a node of this package uses (its TOPIC_* constants)."""
-    tree = ast.parse(Path(REPO, *executable_module(exe).split('.')).with_suffix('.py')
-                     .read_text())
-    names = set()
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and isinstance(node.value, ast.Constant):
-            if any(isinstance(t, ast.Name) and t.id.startswith('TOPIC_') for t in node.targets):
-                names.add(node.value.value)
-    return names
+    """Return the relative topic names a node of this package uses (its TOPIC_* names)."""
+    module = importlib.import_module(executable_module(exe))
+    return {v for k, v in vars(module).items() if k.startswith('TOPIC_') and isinstance(v, str)}
 
 
 def _exec_depends():
@@ -394,7 +388,7 @@ def test_hardware_bringup_model_precedence(monkeypatch, tmp_path):
     shutil.copy(bike, other)
     assert model({'controller_params_file': users, 'bike': str(other)})[
         'params_file'] == str(other)
-    # neither: the shipped file (whose table1_racing is the simulator's), pocket_bike
+    # neither: the shipped file (whose params_file does not count), pocket_bike
     ctrl = model({})
     assert ctrl['params_file'] == 'pocket_bike' and ctrl['mode'] == 'path_following'
     # a file without params_file, or one whose key does not apply to the controller

@@ -74,6 +74,8 @@ from moto_control.envelope import check_envelope, load_envelope
 from moto_control.errors import EnvelopeError, MotoControlError
 from moto_control.estimator import (estimator_init, estimator_update, EstimatorConfig,
                                     euler_rates, SensorReading)
+from moto_control.identification.excitation import Excitation, excitation_command
+from moto_control.identification.model_check import ModelCheck, ModelCheckConfig
 from moto_control.reengage import acquire, KEEP_RADIUS
 from moto_control.references import anchored, build_reference, check_reference
 from moto_control.references import parse_reference_text, ReferenceLimits, StopLine
@@ -364,6 +366,24 @@ class ControllerNode(Node):
         self._imu_mon = ImuMonitor()
         self._act_mon = ActuatorMonitor(ActuatorMonitorConfig(
             model.tau_steer, model.steer_rate_max, model.steer_max, model.tau_wheel, model.r))
+        # identification: the excitation ride's signals (added while riding) and the online
+        # model check (moto_control.identification; docs/identification.md)
+        self._exc = None
+        if v['excitation'] > 0.0:
+            try:
+                self._exc = Excitation(
+                    steer_rate_rms=v['excitation'], speed_step=v['excitation_speed_step'],
+                    f_min=v['excitation_f_min'], f_max=v['excitation_f_max'],
+                    t_on=v['excitation_start'],
+                    t_off=(v['excitation_start'] + v['excitation_duration']
+                           if v['excitation_duration'] > 0.0 else 1e9))
+            except MotoControlError as exc:
+                raise StartupError('excitation', str(exc)) from None
+        self._t_engaged = None                   # node time of the engagement [s]
+        self._mcheck = ModelCheck(ModelCheckConfig(warn=v['model_check_warn']),
+                                  1.0 / v['rate_hz'], model.r) if v['model_check'] else None
+        self._mismatch = None                    # the model check's last answer
+        self._model_vec = model.to_array()
         self._anchor_bike = v['reference_anchor'] == 'bike'
         self._traj_written = self.traj           # the reference as written (not anchored)
         self._line = None                        # (_SaeView of the StopLine, its t0 [ns])
@@ -963,12 +983,23 @@ class ControllerNode(Node):
                 return
             self._tau = tau_next
             cmd = (out.steer_rate, out.omega_f, out.omega_r)
+            if self._exc is not None and action == sv.RIDE and self._t_engaged is not None:
+                d_sr, d_om = excitation_command(self._exc, now * 1e-9 - self._t_engaged,
+                                                self.cfg.wheel_radius)
+                lim = self.cfg.eic.params.steer_rate_max
+                cmd = (min(max(cmd[0] + d_sr, -lim), lim), cmd[1], max(cmd[2] + d_om, 0.0))
         w_cap = self.cfg.speed_cap / self.cfg.wheel_radius      # the hard speed cap
         cmd = (cmd[0], min(cmd[1], w_cap), min(cmd[2], w_cap))
         self._last_cmd = cmd
         step_us = (time.perf_counter() - t_start) * 1e6
         stamp = imu.header.stamp
         self._publish_cmd(stamp, frames.command_from_sae(cmd))
+        if self._mcheck is not None and action == sv.RIDE and not (lost_imu or lost_odom
+                                                                   or lost_enc):
+            self._mcheck.add(k * 1e-9, {
+                'phi': z.phi, 'w_x': z.w_x, 'w_y': z.w_y, 'w_z': z.w_z, 'steer': z.steer,
+                'steer_rate': z.steer_rate, 'omega_f': z.omega_f, 'omega_r': z.omega_r,
+                'v_rx': z.v_rx, 'v_ry': z.v_ry}, cmd)
         if (out is not None and self.cfg.sync == 'latest' and self._values['actuator_check']
                 and not lost_enc):
             was = self._act_mon.fault
@@ -1103,6 +1134,13 @@ class ControllerNode(Node):
                 self._reengage(xb, k)
             self._st = eic_init(self.cfg.eic, xb)
             self._act_mon.reset()
+            if old.state in (sv.ARMED, sv.DISARMED):
+                self._t_engaged = self._clock.now().nanoseconds * 1e-9
+                if self._exc is not None:
+                    self.get_logger().info(
+                        f'identification excitation: {self._exc.steer_rate_rms:.2f} rad/s RMS '
+                        f'steering, {self._exc.speed_step:.2f} m/s speed steps, from '
+                        f'{self._exc.t_on:.1f} s after the engagement')
         elif dec.action == sv.RIDE and old.action == sv.SLOW:            # re-join
             # at the bike's own projection (a point kept 2 m ahead would make the field
             # speed the bike up to catch it)
@@ -1313,6 +1351,14 @@ class ControllerNode(Node):
         for lv, m in self._guard.conditions():
             level = max(level, lv)
             parts.append(m)
+        if periodic and self._mcheck is not None:
+            self._mismatch = self._mcheck.check(self._model_vec) or self._mismatch
+        mm = self._mismatch
+        if mm is not None and mm.warn:
+            level = max(level, _WARN)
+            parts.append(f'the bike responds {mm.percent:.0f} % differently from params_file '
+                         f'(roll rate {mm.roll_rate:.0f} %, yaw rate {mm.yaw_rate:.0f} % over '
+                         f'{self._mcheck.cfg.horizon:.1f} s): identify it')
         st = DiagnosticStatus()
         st.name = f'{NODE_NAME}: control'
         st.hardware_id = 'moto'
@@ -1327,6 +1373,13 @@ class ControllerNode(Node):
                       KeyValue(key='reference', value=self.traj.name),
                       KeyValue(key='tau [s]', value=f'{self._tau:.3f}'),
                       KeyValue(key='safe', value=str(self._safe is not None))]
+        if mm is not None:
+            st.values += [KeyValue(key='model mismatch [%]', value=f'{mm.percent:.1f}'),
+                          KeyValue(key='model mismatch roll rate [%]',
+                                   value=f'{mm.roll_rate:.1f}'),
+                          KeyValue(key='model mismatch yaw rate [%]',
+                                   value=f'{mm.yaw_rate:.1f}'),
+                          KeyValue(key='model check stretches', value=str(mm.stretches))]
         msg = DiagnosticArray()
         now = self._clock.now()
         msg.header.stamp = now.to_msg()

@@ -36,7 +36,7 @@ class Excitation:
     f_min: float = 0.3               #: lowest multisine frequency [Hz]
     f_max: float = 4.0               #: highest multisine frequency [Hz]
     n_sines: int = 12                #: multisine frequencies [1]
-    speed_step: float = 0.2          #: speed-step amplitude [m/s]
+    speed_step: float = 0.1          #: speed-step amplitude [m/s]
     step_time: float = 2.0           #: shortest hold of a speed level [s]
     step_smoothing: float = 0.5      #: first-order smoothing of the steps [s]
     t_on: float = 3.0                #: start of the excitation after engagement [s]

@@ -75,16 +75,19 @@ class ModelCheck:
         self._rows.append((float(t), y, np.asarray(u, dtype=float).copy()))
 
     def _ride(self) -> Optional[Ride]:
-        if len(self._rows) < 3:
+        # what the new stretches need: their warm-up and the roll smoothing before it
+        t_from = self._checked_to - self.cfg.warm_up - 1.0
+        rows = [r for r in self._rows if r[0] >= t_from]
+        if len(rows) < 3:
             return None
-        t = np.array([r[0] for r in self._rows])
+        t = np.array([r[0] for r in rows])
         k = np.round((t - t[0]) / self.period).astype(int)
         n = int(k[-1]) + 1
         y = np.full((n, len(CHANNELS)), np.nan)
         u = np.zeros((n, 3))
         valid = np.zeros(n, dtype=bool)
-        y[k] = np.array([r[1] for r in self._rows])
-        u[k] = np.array([r[2] for r in self._rows])
+        y[k] = np.array([r[1] for r in rows])
+        u[k] = np.array([r[2] for r in rows])
         valid[k] = True
         sigma = np.array([DEFAULT_SIGMA[c] for c in CHANNELS])
         return Ride(t[0] + self.period * np.arange(n), u, y, valid, self.period, sigma)
@@ -100,7 +103,7 @@ class ModelCheck:
         cfg = self.cfg
         ride = self._ride()
         if ride is None:
-            return None
+            return self._summary()
         n = max(2, int(round(cfg.horizon / self.period)))
         nb = int(round(cfg.warm_up / self.period))
         starts = [s for s in range(nb, len(ride.t) - n, n)
@@ -127,6 +130,10 @@ class ModelCheck:
         t_now = float(ride.t[-1])
         while self._err and self._err[0][0] < t_now - cfg.window:
             self._err.popleft()
+        return self._summary()
+
+    def _summary(self) -> Optional[Mismatch]:
+        cfg = self.cfg
         if len(self._err) < cfg.min_stretches:
             return None
         a = np.array(self._err)

@@ -76,7 +76,9 @@ _GAINS = {'b1', 'b2', 'b3', 'a1', 'a2', 'beta', 'beta1', 'beta2', 'field_gain',
           'lock_fraction',
           'v_blend_width', 'v_lat_lo', 'v_lat_hi', 'slip_margin', 'int_boost', 'v_int_lo',
           'v_int_hi', 'steer_filter_tau', 'v_filter_lo', 'v_filter_hi',
-          'steer_filter_tau_fast', 'v_tau_lo', 'roll_rate_max', 'envelope_check'}
+          'steer_filter_tau_fast', 'v_tau_lo', 'roll_rate_max', 'envelope_check',
+          'excitation', 'excitation_speed_step', 'excitation_f_min', 'excitation_f_max',
+          'excitation_start', 'excitation_duration', 'model_check', 'model_check_warn'}
 
 
 class ScenarioError(ValueError):
@@ -293,9 +295,9 @@ def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
                 raise ScenarioError(f'{src}: controller.gains.jerk_source: expected one of '
                                     f'{list(JERK_SOURCES)}, got {v!r}')
             controller[k] = v
-        elif k == 'envelope_check':
+        elif k in ('envelope_check', 'model_check'):
             if not isinstance(v, bool):
-                raise ScenarioError(f'{src}: controller.gains.envelope_check: expected true or '
+                raise ScenarioError(f'{src}: controller.gains.{k}: expected true or '
                                     f'false, got {v!r}')
             controller[k] = v
         else:

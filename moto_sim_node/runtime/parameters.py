@@ -234,6 +234,21 @@ _controller = (
     ('actuator_check', True, 'sync latest: compare the steer encoder and the rear-wheel '
      'speed with the commands; an actuator that does not follow is an ERROR and a stop',
      None),
+    # identification (moto_control.identification; docs/identification.md)
+    ('excitation', 0.0, 'the excitation ride: RMS of the steering-rate multisine added to '
+     'the command while riding [rad/s]; 0: off', (0.0, 2.0)),
+    ('excitation_speed_step', 0.1, 'with excitation > 0: speed steps added to the '
+     'rear-wheel command [m/s]', (0.0, 2.0)),
+    ('excitation_f_min', 0.3, 'lowest multisine frequency [Hz]', (0.01, 20.0)),
+    ('excitation_f_max', 4.0, 'highest multisine frequency [Hz]', (0.02, 40.0)),
+    ('excitation_start', 3.0, 'the excitation fades in this long after the engagement [s]',
+     (0.0, 3600.0)),
+    ('excitation_duration', 0.0, 'the excitation fades out after this long [s]; 0: rides '
+     'until the stop', (0.0, 1e6)),
+    ('model_check', True, "compare the bike's roll-rate and yaw-rate response with the "
+     'plant of params_file (while riding) and say in the diagnostics when they differ', None),
+    ('model_check_warn', 10.0, 'model check: response mismatch that is a WARN [%]',
+     (0.1, 1000.0)),
 )
 
 #: controller_node parameters that are safe to change while it runs (``ros2 param set``): gains,

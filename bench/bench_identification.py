@@ -122,7 +122,7 @@ def main(argv=None):
     """Run the bench; print the figures."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     ap.add_argument('--draws', type=int, default=20)
-    ap.add_argument('--cases', type=int, default=20)
+    ap.add_argument('--cases', type=int, default=8)
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--workers', type=int, default=2)
     ap.add_argument('--out', default=str(REPO / 'runs' / 'bench_identification'))

@@ -49,6 +49,10 @@ from sensor_msgs.msg import Imu, JointState
 
 REPO = Path(__file__).resolve().parent.parent
 P = LagrangianParams()       # the Table 1 set (config/params/table1_racing.yaml)
+#: these tests run P, the racing bike (the nodes' default is the pocket bike)
+RACING = {'params_file': 'table1_racing'}
+#: the controller on the racing bike with the paper's eq. (68), where a test names no reference
+RACING_EQ68 = {**RACING, 'reference': 'eq68'}
 NAMES = ['steering', 'front_wheel', 'rear_wheel']
 DIAG_NAME = 'controller_node: control'
 NOT_C4 = ('{type: straights_arcs, items: [{line: 40.0}, {arc: {radius: 30.0, angle: 1.0}}, '
@@ -114,7 +118,8 @@ def controller(overrides, sim_time=False):
     executor = SingleThreadedExecutor(context=ctx)
     # a simulated feed: armed at start and riding from any speed (the supervisor's own tests
     # are test_supervisor.py and test_first_ride.py)
-    params = {'auto_arm': True, 'engage_speed': 0.0, **overrides, 'use_sim_time': sim_time}
+    params = {'auto_arm': True, 'engage_speed': 0.0, **RACING_EQ68, **overrides,
+              'use_sim_time': sim_time}
     try:
         node = ControllerNode(context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
@@ -179,7 +184,7 @@ def test_bad_parameter_refuses_to_start(overrides, name, text):
     try:
         with pytest.raises(StartupError) as info:
             ControllerNode(context=ctx, parameter_overrides=[
-                Parameter(k, value=v) for k, v in overrides.items()])
+                Parameter(k, value=v) for k, v in {**RACING_EQ68, **overrides}.items()])
         assert info.value.parameter == name, str(info.value)
         assert f"parameter '{name}'" in str(info.value) and text in str(info.value)
     finally:
@@ -192,7 +197,7 @@ def test_reference_file_is_read_and_checked(tmp_path):
     rclpy.init(context=ctx)
     try:
         node = ControllerNode(context=ctx, parameter_overrides=[
-            Parameter('mode', value='tracking'),
+            Parameter('mode', value='tracking'), Parameter('params_file', value='table1_racing'),
             Parameter('reference_file', value=str(REPO / 'config/scenarios/circle.yaml'))])
         assert node.traj.name == 'circle' and node.cfg.mode == 'tracking'
         node.destroy_node()
@@ -217,7 +222,8 @@ def test_reference_file_by_name_or_home_path(tmp_path, monkeypatch):
     try:
         for ref in ('circle', '~/runs/mine.yaml'):
             node = ControllerNode(context=ctx, parameter_overrides=[
-                Parameter('mode', value='tracking'), Parameter('reference_file', value=ref)])
+                Parameter('mode', value='tracking'), Parameter('reference_file', value=ref),
+                Parameter('params_file', value='table1_racing')])
             assert node.traj.name == 'circle', ref
             node.destroy_node()
         with pytest.raises(StartupError) as info:
@@ -240,7 +246,8 @@ def test_main_exits_1_naming_the_parameter():
     cases = {'mode': ['mode:=fast'], 'sync': ['sync:=sometimes'],
              'reference': ['mode:=tracking',
                            'reference:="{type: circle, radius: 3.0, speed: 10.0}"'],
-             'b1': ['b1:=20.0'], 'reference_file': ['reference_file:=/no/such.yaml']}
+             'b1': ['b1:=20.0', 'params_file:=table1_racing', 'reference:=eq68'],   # Table 1
+             'reference_file': ['reference_file:=/no/such.yaml']}
     procs = {}
     for name, args in cases.items():     # in parallel: each start costs ~2 s of imports
         cmd = [sys.executable, '-m', 'moto_sim_node.controller_node', '--ros-args']
@@ -462,7 +469,8 @@ def test_reference_path_is_latched_in_odom_enu(reference, first):
     node = late = None
     try:
         node = ControllerNode(context=ctx, parameter_overrides=[
-            Parameter('reference', value=reference)])
+            Parameter('reference', value=reference),
+            Parameter('params_file', value='table1_racing')])
         time.sleep(0.3)                       # published before anyone listens
         late = Node('late_viewer', context=ctx)
         got = []
@@ -569,10 +577,11 @@ def closed_loop(sim, ctrl, duration, timeout=120.0):
     tmp = Path(tempfile.mkdtemp(prefix='test_controller_node_'))
     procs = {}
     try:
-        procs['sim'] = _spawn('sim_node', dict(sim, mode='lockstep',
+        procs['sim'] = _spawn('sim_node', dict({**RACING, **sim}, mode='lockstep',
                                                lockstep_min_subscribers=2), tmp / 'sim.log')
-        procs['ctrl'] = _spawn('controller_node', dict(ctrl, use_sim_time=True, auto_arm=True,
-                                                       engage_speed=0.0), tmp / 'ctrl.log')
+        procs['ctrl'] = _spawn('controller_node', dict({**RACING_EQ68, **ctrl}, use_sim_time=True,
+                                                       auto_arm=True, engage_speed=0.0),
+                               tmp / 'ctrl.log')
         wait_until(lambda: all(rec.count_publishers(t) for t in Recorder.RECORDED), 60.0,
                    'the publishers of both nodes')
         time.sleep(0.5)                 # let both nodes match the recorder's readers
@@ -677,10 +686,11 @@ def test_lockstep_runs_are_repeatable_and_equal_the_offline_loop():
 def test_config_yaml_lists_every_parameter_with_its_default():
     """config/controller_node.yaml holds exactly the declared parameters, at their defaults."""
     from moto_sim_node.controller_node import _PARAMS
-    from rclpy.parameter import parameter_dict_from_yaml_file
+    import yaml
     path = REPO / 'config' / 'controller_node.yaml'
-    params = parameter_dict_from_yaml_file(str(path), use_wildcard=True)
-    values = {n: Parameter.from_parameter_msg(m).value for n, m in params.items()}
+    # read as rcl reads a --params-file (YAML types; a quoted string stays a string: rclpy's
+    # parameter_dict_from_yaml_file would re-read the default reference's mapping text)
+    values = yaml.safe_load(path.read_text())['/**']['ros__parameters']
     table = {name: default for name, default, *_ in _PARAMS}
     assert set(values) == set(table)
     for name, default in table.items():

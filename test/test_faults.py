@@ -75,8 +75,12 @@ def stop(p, sig=signal.SIGINT):
 
 
 def ros_args(*pairs):
-    """Return ``--ros-args`` and the given ``-p name:=value`` arguments."""
-    return ('--ros-args',) + tuple(pairs)
+    """
+    Return ``--ros-args`` and the given ``-p name:=value`` arguments.
+
+    The cases ride the racing bike of Table 1 (the nodes' default is the pocket bike).
+    """
+    return ('--ros-args', '-p', 'params_file:=table1_racing') + tuple(pairs)
 
 
 class Probe:

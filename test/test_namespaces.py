@@ -87,10 +87,12 @@ def test_two_bikes_in_one_graph_without_cross_talk(tmp_path):
             # /clock is global by convention: two sims in one graph each get their own, or
             # each controller's clock would jump between the two sims' times (stale sensors)
             ros_args = ('-r', f'__ns:={ns}', '-r', f'/clock:={ns}/clock')
-            procs.append(_start('sim_node', dict(sim, mode='lockstep',
+            # both bikes ride the racing bike of Table 1 (the nodes' default: the pocket bike)
+            procs.append(_start('sim_node', dict(sim, mode='lockstep', params_file='table1_racing',
                                                  lockstep_min_subscribers=2),
                                 tmp_path / f'{name}_sim.log', ros_args))
             procs.append(_start('controller_node', dict(ctrl, use_sim_time='true',
+                                                        params_file='table1_racing',
                                                         auto_arm='true', engage_speed=0.0),
                                 tmp_path / f'{name}_ctrl.log', ros_args))
         with ros_context() as ctx:

@@ -224,7 +224,8 @@ def test_profiles_by_role():
 def test_best_effort_drivers_get_commands_from_sync_latest():
     """Fake drivers with qos_profile_sensor_data (best effort): sync latest commands them."""
     with ros_context() as ctx:
-        ctrl = ControllerNode(context=ctx, parameter_overrides=[
+        ctrl = ControllerNode(context=ctx, parameter_overrides=[   # Table 1 bike, eq. (68)
+            Parameter('params_file', value='table1_racing'), Parameter('reference', value='eq68'),
             Parameter('sync', value='latest'), Parameter('stale_timeout', value=5.0),
             Parameter('auto_arm', value=True), Parameter('engage_speed', value=0.0)])
         drivers = Node('fake_drivers', context=ctx)
@@ -294,7 +295,8 @@ def test_controller_survives_a_stalled_keep_all_reader_of_its_commands(tmp_path)
     WARN naming ``/moto/command`` shows that the failure did happen.
     """
     env = stall_profile_env(tmp_path)
-    proc = _start('controller_node', {'sync': 'exact', 'stale_timeout': 60.0,
+    proc = _start('controller_node', {'params_file': 'table1_racing', 'reference': 'eq68',
+                                      'sync': 'exact', 'stale_timeout': 60.0,
                                       'diagnostics_period': 0.5, 'auto_arm': 'true',
                                       'engage_speed': 0.0}, tmp_path / 'ctrl.log',
                   env=env)
@@ -362,7 +364,8 @@ def test_sim_node_survives_a_stalled_keep_all_reader_of_its_outputs(tmp_path):
     re-publication (test_sim_node tests that).
     """
     env = stall_profile_env(tmp_path)
-    proc = _start('sim_node', {'mode': 'lockstep', 'lockstep_min_subscribers': 2,
+    proc = _start('sim_node', {'params_file': 'table1_racing', 'mode': 'lockstep',
+                               'lockstep_min_subscribers': 2,
                                'lockstep_wall_timeout': 30.0, 'v0': 6.0,
                                'diagnostics_period': 1.0}, tmp_path / 'sim.log', env=env)
     try:

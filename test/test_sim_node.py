@@ -33,6 +33,8 @@ from std_srvs.srv import SetBool, Trigger
 
 REPO = Path(__file__).resolve().parent.parent
 P = LagrangianParams()       # the Table 1 set (same as config/params/table1_racing.yaml)
+#: these tests run P, the racing bike; sim_node's default is the pocket bike
+RACING = {'params_file': 'table1_racing'}
 STREAMS = SENSORS + ('/ground_truth/odom', '/ground_truth/state')
 
 
@@ -45,7 +47,7 @@ def running(overrides, respond=None):
     executor = SingleThreadedExecutor(context=ctx)
     try:
         node = SimNode(context=ctx, parameter_overrides=[
-            Parameter(k, value=v) for k, v in overrides.items()])
+            Parameter(k, value=v) for k, v in {**RACING, **overrides}.items()])
         probe = Probe(ctx, respond, node.sim.period_ns)
         executor.add_node(node)
         executor.add_node(probe)
@@ -456,8 +458,9 @@ def test_bad_parameter_refuses_to_start(overrides, name):
     rclpy.init(context=ctx)
     try:
         with pytest.raises(StartupError) as info:
-            SimNode(context=ctx, parameter_overrides=[
-                Parameter(k, value=v) for k, v in overrides.items()])
+            SimNode(context=ctx, parameter_overrides=[   # the racing bike's limits
+                Parameter(k, value=v) for k, v in
+                (overrides if 'model' in overrides else {**RACING, **overrides}).items()])
         assert info.value.parameter == name and name in str(info.value)
         if name == 'model':
             assert 'multibody' in str(info.value)     # the message lists the models
@@ -477,11 +480,11 @@ def test_main_exits_with_a_message_naming_the_parameter():
 
 def test_config_yaml_lists_every_parameter_with_its_default():
     """config/sim_node.yaml holds exactly the declared parameters, at their defaults."""
-    from moto_sim_node.sim_node import _parameter_table
+    from moto_sim_node.sim_node import SimNode
     from rclpy.parameter import parameter_dict_from_yaml_file
     path = REPO / 'config' / 'sim_node.yaml'
     params = parameter_dict_from_yaml_file(str(path), use_wildcard=True)
-    table = {name: default for name, default, *_ in _parameter_table()}
+    table = {name: default for name, default, *_ in SimNode.PARAMETERS}
     values = {n: Parameter.from_parameter_msg(m).value for n, m in params.items()}
     assert set(values) == set(table)
     for name, default in table.items():
@@ -592,7 +595,8 @@ def test_realtime_pacing_counts_from_the_timer_grid_not_the_wake_up():
     rclpy.init(context=ctx)
     node = None
     try:
-        node = SimNode(context=ctx, parameter_overrides=[Parameter('rate_hz', value=100.0)])
+        node = SimNode(context=ctx, parameter_overrides=[
+            Parameter('rate_hz', value=100.0), Parameter('params_file', value='table1_racing')])
         node._timer.cancel()
         period = node.sim.period_ns
         clock = _FakeSteady()

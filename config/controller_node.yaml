@@ -119,3 +119,13 @@
     encoder_loss_timeout: 0.5     # [s] encoders lost: carried steer angle, then the stop
     stall_time: 0.05              # [s] no control step this long: restart from the measured state
     actuator_check: true          # sync latest: an actuator that does not follow is an ERROR
+
+    # --- identification (docs/identification.md)
+    excitation: 0.0               # [rad/s] RMS of the steering-rate multisine while riding; 0: off
+    excitation_speed_step: 0.1    # [m/s] with excitation > 0: speed steps on the rear wheel
+    excitation_f_min: 0.3         # [Hz] lowest multisine frequency
+    excitation_f_max: 4.0         # [Hz] highest multisine frequency
+    excitation_start: 3.0         # [s] fades in this long after the engagement
+    excitation_duration: 0.0      # [s] fades out after this long; 0: until the stop
+    model_check: true             # compare the bike's response with params_file's plant
+    model_check_warn: 10.0        # [%] response mismatch that is a WARN

@@ -244,7 +244,7 @@ def _solve(problem: _Problem, progress: Optional[Callable[[str], None]]):
         return r
 
     sol = least_squares(fun, theta0, jac=jac, method='trf', x_scale=1.0, max_nfev=40,
-                        xtol=1e-6, ftol=1e-8, gtol=1e-8,
+                        xtol=1e-4, ftol=1e-5, gtol=1e-6,
                         bounds=(np.full(len(theta0), -math.log(5.0)),
                                 np.full(len(theta0), math.log(5.0))))
     return sol.x, sol.fun

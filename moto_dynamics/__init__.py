@@ -1,7 +1,8 @@
 """
 moto_dynamics: plants of the riderless pocket bike (no ROS imports).
 
-- :mod:`moto_dynamics.lagrangian.model`: constrained-Lagrangian model with tyre slip (seed 002).
+- :mod:`moto_dynamics.lagrangian.model`: constrained-Lagrangian model with tyre slip (Yi and
+  Zhang).
 - :mod:`moto_dynamics.lagrangian.tyre`: piecewise-linear and coupled friction (eqs. 29-31, 62-63).
 - :mod:`moto_dynamics.params`: frozen, validated parameter sets loaded from YAML.
 - :mod:`moto_dynamics.frames`: the one SAE <-> REP 103 adapter.

@@ -36,7 +36,7 @@ applying ``T``, ``(phi_dot, yaw_rate sin(roll), yaw_rate cos(roll))`` in ROS wit
 Quaternions are ``(x, y, z, w)`` as in ``geometry_msgs/Quaternion``, Hamilton convention,
 mapping body to world.
 
-ISO axes (the multibody plant, :mod:`moto_dynamics.multibody.model`, seed 000): x forward, y left,
+ISO axes (the multibody plant, :mod:`moto_dynamics.multibody.model`): x forward, y left,
 z up; yaw ``psi`` about z up (counter-clockwise seen from above), roll ``phi`` about x forward
 (positive leans right: +y, left, moves towards +z, up, so the right side goes down), pitch
 ``theta`` about y left (positive nose down), steer ``delta`` about the steering axis pointing

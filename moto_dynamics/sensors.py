@@ -5,7 +5,7 @@ Every function takes the plant state ``x`` (SAE, :data:`moto_dynamics.lagrangian
 and the outputs ``out`` (:data:`moto_dynamics.lagrangian.model.OUT` order, e.g.
 ``plant.outputs()['_out']``) and returns samples in ROS axes (REP 103; signs converted by
 :mod:`moto_dynamics.frames` only). The samples are what ``/imu/data``, ``/odom`` and
-``/joint_states`` carry (``../shared/INTERFACE.md``):
+``/joint_states`` carry (``docs/interface.md``):
 
 - IMU (REP 145), in ``imu_link`` (fixed to the rear frame, axes parallel to ``base_link``):
   orientation ``Rz(yaw) Rx(roll)``; angular velocity
@@ -23,7 +23,7 @@ Noise is white and Gaussian, from one ``numpy.random.Generator`` seeded by the c
 sample draws the same count of standard normals whatever the levels, so a given seed gives the
 same stream, and changing one level leaves the other channels' noise unchanged. Message
 covariances are the variances ``sigma^2`` of this model (0 where a channel is exact). The
-default levels are the paper's Sec. 5.4 (seed 002): 0.02 m/s velocity, 0.005 m/s^2
+default levels are the paper's Sec. 5.4 (Yi and Zhang): 0.02 m/s velocity, 0.005 m/s^2
 acceleration, 0.3 deg roll and 0.6 deg yaw.
 """
 
@@ -49,7 +49,7 @@ def _sigma(default: float, unit: str, doc: str):
 
 @dataclass(frozen=True)
 class NoiseConfig:
-    """Standard deviations of the white sensor noise, SI (defaults: seed 002, Sec. 5.4)."""
+    """Standard deviations of the white sensor noise, SI (defaults: Yi and Zhang, Sec. 5.4)."""
 
     velocity: float = _sigma(0.02, 'm/s', '/odom twist linear x and y')
     acceleration: float = _sigma(0.005, 'm/s^2', '/imu/data specific force, each axis')

@@ -1,5 +1,5 @@
 """
-The constrained-Lagrangian riderless motorcycle with tyre slip and load transfer (seed 002).
+The constrained-Lagrangian riderless motorcycle with tyre slip and load transfer (Yi and Zhang).
 
 - :mod:`moto_dynamics.lagrangian.model`: states, outputs, equations of motion, integrator and
   :class:`~moto_dynamics.lagrangian.model.LagrangianPlant` (SAE axes).

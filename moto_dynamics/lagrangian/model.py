@@ -1,5 +1,5 @@
 """
-Constrained-Lagrangian riderless motorcycle with tyre slip (seed 002, Secs. 2, 3, 5.1-5.2).
+Constrained-Lagrangian riderless motorcycle with tyre slip (Yi and Zhang, Secs. 2, 3, 5.1-5.2).
 
 Frame: SAE (x forward, y right, z down), as the paper. ROS conversions live in
 :mod:`moto_dynamics.frames` only.

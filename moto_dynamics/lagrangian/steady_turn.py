@@ -1,5 +1,5 @@
 """
-Steady turns of the Lagrangian plant, and consistent start states (no ROS; seed 002).
+Steady turns of the Lagrangian plant, and consistent start states (no ROS; Yi and Zhang).
 
 Frame and signs: SAE, as :mod:`moto_dynamics.lagrangian.model` (x forward, y right, z down). The
 path curvature ``kappa`` [1/m] of the rear contact C2 is positive for a right turn

@@ -1,5 +1,5 @@
 """
-Piecewise-linear tyre friction, seed 002 eqs. (29)-(31) and the coupled model (62)-(63).
+Piecewise-linear tyre friction, Yi and Zhang eqs. (29)-(31) and the coupled model (62)-(63).
 
 All functions are pure, scalar and numba-compiled (they also run as plain Python through
 ``.py_func``).

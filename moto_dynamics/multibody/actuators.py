@@ -53,7 +53,7 @@ class ActuatorParams:
     """
     Inner-loop gains and limits (documented estimates).
 
-    Steering: the steer-axis inertia of the seed's front assembly is ``M[delta, delta]`` =
+    Steering: the steer-axis inertia of the paper's front assembly is ``M[delta, delta]`` =
     0.763 kg m^2 (mass matrix at trim). ``steer_kp`` = 2000 N m/rad and the limit 60 N m are
     the Lagrangian plant's servo values (``K_servo_p``, ``tau_s_max`` of table1_racing);
     ``steer_kd`` = 75 N m s/rad makes the loop about critically damped on that inertia

@@ -1,7 +1,7 @@
 """
 Experiments on the 11-DoF multibody plant: trim, Sec. 5.1 braking, counter-steer, Fig. 12.
 
-Seed 000 (Nehaoua et al. 2013), Sec. 5. ISO axes as :mod:`moto_dynamics.multibody.model`: x
+Nehaoua et al. (2013), Sec. 5. ISO axes as :mod:`moto_dynamics.multibody.model`: x
 forward,
 y left, z up; roll ``phi`` > 0 leans right, steer ``delta`` > 0 steers left, rider torque
 ``tau_r`` > 0 turns the handlebar to the left (about ``k_eps``, up), yaw rate > 0 turns left.
@@ -335,7 +335,7 @@ def lateral_problem(model: Optional[MultibodyModel] = None, name: str = ''
     states = tuple(mb.STATE_NAMES.index(n) for n in LATERAL_STATES)
     return ls.StraightRunning(f=f, equilibrium=equilibrium, state_names=tuple(mb.STATE_NAMES),
                               states=states, method='central',
-                              name=name or 'Multibody plant (seed 000), lateral')
+                              name=name or 'Multibody plant (Nehaoua et al. 2013), lateral')
 
 
 def _label(sweep: ls.EigenSweep, k: int, grp) -> str:

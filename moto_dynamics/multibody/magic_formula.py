@@ -1,13 +1,13 @@
 """
-Motorcycle Magic Formula (MF-MC) tyre forces with relaxation (seed 000, Sec. 4.2, eqs. 49-55).
+Motorcycle Magic Formula (MF-MC) tyres with relaxation (Nehaoua et al. 2013, Sec. 4.2, eqs. 49-55).
 
 The form is the motorcycle Magic Formula of Sharp, Evangelou and Limebeer (2004), ref. [20] of
-the seed, as implemented in MBSim's ``MagicFormulaSharp`` (mbsim-env, LGPL) and parameterised
-for the 120/70 ZR17 front and 180/55 ZR17 rear tyres in TUMFTM/motorcycle_model
+Nehaoua et al. (2013), as implemented in MBSim's ``MagicFormulaSharp`` (mbsim-env, LGPL) and
+parameterised for the 120/70 ZR17 front and 180/55 ZR17 rear tyres in TUMFTM/motorcycle_model
 (``Data/Group_Front_wheel.xml``, ``Group_Rear_wheel.xml``). Coefficient names follow Pacejka;
 ``C_ga``/``E_ga`` are the camber shape and curvature factors of the separate camber term.
 
-Sign conventions (ISO, as the seed; z up, y left):
+Sign conventions (ISO, as the paper; z up, y left):
 
 - ``kappa`` > 0 drives (eq. 53: ``kappa = -(V_c - r zeta_dot) / max(V_c, r zeta_dot)``);
 - ``alpha`` > 0 when the contact point moves to the right of the wheel heading (eq. 53:
@@ -19,7 +19,7 @@ Sign conventions (ISO, as the seed; z up, y left):
 The published coefficients are positive ``pKy1`` and ``pKy6`` (a fit convention in which both
 the cornering and the camber force carry the sign of their slip). :func:`mf_forces` maps the ISO
 quantities onto that native form in one place: ``F_y = F_native(alpha, -gamma)`` and
-``M_z = -M_native(alpha, -gamma)``. Flipping gamma is what the seed's appendix 8 does by
+``M_z = -M_native(alpha, -gamma)``. Flipping gamma is what the paper's appendix 8 does by
 inverting the camber-odd coefficients; its inversion of ``pKy1`` as well would, with eq. (53)'s
 alpha, make the cornering force push the tyre along its slip (docs/errata.md).
 
@@ -208,7 +208,7 @@ def mf_native(kappa, alpha, gamma, fz, c):
 @njit
 def mf_forces(kappa, alpha, gamma, fz, c):
     """
-    Evaluate the tyre forces in the seed's ISO convention (see the module docstring).
+    Evaluate the tyre forces in the paper's ISO convention (see the module docstring).
 
     :param kappa: longitudinal slip, positive driving [1]
     :param alpha: slip angle of eq. (53) [rad]

@@ -1,7 +1,7 @@
 """
-11-DoF, six-body motorcycle by Jourdain's principle (seed 000, Secs. 2-4, appendix 9).
+11-DoF, six-body motorcycle by Jourdain's principle (Nehaoua et al. 2013, Secs. 2-4, appendix 9).
 
-Frame: ISO (x forward, y left, z up), as the seed. Everything is expressed in the vehicle frame
+Frame: ISO (x forward, y left, z up), as the paper. Everything is expressed in the vehicle frame
 R_v, which follows the yaw of the rear body and has its origin v on the ground (Sec. 2.2).
 
 Bodies (index ``BODY``): 0 ``G_r`` rear body with rider, 1 ``G_f`` upper front body, 2 ``G_l``

@@ -1,8 +1,8 @@
 """
-Parameters of the 11-DoF multibody motorcycle (seed 000, Tables 1-3; Table 4 and tyres from [20]).
+Multibody motorcycle parameters (Nehaoua et al. 2013, Tables 1-3; Table 4 and tyres from [20]).
 
 All values are SI and ISO (x forward, y left, z up). Angles are radians; a YAML file may write
-an angle as ``{deg: x}``. Geometry is the seed's Table 1: body points relative to the swing-arm
+an angle as ``{deg: x}``. Geometry is the paper's Table 1: body points relative to the swing-arm
 pivot P (``G_r``, ``G_s``, ``R_r``, ``S_l``, ``S_u``) or to the steering-head point B (``G_f``,
 ``G_l``, ``R_f``) in the body's own frame at zero travel. Inertias are about each body's centre
 of mass in its own frame (``R_phi,theta`` for G_r, ``R_phi,theta,eps,delta`` for the front
@@ -91,7 +91,7 @@ class MFMCTyre:
 
 @dataclass(frozen=True)
 class MultibodyParams(NumericParams):
-    """Frozen, validated scalar parameters. Defaults are the seed's motorcycle."""
+    """Frozen, validated scalar parameters. Defaults are the paper's motorcycle."""
 
     # --- geometry, Table 1 [m], ISO ---
     x_Gr: float = _f(0.1289, 'm', 'x_Gr', 'rear body CoM from P, x')
@@ -124,7 +124,7 @@ class MultibodyParams(NumericParams):
     m_Gs: float = _f(8.0, 'kg', 'm_Gs', 'swing arm', **_NONNEG)
     m_Rr: float = _f(14.7, 'kg', 'm_Rr', 'rear wheel', **_POS)
     m_Rf: float = _f(11.9, 'kg', 'm_Rf', 'front wheel', **_POS)
-    # --- inertias, Table 3 [kg m^2] (reading in seed-notes) ---
+    # --- inertias, Table 3 [kg m^2] (read as config/params/nehaoua_2013.yaml says) ---
     I_Gr_xx: float = _f(11.085, 'kg m^2', 'I_Gr,xx', 'rear body', **_NONNEG)
     I_Gr_yy: float = _f(22.013, 'kg m^2', 'I_Gr,yy', 'rear body', **_NONNEG)
     I_Gr_zz: float = _f(14.982, 'kg m^2', 'I_Gr,zz', 'rear body', **_NONNEG)
@@ -140,7 +140,7 @@ class MultibodyParams(NumericParams):
     I_Rr_yy: float = _f(0.638, 'kg m^2', 'I_Rr,yy', 'rear wheel polar', **_POS)
     I_Rf_xx: float = _f(0.27, 'kg m^2', 'I_Rf,xx', 'front wheel diametral', **_NONNEG)
     I_Rf_yy: float = _f(0.484, 'kg m^2', 'I_Rf,yy', 'front wheel polar', **_POS)
-    # --- handlebar and suspensions (Table 4, missing: from [20] via seed-notes) ---
+    # --- handlebar and suspensions (Table 4, missing: from [20], Sharp et al. 2004) ---
     C_delta: float = _f(6.944, 'N m s/rad', 'C_delta', 'steering damper', **_NONNEG)
     k_f: float = _f(17000.0, 'N/m', 'k_f', 'front fork spring along the steer axis', **_NONNEG)
     F0_f: float = _f(906.3, 'N', 'F0_f', 'front spring force at lambda_f = 0 (preload)')

@@ -4,11 +4,11 @@ The multibody plant behind the simulator's plant interface (no ROS).
 :class:`MultibodySimPlant` is what :class:`moto_dynamics.simulator.Simulator` runs when
 ``sim_node`` has ``model:=multibody``. It wraps
 :class:`moto_dynamics.multibody.model.MultibodyPlant`
-(11 DoF, seed 000; ISO axes) with
+(11 DoF, Nehaoua et al. 2013; ISO axes) with
 
 - the inner loops of :mod:`moto_dynamics.multibody.actuators` between ``/moto/command`` and the
   plant's torques, run once per plant step (1 kHz, zero-order hold);
-- the sensor quantities of the contract (``../shared/INTERFACE.md``) in ROS axes, converted
+- the sensor quantities of the contract (``docs/interface.md``) in ROS axes, converted
   through :mod:`moto_dynamics.frames` (ISO and REP 103 axes coincide; the functions are the
   identity, see there);
 - its own ground-truth state (:data:`GROUND_TRUTH_NAMES`), with suspension travels, normal

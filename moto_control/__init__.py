@@ -12,7 +12,7 @@ z down), SI.
   from plain mappings (scenario files, ``references.spec``), made on the ride
   (``references.ride``) and seeded random ones inside a bike's envelope
   (``references.random_refs``).
-- :mod:`moto_control.eic`: EIC trajectory tracking (seed 002, eqs. 43-61, App. C) and the
+- :mod:`moto_control.eic`: EIC trajectory tracking (Yi and Zhang, eqs. 43-61, App. C) and the
   actuator commands (steer rate by eq. 4, wheel speeds from slip ratios): the controller
   (``eic.controller``, plain Python, the reference), the same step compiled with numba from
   its source (``eic.compiled``, the offline loop's default) and the selector between them,

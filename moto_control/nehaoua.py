@@ -1,7 +1,7 @@
 """
 The Nehaoua et al. (2013) virtual rider: Lyapunov speed control and backstepping roll tracking.
 
-Seed 000, Sec. 5. Pure Python (no ROS), SI units, ISO axes of :mod:`moto_dynamics.multibody.model`:
+Its Sec. 5. Pure Python (no ROS), SI units, ISO axes of :mod:`moto_dynamics.multibody.model`:
 x forward, y left, z up; roll ``phi`` > 0 leans right, steer ``delta`` > 0 steers left, rider
 torque ``tau_r`` > 0 turns the handlebar left, yaw rate ``psi_dot`` > 0 and road curvature
 ``kappa`` > 0 turn left.

@@ -3,7 +3,7 @@ Re-engagement: acquire a reference's parameter from a bike that is already movin
 
 A controller that starts, restarts (its process or after a new epoch of the plant) or leaves
 its safe command while the bike is moving must not take the reference up where it left it (or
-at ``tau = 0``): in the fault of issue 10, case 1, a restarted ``controller_node`` put the
+at ``tau = 0``): in fault case 1 of test/test_faults.py, a restarted ``controller_node`` put the
 reference point back at (0, 40), 31 m from the bike; the steer rate went to +3 rad/s, then to
 -3 rad/s, and the bike fell 0.7 s later. :func:`acquire` returns the parameter of the point
 of the reference nearest the bike, on a branch that runs the way the bike is going:

@@ -1,5 +1,5 @@
 """
-Velocity-field path following with time suspension (seed 002, Sec. 5.3, eqs. 65-67).
+Velocity-field path following with time suspension (Yi and Zhang, Sec. 5.3, eqs. 65-67).
 
 The path ``P(tau) = (X_d(tau), Y_d(tau))`` is any :class:`~moto_control.references.Trajectory`
 read as a function of the path parameter tau (eqs. 68-69 are Lissajous members).
@@ -8,7 +8,7 @@ read as a function of the path parameter tau (eqs. 68-69 are Lissajous members).
   ``U = beta1/2 L^2 [(1 - cos((X - X_d)/L)) + (1 - cos((Y - Y_d)/L))]``.
 - Field (66): ``V = lambda1 P'(tau) - lambda2 k_f L [sin((X - X_d)/L), sin((Y - Y_d)/L)]``
   with ``lambda1 = exp(-beta2 U)``, ``lambda2 = 2 - exp(-beta2 U)``: the correction is the
-  gradient of U (scaled). The printed "h" in front of the sine is a field gain (seed-notes),
+  gradient of U (scaled). The printed "h" in front of the sine is a field gain (docs/errata.md),
   not the CoG height: ``h = k_f L`` [m/s].
 - Time suspension (67): ``tau' = lambda1`` (explicit Euler over a control period).
 - Special trajectory (Sec. 5.3.2) for the EIC controller: ``X_d = X`` (current position),

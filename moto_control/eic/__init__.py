@@ -1,5 +1,5 @@
 """
-EIC trajectory tracking and balancing (seed 002, Sec. 4, App. C), two backends, one selector.
+EIC trajectory tracking and balancing (Yi and Zhang, Sec. 4, App. C), two backends, one selector.
 
 - :mod:`~moto_control.eic.controller`: the controller (configuration, presets, states, the
   equations as functions, :func:`eic_init`, :func:`eic_step`), plain Python: the reference.

@@ -4,7 +4,7 @@ Compiled EIC step (numba): :func:`eic_step_jit`, the commands of ``controller.ei
 :func:`moto_control.eic.controller.eic_step` (plain Python) stays the reference; this module
 runs the same arithmetic compiled, as the plant is compiled (:mod:`moto_dynamics._jit`:
 ``cache=True``, ``MOTO_NO_JIT=1`` runs it as plain Python). It costs a few microseconds a
-step instead of about 60 (issue 11: the offline closed loop at >= 100x real time).
+step instead of about 60 (so the offline closed loop runs at >= 100x real time).
 
 One source, two steps: every function the step runs is written once, in
 :mod:`moto_control.eic.controller`, and *compiled from that source here*

@@ -1,5 +1,5 @@
 """
-EIC trajectory tracking and balancing of the riderless motorcycle (seed 002, Sec. 4, App. C).
+EIC trajectory tracking and balancing of the riderless motorcycle (Yi and Zhang, Sec. 4, App. C).
 
 Designed on the plant of :mod:`moto_dynamics.lagrangian.model` (SAE: x forward, y right, z down),
 whose model it reuses: ``eom_matrices`` for M, K_m, B_m and the plant's tyre law for forces.
@@ -48,7 +48,7 @@ speed (see :func:`v_star`): below ``v* = sqrt(k_t l)`` (1.31 m/s for Table 1) th
 held straight and the EIC fades in over ``v_blend_width``; the lateral demand fades in over
 ``[v_lat_lo, v_lat_hi]``, the commanded ``a_ry`` of (58) over ``[v_cmd_lo, v_cmd_hi]``.
 
-Re-derivation for the corrected plant (docs/errata.md, "Seed 002"): the roll row of
+Re-derivation for the corrected plant (docs/errata.md, "Yi and Zhang (2012)"): the roll row of
 ``eom_matrices`` is (18) with ``M_11 = h^2 + I_x/m`` and an extra ``-J_s c s omega_sigma^2 /
 (m c_xi^2)``. Dividing it by ``h c_phi`` gives, with ``h_eff = (h^2 + I_x/m)/h`` and
 ``k_t = g b l_t c_xi / (h l)``,

@@ -7,7 +7,7 @@ The set-ups the sweep and the benches share, written once:
   :func:`plant_params` (the bike, perturbed), :func:`controller_for` (the node's default
   tuning), :func:`start_state` (the entry) and :func:`case_loop_kwargs`, the loop's
   arguments of the case as :func:`moto_control.offline.sweep.run_case` runs it;
-- the paper's path-following run (seed 002, Sec. 5.4: eq. 68 on the Table 1 bike from
+- the paper's path-following run (Yi and Zhang, Sec. 5.4: eq. 68 on the Table 1 bike from
   (0, 40) at 0.1 m/s, the paper's sensor noise): :func:`paper_path_following`;
 - a simulator's sensor noise from its ``noise_*`` parameters: :func:`noise_from_parameters`.
 """
@@ -148,7 +148,7 @@ def paper_path_following(T: float, vf_gains: Optional[VelocityFieldGains] = None
     """
     Return the :func:`run_closed_loop` arguments of the paper's path-following run.
 
-    Eq. (68) path following (seed 002, Sec. 5.4) on the Table 1 bike: the controller's model
+    Eq. (68) path following (Yi and Zhang, Sec. 5.4) on the Table 1 bike: the controller's model
     the nominal set with EIC preset ``preset``, upright from :data:`PAPER_START`, the
     paper's sensor noise; the velocity field ``vf_gains`` (default: its defaults).
 

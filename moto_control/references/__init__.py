@@ -1,5 +1,5 @@
 """
-References: curves in the plane with analytic derivatives up to the 4th order (seed 002).
+References: curves in the plane with analytic derivatives up to the 4th order (Yi and Zhang).
 
 The EIC tracking controller needs the reference and its derivatives up to the 4th (snap):
 the external control (51) uses up to the 3rd, the directional derivatives of the internal
@@ -11,7 +11,7 @@ the path parameter tau of eq. 67).
 Frames: the coordinates are planar and frame-agnostic. The control core runs in SAE (x
 north/forward, y right, z down), so "positive curvature" turns from +X towards +Y, which is a
 right turn in SAE and a left turn in ENU. A scenario's ENU numbers used unchanged as SAE
-numbers give the mirrored curve (../shared/INTERFACE.md); the offline tests do exactly that.
+numbers give the mirrored curve (docs/interface.md); the offline tests do exactly that.
 
 Modules, one concept each (every public name is also here):
 

@@ -1,5 +1,5 @@
 """
-Seeded random references inside a bike's operating envelope (issue 8).
+Seeded random references inside a bike's operating envelope.
 
 :func:`random_reference` draws one reference mapping (the plain, YAML-able form that
 :func:`~moto_control.references.spec.build_reference` and scenario files take);

@@ -3,7 +3,7 @@ Build a reference :class:`~moto_control.references.base.Trajectory` from a plain
 
 The one parser for references, shared by scenario files (``reference:`` section) and the
 ``controller_node`` parameter ``reference`` (a preset name or a YAML mapping). Coordinates are
-the scenario's, i.e. ENU ``odom`` numbers as they stand (../shared/INTERFACE.md); the node
+the scenario's, i.e. ENU ``odom`` numbers as they stand (docs/interface.md); the node
 converts them to the controller's SAE axes through :mod:`moto_dynamics.frames`.
 
 Kinds (``type``), fields in SI (angles in rad; an angle may be written ``{deg: x}``):

@@ -8,7 +8,7 @@ package_name = 'moto_sim_node'
 here = os.path.dirname(os.path.abspath(__file__))
 
 # Executables, as `ros2 run moto_sim_node <exe>` and `python -m moto_sim_node.<module>` see
-# them (../shared/INTERFACE.md). To add one, add a line here: name -> module with a main().
+# them (docs/interface.md). To add one, add a line here: name -> module with a main().
 # An entry is installed only while its module file exists, so a tree in which some nodes are
 # still being written builds and installs the rest. test/test_colcon_layout.py checks that
 # every installed one resolves through ament_index and starts.

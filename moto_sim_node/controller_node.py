@@ -1,5 +1,5 @@
 """
-controller_node: EIC trajectory tracking or velocity-field path following (seed 002).
+controller_node: EIC trajectory tracking or velocity-field path following (Yi and Zhang).
 
 Reads only what the real bike has: ``/imu/data``, ``/odom`` and ``/joint_states``. Publishes
 ``/moto/command`` (sensor_msgs/JointState: steering rate, front and rear wheel-speed commands

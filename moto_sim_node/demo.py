@@ -268,7 +268,7 @@ def _run(argv) -> int:
     if not (duration > 0.0 and math.isfinite(duration)):
         print('demo: --duration must be > 0', file=sys.stderr)
         return EXIT_BAD_INPUT
-    # isolate the run: another session's nodes on the same domain would mix into the bag
+    # isolate the run: another run's nodes on the same domain would mix into the bag
     if 'ROS_DOMAIN_ID' not in os.environ:
         os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 200))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

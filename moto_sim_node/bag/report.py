@@ -7,7 +7,7 @@ Usage::
                [--namespace NS]
     python -m moto_sim_node.bag.report BAG ...   (same thing)
 
-Layout (../shared/INTERFACE.md): for a run directory ``DIR`` holding ``bag/``, the plots go to
+Layout (docs/interface.md): for a run directory ``DIR`` holding ``bag/``, the plots go to
 ``DIR/report/*.png`` and the summary to ``DIR/summary.json``. ``DIR`` is the bag's parent
 directory unless ``--out`` names another one. No rclpy is needed: the bag is read with
 rosbags, the messages decoded with its Jazzy type store (plus the definitions embedded in the
@@ -61,7 +61,7 @@ a reference-point topic.
   projection can jump branch at the crossing, so these can be meaningless there; use the
   position error.
 - ``position_error_max_m``, ``position_error_rms_m``: distance from the bike to the reference
-  point at the same time (the tracking error of seed 002 Figs. 7b and 10b); same window. In
+  point at the same time (the tracking error of Yi and Zhang, Figs. 7b and 10b); same window. In
   path following the reference point is the path at tau, so this includes the pacing.
 - ``fell`` (bool), ``fall_time_s``, ``fell_source``: from the ground-truth ``fallen [1]`` flag,
   else an ERROR diagnostic that reports a fall, else ``|roll|`` beyond 70 deg (the plant's
@@ -136,7 +136,7 @@ CONTROLLER_QUANTITIES = {
 #: Types accepted for the current reference point (``/moto/reference*`` other than the path).
 REFERENCE_POINT_TYPES = ('geometry_msgs/msg/PointStamped', 'geometry_msgs/msg/PoseStamped',
                          'nav_msgs/msg/Odometry')
-#: Joint names on ``/joint_states`` and ``/moto/command`` (../shared/INTERFACE.md).
+#: Joint names on ``/joint_states`` and ``/moto/command`` (docs/interface.md).
 JOINTS = ('steering', 'front_wheel', 'rear_wheel')
 
 

@@ -2,7 +2,7 @@
 The robot model: a URDF generated from a Lagrangian parameter set, and its joint transforms.
 
 ROS-free (``tools/make_urdf.py`` and the tests use it without rclpy). Frames follow REP 103 /
-REP 105 and ../shared/INTERFACE.md:
+REP 105 and docs/interface.md:
 
 - ``base_link``: the URDF's root, fixed to the rear frame. Its origin is the rear-wheel contact
   point C2 (the point the Lagrangian model rolls about: the rear frame rolls about the ground

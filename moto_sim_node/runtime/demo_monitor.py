@@ -34,7 +34,7 @@ class Monitor(Node):
         :param poll: take ``ground_truth/odom`` only when :meth:`poll` is called (best effort,
             depth 1, on a node of its own that no loop waits on), instead of a callback per
             sample: the demo then wakes for diagnostics and its 0.1 s timeout only, not once
-            per 10 ms step (issue 11: fewer wake-ups per step)
+            per 10 ms step (fewer wake-ups per step)
         """
         super().__init__('demo_monitor', **kwargs)
         self.t = 0.0

@@ -1,10 +1,10 @@
 """
-Liveness both ways between the plant and the controller (issue 10, cases 2, 3 and 9).
+Liveness both ways between the plant and the controller.
 
 The bookkeeping behind small hooks in :mod:`moto_sim_node.controller_node` and
 :mod:`moto_sim_node.sim_node`; everything here is plain Python except the graph queries,
 which take the node as an argument. docs/controller_node.md and docs/sim_node.md ("Faults")
-have the tables.
+have the tables; test/test_faults.py (cases 2, 3 and 9) exercises them over DDS.
 
 Controller side (:class:`PlantStreams`):
 

@@ -48,8 +48,8 @@ EVENT_LOOPS = ('waitset', 'executor')
 
 _TWO_PI = 2.0 * math.pi
 _sim = [
-    ('model', 'lagrangian', 'plant model: lagrangian (seed 002, the default) or '
-     'multibody (seed 000, 11 DoF, with steering-servo and wheel-speed inner loops)',
+    ('model', 'lagrangian', 'plant model: lagrangian (Yi and Zhang, the default) or '
+     'multibody (Nehaoua et al. 2013, 11 DoF, with steering-servo and wheel-speed inner loops)',
      None, True, MODELS),
     ('params_file', '', 'plant parameter set: a name in config/params/ (without .yaml) '
      "or a path to a YAML file; empty: the model's default (lagrangian: "

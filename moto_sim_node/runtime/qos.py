@@ -1,7 +1,7 @@
 """
 QoS profiles of the simulator, the controller and the recorder, by role (REP 2003).
 
-Two kinds of run need different things (../shared/INTERFACE.md, "QoS"; docs/qos.md has the
+Two kinds of run need different things (docs/interface.md, "QoS, by role"; docs/qos.md has the
 table of every topic per mode):
 
 - **Lossless** (``sim_node mode: lockstep``, ``controller_node sync: exact``): every sample

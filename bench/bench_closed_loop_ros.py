@@ -5,7 +5,7 @@ Usage::
 
     .venv/bin/python bench/bench_closed_loop_ros.py [--duration S] [--seed N] [--sweep]
 
-Scenario (seed 002, Sec. 5.4): eq. (68) path following on the Table 1 bike from (0, 40) in
+Scenario (Yi and Zhang, Sec. 5.4): eq. (68) path following on the Table 1 bike from (0, 40) in
 ``odom`` (ENU) at 0.1 m/s heading east, beta1 = 0.0025, beta2 = 100, the paper's sensor noise,
 100 Hz. ``sim_node`` (``mode:=lockstep``) and ``controller_node`` (``use_sim_time:=true``) run
 as two subprocesses, as a user starts them in two terminals; an in-process subscriber records

@@ -1,7 +1,7 @@
 """
 Benchmark the EIC controller offline (plant, sensors, estimator, controller; no ROS).
 
-Scenario (seed 002, Sec. 5.4): eq. (68) path following on the Table 1 bike from (0, 40) at
+Scenario (Yi and Zhang, Sec. 5.4): eq. (68) path following on the Table 1 bike from (0, 40) at
 0.1 m/s with beta1 = 0.0025, beta2 = 100 and the paper's sensor noise (seeded), controller at
 100 Hz, plant RK4 at 1 ms, SAE coordinates (the ENU scenario numbers used unchanged, so the
 curve is the mirror image of the ROS run). Runs until the path parameter completes one loop

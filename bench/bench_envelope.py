@@ -1,5 +1,5 @@
 """
-Benchmark the controller over each bike's operating envelope (issue 8): a randomized suite.
+Benchmark the controller over each bike's operating envelope: a randomized suite.
 
 For ``table1_racing`` and ``pocket_bike``: 50 random references each
 (moto_control.references.random_refs, suite seed 0; circles, lane changes, ISO double lane

@@ -7,8 +7,8 @@ runs its RK4 loop for 2 s of simulated time at the default step, five times; the
 the RTF. The baseline is :mod:`moto_dynamics.multibody.reference`, the straightforward interpreted
 numpy formulation (small arrays per vector operation, Jacobians rebuilt three times for a
 central-difference ``dJ/dt``), timed in the same run, interleaved with the compiled rounds, so
-the ratio is one run's and both sides see the same machine load. Goal of
-issue 5: RTF >= 20 at the default step. Usage: ``.venv/bin/python bench/bench_multibody.py``.
+the ratio is one run's and both sides see the same machine load. The goal:
+RTF >= 20 at the default step. Usage: ``.venv/bin/python bench/bench_multibody.py``.
 """
 
 import statistics

@@ -1,5 +1,5 @@
 """
-Offline closed-loop real-time factor (issue 11): plant, sensors, estimator and controller, no ROS.
+Offline closed-loop real-time factor: plant, sensors, estimator and controller, no ROS.
 
 :func:`offline_rtf` returns the real-time factor of one shipped scenario
 (``config/scenarios/NAME.yaml``) run through :func:`moto_control.offline.loop.run_closed_loop`:

@@ -5,18 +5,19 @@ Usage::
 
     .venv/bin/python bench/bench_soak.py [MINUTES] [--interval S] [--out DIR]
 
-Runs the three processes as a user runs them on this machine (issue 10, case 4) for MINUTES
-(default 10) of wall time: eq. (68) path following from (0, 40) at 0.1 m/s with the paper's
-noise, the sim paced by the wall clock (``mode:=realtime``), the controller on its 100 Hz timer
-(``sync:=latest``, ``use_sim_time:=true``), the recorder writing every topic to
-``DIR/bag`` (default: a temporary directory, removed at the end). An in-process monitor
+Runs the three processes as a user runs them on this machine (fault case 4 of
+test/test_faults.py) for MINUTES (default 10) of wall time: eq. (68) path following from
+(0, 40) at 0.1 m/s with the paper's noise, the sim paced by the wall clock
+(``mode:=realtime``), the controller on its 100 Hz timer (``sync:=latest``,
+``use_sim_time:=true``), the recorder writing every topic to ``DIR/bag`` (default: a
+temporary directory, removed at the end). An in-process monitor
 prints every ``--interval`` wall seconds (default 60):
 
 - ``rss``: resident memory of each process [MB] (``/proc/<pid>/status`` VmRSS);
 - ``lag``: for each ``/moto/command`` the monitor receives, the newest sample stamp it has
   received (``/ground_truth/state``) minus the command's stamp (the sample it answers), in sim
   milliseconds: median, p99 and max over the interval (measured from the stamps here, not
-  from issue 11's deadline diagnostics);
+  from the nodes' deadline diagnostics);
 - ``cmds``: commands received in the interval;
 - ``late``, ``dropped``: the sim's ``commands_late`` and ``commands_dropped`` (its
   ``sim_node: command`` diagnostics, cumulative), ``failsafe``: the sim's failsafe flag;

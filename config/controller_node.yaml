@@ -6,7 +6,7 @@
 # Use: ros2 run moto_sim_node controller_node --ros-args --params-file config/controller_node.yaml
 #      (add -p use_sim_time:=true with sim_node, which publishes /clock)
 # How the gains were chosen: docs/controller_node.md, moto_control/eic.py (EICGains),
-# moto_control/velocity_field.py (VelocityFieldGains) and docs/errata.md ("Seed 002").
+# moto_control/velocity_field.py (VelocityFieldGains) and docs/errata.md ("Yi and Zhang (2012)").
 # Keyed '/**' so it applies whatever the node's namespace or name (a key with the bare node
 # name is ignored silently under -r __ns:=/bike1). Keep it for this node only: each node
 # refuses parameters it does not declare.

@@ -20,7 +20,7 @@
     roll0: 0.0                    # [rad] positive right side down
     curvature0: 0.0               # [1/m] path curvature of C2, + left; nonzero: start in the
                                   # plant's steady turn at v0 (roll0 then 0; lagrangian only)
-    # sensor noise standard deviations (seed 002, Sec. 5.4, where given)
+    # sensor noise standard deviations (Yi and Zhang, Sec. 5.4, where given)
     noise_velocity: 0.02          # [m/s] /odom twist linear x, y
     noise_acceleration: 0.005     # [m/s^2] /imu/data specific force, each axis
     noise_roll: 0.005235987755982988    # [rad] 0.3 deg, /imu/data roll

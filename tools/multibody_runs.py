@@ -1,5 +1,5 @@
 """
-Seed 000 Sec. 5 experiments on the multibody plant: braking, counter-steer, Fig. 12.
+Nehaoua et al. (2013), Sec. 5 experiments on the multibody plant: braking, counter-steer, Fig. 12.
 
 Usage (from the repository root)::
 
@@ -124,7 +124,8 @@ def stability(model, out: Path, v_max: float = 30.0) -> None:
     shown = {j: lab for j, lab in labels.items() if sweep.eigenvalues[-1, j].imag >= 0}
     ls.plot_sweep(sweep, out / 'stability_multibody.png', changes=changes, ylim=(-25.0, 10.0),
                   imag='separate', labels=shown,
-                  title='Multibody plant (seed 000): lateral eigenvalues vs speed (Fig. 12)')
+                  title='Multibody plant (Nehaoua et al. 2013): lateral eigenvalues vs speed '
+                        '(Fig. 12)')
 
 
 def main(argv=None) -> int:

@@ -1,5 +1,5 @@
 """
-Seed 000 Sec. 5 rider runs on the multibody plant: speed profile (Figs. 6-7), cornering (13-14).
+Nehaoua et al. (2013), Sec. 5: rider runs on the multibody plant, speed (Figs. 6-7), turns (13-14).
 
 Usage (from the repository root)::
 

@@ -1,4 +1,4 @@
-# Seed 002 Sec. 5.4, second example: the agile eq. (69) "8" (turns of about 3 m radius).
+# Yi and Zhang, Sec. 5.4, second example: the agile eq. (69) "8" (turns of about 3 m radius).
 # Start (0, 15) at 0.1 m/s, beta2 = 80, beta1 = 0.00825, the paper's noise.
 # Also (docs/errata.md, "Eq. (69)"): the path driven at path_v_max = 5 m/s (at tau' = 1 its
 # R = 3.4 m turns ask 8 m/s and 63 deg of roll; the steering lock holds R = 3.4 m with 8 deg

@@ -1,4 +1,4 @@
-# Seed 002 Sec. 4.3, second example (Fig. 10): an "8" of two 25 m circles with a strongly
+# Yi and Zhang, Sec. 4.3, second example (Fig. 10): an "8" of two 25 m circles with a strongly
 # varying desired speed (3.5-8.5 m/s; the paper's profile is not given).
 name: eight_r25_tracking
 description: "EIC tracking of the 25 m figure-eight with a varying speed"

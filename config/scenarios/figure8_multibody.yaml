@@ -1,5 +1,5 @@
 # The eq. (68) path following of figure8_path_following.yaml on the 11-DoF multibody plant
-# (seed 000, issue 5 Sec. 4). The controller is unchanged and keeps its Lagrangian design model:
+# (Nehaoua et al. 2013). The controller is unchanged and keeps its Lagrangian design model:
 # nehaoua_2013_eic, a Lagrangian set with the multibody bike's mass and geometry (its sources
 # say how each value was taken from the multibody plant). The plant is not tuned to suit the
 # controller. Same start, gains, noise and seed as the Lagrangian-plant run.

@@ -1,4 +1,4 @@
-# Seed 002 Sec. 5.4, first example: eq. (68) path following with the velocity field.
+# Yi and Zhang, Sec. 5.4, first example: eq. (68) path following with the velocity field.
 # Start (0, 40) at 0.1 m/s heading east (the path's tangent at tau = 0), beta2 = 100,
 # beta1 = 0.0025, the paper's sensor noise. One loop of the path (tau 0..40 s) takes about
 # 44 s; 60 s of sim time covers it with the start transient.

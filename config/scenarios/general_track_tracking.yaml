@@ -1,4 +1,4 @@
-# Seed 002 Sec. 4.3, first example: EIC trajectory tracking of a general closed track with a
+# Yi and Zhang, Sec. 4.3, first example: EIC trajectory tracking of a general closed track with a
 # curvature-dependent speed (the paper's track, ref. [16], is not given: see
 # moto_control.references.general_track). Starts on the reference at its speed.
 name: general_track_tracking

@@ -2,10 +2,10 @@
 Bad input and Ctrl-C, as a user meets them: one line and a non-zero exit, no traceback.
 
 Every executable is started as a subprocess (``python -m moto_sim_node.<module>``) on this
-session's DDS domain (test/conftest.py). Nodes that cannot start exit 1 after one
+test run's DDS domain (test/conftest.py). Nodes that cannot start exit 1 after one
 ``cannot start: ...`` line; tools given bad input exit 2 after one ``<tool>: error: ...``
 line; ``demo`` stopped by Ctrl-C exits 130 after ``demo: interrupted``. Processes started
-with their own session are killed as a group at the end. Each child starts with SIGINT at its
+with ``start_new_session`` are killed as a group at the end. Each child starts with SIGINT at its
 default, as from a terminal, whatever the test runner inherited (a background ``make test &``
 ignores SIGINT, and so would its children); a Ctrl-C is sent on a condition seen in the
 process (a library it has loaded, a line it has printed), never after a fixed delay.

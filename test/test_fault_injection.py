@@ -27,7 +27,7 @@ EXAMPLE = ('[{kind: dropout, topic: odom, at: 3.0, duration: 3.0}, '
 
 
 def test_the_documented_example_parses():
-    """The example of the brief and the module docstring: five faults, in order."""
+    """The module docstring's example: five faults, in order."""
     faults = parse_faults(EXAMPLE)
     assert faults == (
         Fault('dropout', 'odom', 3.0, 3.0),

@@ -1,11 +1,11 @@
 """
-Fault injection into the real processes over real DDS (issue 10), each case bounded in time.
+Fault injection into the real processes over real DDS, each case bounded in time.
 
 Every process a test starts runs in a process group of its own and is ended with its group
-(SIGINT, then SIGKILL after 10 s). DDS isolation: the session's random ``ROS_DOMAIN_ID`` and
+(SIGINT, then SIGKILL after 10 s). DDS isolation: the test run's random ``ROS_DOMAIN_ID`` and
 localhost discovery (conftest.py), inherited by every process started here.
 
-The numbered cases of issue 10 and the test that keeps each fixed (a case covered elsewhere
+The numbered fault cases and the test that keeps each fixed (a case covered elsewhere
 is referenced, not repeated):
 
 1. controller_node SIGKILLed and restarted mid-run: :func:`test_restarted_controller_re_engages`.

@@ -1,5 +1,5 @@
 """
-A full disk while recording (issue 10 item 6): the recorder stops cleanly and keeps what it wrote.
+A full disk while recording (fault case 6): the recorder stops cleanly and keeps what it wrote.
 
 - In-process, :class:`moto_sim_node.bag.writer.BagWriter` over a file whose disk fills up (a fake
   file object that writes what fits, then raises ENOSPC, as a real disk does): the writer

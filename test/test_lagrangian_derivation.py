@@ -1,5 +1,5 @@
 """
-Derive the seed-002 equations of motion with sympy and check the plant against them.
+Derive the Yi and Zhang equations of motion with sympy and check the plant against them.
 
 The derivation here is independent of :mod:`moto_dynamics.lagrangian.model`: it starts from the
 position of the mass centre G in world coordinates as a function of (X, Y, psi, phi, sigma),
@@ -79,7 +79,7 @@ def _quasi(psi_dot, psi_ddot):
 
 @functools.lru_cache(maxsize=None)
 def derivation():
-    """Derive M, K_m, B_m (and helpers) once per session; return a namespace."""
+    """Derive M, K_m, B_m (and helpers) once per test run; return a namespace."""
     rz, rot = _frames()
     i_w, j_w = rz[:, 0], rz[:, 1]                    # wheel-base frame (SAE, z down)
     i_b, k_b = rot[:, 0], rot[:, 2]                   # rear body frame
@@ -158,7 +158,7 @@ def is_zero(expr):
 
 
 # --------------------------------------------------------------------------------------------
-# printed equations (seed 002), transcribed term by term
+# printed equations (Yi and Zhang), transcribed term by term
 # --------------------------------------------------------------------------------------------
 # The printed force signs are mixed: (19) has +F_rx and -F_fx (front only brakes, Sec. 3.3,
 # F_fx >= 0), (20) has -F_ry and +F_fy. In the plant's convention (on the bike, along +axes)

@@ -2,7 +2,7 @@
 Magic Formula (MF-MC) checks: stiffnesses at Fz0, symmetry, saturation, combined slip, lift.
 
 Golden values: normalised cornering stiffness about 16.7 /rad (front) and 13.4 /rad (rear),
-camber stiffness about 0.70 and 0.46 /rad at Fz0 (shared/seed-notes.md, from the 2004 fit).
+camber stiffness about 0.70 and 0.46 /rad at Fz0 (config/params/nehaoua_2013.yaml: the 2004 fit).
 """
 
 from moto_dynamics.errors import ParameterError

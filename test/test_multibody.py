@@ -1,5 +1,5 @@
 """
-Physics checks of the 11-DoF multibody plant (seed 000): mass matrix, energy, free fall, loads.
+Physics checks of the multibody plant (Nehaoua et al. 2013): mass matrix, energy, fall, loads.
 
 Independent references: body velocities from finite differences of world positions and
 orientations (not the Jacobians), the centre-of-mass theorem in free flight, energy
@@ -118,7 +118,7 @@ def test_free_drop_accelerates_at_g(model):
 @pytest.mark.parametrize('airborne', [True, False])
 def test_energy_conserved_springs_only(model, airborne):
     # dampers, steer damper, tyre damping and tyre friction off: T + V is an invariant
-    # (free flight without gravity: the seed's roll axis lies on the ground, so a long fall
+    # (free flight without gravity: the paper's roll axis lies on the ground, so a long fall
     # makes roll and lateral motion nearly collinear; docs/multibody.md)
     p, cf, cr = _packed(model, c_f=0.0, c_r=0.0, C_delta=0.0, c_zf=0.0, c_zr=0.0,
                         friction=0.0, g=0.0 if airborne else model[0].g)

@@ -1,5 +1,5 @@
 """
-Sec. 5.1 of seed 000 on the multibody plant: straight-running trim and the three brake runs.
+Nehaoua et al. (2013), Sec. 5.1, on the multibody plant: straight-running trim, three brake runs.
 
 References: the moment balance of eq. (60) (corrected, docs/errata.md) at the static geometry
 (rigid suspensions, as printed) and at the deflected geometry plus the wheels' spin inertia,

@@ -1,10 +1,10 @@
 """
 Lateral behaviour of the multibody plant: counter-steering and the eigenvalues of Fig. 12.
 
-Sign conventions (ISO, seed 000): phi > 0 leans right, delta > 0 steers left, tau_r > 0 turns
-the handlebar left, psi_dot > 0 turns left. Independent checks: the steady-turn balance
-tan(phi) = -v psi_dot / g, the mirror symmetry of the response, and the nonlinear plant's
-growth of a small disturbance against exp(A t) of the linearisation.
+Sign conventions (ISO, Nehaoua et al. 2013): phi > 0 leans right, delta > 0 steers left,
+tau_r > 0 turns the handlebar left, psi_dot > 0 turns left. Independent checks: the
+steady-turn balance tan(phi) = -v psi_dot / g, the mirror symmetry of the response, and the
+nonlinear plant's growth of a small disturbance against exp(A t) of the linearisation.
 """
 
 from moto_dynamics.multibody import analysis as ma

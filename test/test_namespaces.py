@@ -1,5 +1,5 @@
 """
-Namespaces (issue 9 item 3): every topic name is relative, so ``-r __ns:=/bikeN`` moves a bike.
+Namespaces: every topic name is relative, so ``-r __ns:=/bikeN`` moves a bike.
 
 - Two complete bikes, ``/bike1`` and ``/bike2`` (sim_node lockstep + controller_node each, as
   four processes) in one graph on one ROS domain: each controller answers only its own sim

@@ -1,5 +1,5 @@
 """
-Nehaoua et al. (2013) rider controllers (seed 000, Sec. 5) on the multibody plant.
+Nehaoua et al. (2013) rider controllers (Sec. 5) on the multibody plant.
 
 Symbolic checks of eqs. (57)-(59) and (62)-(64), the linearised model (61) against the plant,
 the speed-profile run 5 -> 23 m/s (Figs. 6-7) and the cornering run (Figs. 13-14).

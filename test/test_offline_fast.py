@@ -1,12 +1,12 @@
 """
-The fast offline loop (issue 11) gives the numbers of the code it replaced, bit for bit.
+The fast offline loop gives the numbers of the code it replaced, bit for bit.
 
 - :func:`moto_control.offline.loop.sensor_reading` equals ``reading_from_samples`` of the
   ROS-axes samples of :class:`moto_dynamics.sensors.SensorModel` (same seed, every noise
   level on), and leaves the generator where the three samples leave it;
 - :func:`moto_control.offline.loop.run_closed_loop` with the plain-Python controller
   (``compiled=False``) equals, to the last bit, :func:`_reference_loop` below: the loop as
-  it was before issue 11 (sensor samples and back, the log built row by row), on both modes
+  it was before it was made fast (sensor samples and back, the log built row by row), on both modes
   and both bikes, with and without noise;
 - ``PathTrajectory.evaluate`` (float arithmetic) and ``CurvatureSpeed.at`` (active bumps
   only) equal their former row-array and all-bumps versions, kept here.
@@ -38,7 +38,7 @@ ALL_NOISE = NoiseConfig(velocity=0.02, acceleration=0.005, roll=0.005, yaw=0.01,
 
 def _reference_loop(plant_params, cfg, x0, T, reference=None, path=None, vf_gains=None,
                     noise=None, seed=0, est_cfg=None, dt=0.01, record_every=1):
-    """Return the log array of run_closed_loop as it was before issue 11 (fcc3903)."""
+    """Return the log array of run_closed_loop as it was before it was made fast (fcc3903)."""
     vf = vf_gains or VelocityFieldGains()
     plant = LagrangianPlant(plant_params, x0)
     sensors = None

@@ -1,5 +1,5 @@
 """
-package.xml declares every third-party module the packages import (issue 9 item 9).
+package.xml declares every third-party module the packages import.
 
 Each import of ``moto_dynamics``, ``moto_control`` and ``moto_sim_node`` maps to its rosdep key
 (ros/rosdistro ``rosdep/python.yaml``); the ones without a key are named in package.xml's

@@ -14,7 +14,7 @@ def test_table1_matches_paper_with_swapped_columns():
     assert (p.m, p.b, p.l, p.l_t, p.h, p.r) == (274.2, 0.81, 1.37, 0.15, 0.62, 0.3)
     assert math.isclose(p.xi, math.radians(26.1), rel_tol=1e-12)
     assert p.k_gamma == 23968.0 and p.k_phi == 1227.0
-    # normalised stiffnesses: cornering ~15/rad, camber ~0.77/rad of load (seed-notes)
+    # normalised stiffnesses: cornering ~15/rad, camber ~0.77/rad of load (its sources)
     assert 14.0 < p.k_gamma / p.F_z0 < 16.0
     assert 0.7 < p.k_phi / p.F_z0 < 0.8
     assert math.isclose(p.lam_gm, math.tan(math.radians(6.0)), rel_tol=1e-7)
@@ -28,7 +28,7 @@ def test_every_shipped_set_loads():
     import yaml
     for f in files:
         data = yaml.safe_load(f.read_text())
-        if 'front_tyre' in data:        # a multibody (seed 000) set
+        if 'front_tyre' in data:        # a multibody (Nehaoua et al.) set
             load_multibody_params(f)
         else:
             load_params(f)

@@ -1,5 +1,5 @@
 """
-Physics checks of the Lagrangian plant (seed 002) with the Table 1 racing motorcycle.
+Physics checks of the Lagrangian plant (Yi and Zhang) with the Table 1 racing motorcycle.
 
 Signs are SAE (x forward, y right, z down): a right turn has sigma > 0, yaw rate > 0 and
 roll > 0 (right side down). The plant's roll row does not contain the tyre forces (the contact
@@ -345,7 +345,7 @@ def _pocket_run(params, u_front, rear_factor, v0=5.0, T=1.0):
 
 
 def test_pocket_bike_declares_a_passive_front():
-    """The pocket-bike set is rear-wheel driven (seed 002 Fig. 1); table1_racing is not."""
+    """The pocket-bike set is rear-wheel driven (Yi and Zhang, Fig. 1); table1_racing is not."""
     assert POCKET.front_passive is True and PARAMS.front_passive is False
     assert POCKET.to_array()[-1] == 1.0 and P_ARR[-1] == 0.0
 

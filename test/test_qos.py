@@ -1,5 +1,5 @@
 """
-QoS by role (issue 9 item 1, docs/qos.md): best-effort drivers heard, stalled readers harmless.
+QoS by role (docs/qos.md): best-effort drivers heard, stalled readers harmless.
 
 - ``controller_node sync:=latest`` (the hardware mode) gets its sensors from publishers with
   ``rclpy.qos.qos_profile_sensor_data`` (best effort, as most drivers) and commands.

@@ -9,7 +9,7 @@ Module under test: moto_dynamics.lagrangian.steady_turn.
   sigma). Integrated with the constant commands of :func:`steady_command` the turn holds
   (it is unstable in roll, so over a short time only).
 - Signs: SAE ``kappa > 0`` is a right turn (roll, steer, yaw rate > 0); in ``odom`` (ENU) a left
-  turn has roll < 0, steer > 0 and yaw rate > 0 (INTERFACE.md).
+  turn has roll < 0, steer > 0 and yaw rate > 0 (docs/interface.md).
 - ``start: from_reference`` on the circle scenario starts in that steady turn, and the
   controller's initial state (``eic_init``) is consistent with it.
 """

@@ -1,7 +1,7 @@
 """
 Check the piecewise-linear tyre force (29)-(31) and the coupled model (62)-(63).
 
-The numbers of the coupled tests are those of seed 002, Sec. 5.1 (Fig. 12): k_x0 = 30000 N,
+The numbers of the coupled tests are those of Yi and Zhang, Sec. 5.1 (Fig. 12): k_x0 = 30000 N,
 k_y0 = 24000 N, a_1 = -5/3, a_2 = -2, a_3 = 10; longitudinal lambda_sm0 = 0.15,
 lambda_max = 0.5, alpha_x = 0.8; lateral lambda_gamma_m0 = 0.11, x_max = 1, alpha_y = 0.9.
 """

@@ -29,7 +29,7 @@ PYTHON = sys.executable
 
 
 def domain_id():
-    """Return the ROS domain of this test session (set by conftest.py)."""
+    """Return the ROS domain of this test run (set by conftest.py)."""
     return int(os.environ.get('ROS_DOMAIN_ID', '0'))
 
 

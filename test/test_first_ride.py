@@ -49,3 +49,21 @@ def test_odometry_dropout_degrades_and_a_frozen_imu_stops(tmp_path):
     # the bike stayed up through the odometry loss: no fall before the IMU froze
     falls = r.first('fallen')
     assert falls is None or falls[0] > 5.0, (falls, log)
+
+
+def test_the_identification_ride_rides_on_the_emulator(tmp_path):
+    """config/identification_ride.yaml on the drivers: armed, engaged, excited, up, capped."""
+    import yaml
+    from moto_sim_node.rehearsal import REPO
+    cfg = yaml.safe_load((REPO / 'config' / 'identification_ride.yaml').read_text())
+    cfg = cfg['/**']['ros__parameters']
+    over = {k: cfg[k] for k in ('reference', 'path_v_max', 'speed_cap', 'excitation',
+                                'excitation_speed_step')}
+    over['reference'] = f'"{over["reference"]}"'
+    r = ride(Case('the excitation ride', duration=20.0, circle=False), tmp_path, over)
+    log = (tmp_path / 'controller.log').read_text()
+    assert r.armed == 'armed', log
+    assert r.up, (r.said, log)
+    assert r.states[:2] == ['armed', 'engaged'], r.states
+    assert 'identification excitation: 0.40 rad/s RMS steering' in log
+    assert r.v_max <= cfg['speed_cap'] + 0.05, r.v_max

@@ -127,6 +127,9 @@ def main(argv=None):
     ap.add_argument('--workers', type=int, default=2)
     ap.add_argument('--out', default=str(REPO / 'runs' / 'bench_identification'))
     ap.add_argument('--skip-suite', action='store_true')
+    ap.add_argument('--start', type=int, default=0,
+                    help='resume: draw the same bikes but ride from this draw on; the summary '
+                         'merges every rows*.json of --out (a later run of a draw wins)')
     opts = ap.parse_args(argv)
     from moto_control.identification.fit import pendulum_length
     from moto_dynamics.params import load_params, read_param_file
@@ -140,6 +143,9 @@ def main(argv=None):
     rows = []
     for i in range(opts.draws):
         true, factors = draw_bike(rng, nominal)
+        if i < opts.start:          # the same random stream as a run from draw 0
+            rng.standard_normal()
+            continue
         out = root / f'draw_{i:02d}'
         out.mkdir(parents=True, exist_ok=True)
         true_file = out / 'true.yaml'
@@ -184,7 +190,13 @@ def main(argv=None):
             print(f'          suite: up {100 * up_i:.0f} % (true set {100 * up_t:.0f} %), '
                   f'p95 cross-track {p95_i:.3f} m (true set {p95_t:.3f} m)', flush=True)
         rows.append(row)
-    (root / 'rows.json').write_text(json.dumps(rows, indent=1))
+    (root / f'rows_{opts.start:02d}.json').write_text(json.dumps(rows, indent=1))
+    merged = {}
+    for f in sorted(root.glob('rows*.json')):
+        for r in json.loads(f.read_text()):
+            if 'err' in r or r['draw'] not in merged:
+                merged[r['draw']] = r
+    rows = [merged[k] for k in sorted(merged)]
     ok = [r for r in rows if 'err' in r]
     print(f'\nsummary over {len(ok)} identified draws of {len(rows)} '
           f'({len(rows) - len(ok)} failed):')

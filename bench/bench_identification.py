@@ -21,8 +21,16 @@ Prints per draw the true and identified values and their errors; then, over the 
   drawn bike with the controller on the identified set against the controller on the true
   set: the fraction up and the 95th percentile of the largest cross-track error.
 
+Model-structure mismatch (``--multibody N``, after the draws): the excitation ride of the
+11-DoF multibody plant of Nehaoua et al. (2013) (``pocket_bike_multibody``, the controller on
+the hand-matched Lagrangian ``pocket_bike``; a gentler excitation, 0.2 rad/s and 0.05 m/s, as
+0.4 rad/s felled that plant), ``identify`` on its bag, then the multibody suite (N references
+of suite seed 0, 30 s, upright straight entries) with the controller on the hand-matched set
+and on the identified one.
+
 Run: ``make bench`` or ``.venv/bin/python bench/bench_identification.py [--draws N]
-[--cases M] [--out DIR] [--skip-suite]``. Figures only, no assertions.
+[--cases M] [--out DIR] [--skip-suite] [--start K] [--multibody N]``. Figures only, no
+assertions.
 """
 
 import argparse
@@ -118,6 +126,44 @@ def suite(true_file, controller_file, n, seed, workers):
     return float(np.mean(up)), float(np.percentile(ct, 95)) if ct else math.nan
 
 
+def multibody(root, n):
+    """Identify a Lagrangian set from a multibody ride; compare the multibody suites."""
+    from moto_control.envelope import load_envelope
+    from moto_control.offline.sweep import run_case
+    from moto_control.references.random_refs import random_suite
+    out = root / 'multibody'
+    out.mkdir(parents=True, exist_ok=True)
+    sc = yaml.safe_load((REPO / 'config/scenarios/pocket_identification.yaml').read_text())
+    sc.update(name='identification_multibody', seed=3,
+              plant={'model': 'multibody', 'params': 'pocket_bike_multibody'})
+    sc['controller'] = {'mode': 'path_following', 'params': 'pocket_bike',
+                        'gains': {'excitation': 0.2, 'excitation_speed_step': 0.05}}
+    (out / 'scenario.yaml').write_text(yaml.safe_dump(sc, sort_keys=False))
+    res = subprocess.run([sys.executable, '-m', 'moto_sim_node.demo', '--scenario',
+                          str(out / 'scenario.yaml'), '--out', str(out / 'run')], env=_env(),
+                         cwd=REPO, capture_output=True, text=True, timeout=1800)
+    if res.returncode != 0:
+        print(f'multibody: the excitation ride failed: {res.stdout.strip()[-300:]}')
+        return
+    code, wall, text = identify(out / 'run' / 'bag', out / 'identified.yaml')
+    print(f'multibody: identify exit {code} in {wall:.0f} s')
+    for line in text.splitlines():
+        if 'held-out' in line or line.startswith('  ') or line.split(' ')[0] in (
+                'L', 'h', 'I_x', 'k_gamma', 'tau_steer', 'tau_wheel', 'note:'):
+            print(f'  {line}')
+    env = load_envelope('pocket_bike')
+    for label, bike in (('hand-matched pocket_bike', 'pocket_bike'),
+                        ('identified from the multibody ride', str(out / 'identified.yaml'))):
+        rows = []
+        for c in random_suite(env, n, 0, duration=30.0, bike=bike):
+            c.update(plant='multibody', plant_params='pocket_bike_multibody', entry='straight')
+            rows.append(run_case(c))
+        up = [not r['fallen'] for r in rows]
+        ct = [r['cross_track_max'] for r, u in zip(rows, up) if u]
+        print(f'multibody suite, controller on the {label}: {sum(up)} of {len(up)} up, p95 '
+              f'cross-track {np.percentile(ct, 95) if ct else math.nan:.3f} m', flush=True)
+
+
 def main(argv=None):
     """Run the bench; print the figures."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[1])
@@ -127,6 +173,8 @@ def main(argv=None):
     ap.add_argument('--workers', type=int, default=2)
     ap.add_argument('--out', default=str(REPO / 'runs' / 'bench_identification'))
     ap.add_argument('--skip-suite', action='store_true')
+    ap.add_argument('--multibody', type=int, default=0, metavar='N',
+                    help='then the model-structure mismatch with N multibody suite cases')
     ap.add_argument('--start', type=int, default=0,
                     help='resume: draw the same bikes but ride from this draw on; the summary '
                          'merges every rows*.json of --out (a later run of a draw wins)')
@@ -230,6 +278,10 @@ def main(argv=None):
         print(f'  suite ({opts.cases} cases per draw): up {100 * up_i:.1f} % with the '
               f'identified set, {100 * up_t:.1f} % with the true set; p95 cross-track, '
               f'identified / true - 1: median {100 * p_i:+.1f} %, worst {100 * worst:.1f} %')
+        within = sum(abs(x['p95_identified'] / x['p95_true'] - 1.0) <= 0.10 for x in s)
+        print(f'  p95 cross-track within 10 % of the true set: {within} of {len(s)} draws')
+    if opts.multibody:
+        multibody(root, opts.multibody)
     return 0
 
 

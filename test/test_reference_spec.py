@@ -2,15 +2,15 @@
 Slalom, double lane change and closed spline references built from mappings.
 
 Built by moto_control.references.spec. Each kind must pass the C^4 check and have the
-geometry its fields state: the slalom's peaks are the amplitude, the double lane change's side
-lane is offset by 3.5 m times the scale, a closed spline is periodic in all five rows.
+geometry its fields state: the slalom body's peaks are the amplitude, the double lane change's
+side lane is offset by 3.5 m times the scale, a closed spline is periodic in all five rows.
 """
 
 import math
 
 from moto_control.errors import TrajectoryError
 from moto_control.references import build_reference, check_reference, ISO3888_SECTIONS
-from moto_control.references import REFERENCE_TYPES
+from moto_control.references import REFERENCE_TYPES, slalom_baseline, slalom_body
 import numpy as np
 import pytest
 
@@ -29,30 +29,46 @@ def test_new_kinds_are_listed():
 
 
 def test_slalom_geometry_and_smoothness():
-    """Peaks equal the amplitude (1 %), 2 cycles give 4 peaks, straight lead and tail, C^4."""
-    spec = {'type': 'slalom', 'speed': 5.0, 'amplitude': 1.5, 'wavelength': 24.0,
-            'cycles': 2, 'lead': 10.0, 'theta_0': {'deg': 30.0}, 'X_0': 3.0, 'Y_0': -2.0}
+    """
+    Body peaks equal the amplitude, 2 cycles give 4 of them, ramps below it, straight ends, C^4.
+
+    The body is the sine-generated curve of the amplitude and wavelength (its peaks exactly
+    the amplitude, half a wavelength apart along the baseline); each ramp adds a peak of about
+    half the amplitude and one of about the amplitude (the last ramp peak may exceed it by
+    1.5 %), and 1.5 wavelengths and a little of baseline.
+    """
+    A, lam, cycles = 1.5, 24.0, 2
+    spec = {'type': 'slalom', 'speed': 5.0, 'amplitude': A, 'wavelength': lam,
+            'cycles': cycles, 'lead': 10.0, 'theta_0': {'deg': 30.0}, 'X_0': 3.0, 'Y_0': -2.0}
     traj = build_reference(spec)
     rep = check_reference(traj)
     assert rep.smooth_residual < 1e-3
     np.testing.assert_allclose([rep.v_min, rep.v_max], 5.0, rtol=1e-4)
     x, y = _lateral(traj, math.radians(30.0), 3.0, -2.0)
-    assert np.max(np.abs(y)) == pytest.approx(1.5, rel=0.01)
-    # baseline: lead 10 m + (cycles + 1/2) wavelength + tail 10 m
-    assert x[-1] == pytest.approx(10.0 + 2.5 * 24.0 + 10.0, rel=1e-6)
+    assert np.max(np.abs(y)) <= 1.02 * A
+    # baseline: lead 10 m + the slalom's (ramps, cycles wavelengths) + tail 10 m
+    base = slalom_baseline(A, lam, cycles)
+    assert x[-1] == pytest.approx(10.0 + base + 10.0, rel=1e-6)
+    assert 3.0 * lam < base - cycles * lam < 3.2 * lam
     np.testing.assert_allclose(y[x < 10.0], 0.0, atol=1e-6)
     np.testing.assert_allclose(y[x > x[-1] - 10.0], 0.0, atol=1e-6)
-    # every local extremum of the offset is a peak of the full amplitude, first to the left
+    # the local extrema of the offset: two per ramp, then the body's 2 cycles of the amplitude
     mid = (x > 10.0) & (x < x[-1] - 10.0)
-    ym = y[mid]
+    xm, ym = x[mid], y[mid]
     ext = np.flatnonzero((np.diff(np.sign(np.diff(ym))) != 0)) + 1
+    ext = ext[np.abs(ym[ext]) > 1e-3 * A]
     peaks = ym[ext]
-    assert len(peaks) == 4
-    np.testing.assert_allclose(np.abs(peaks), 1.5, rtol=0.01)
-    assert peaks[0] > 0.0
-    # the sine's curvature A k^2 is the largest curvature (the ramps do not exceed it)
-    k = 2.0 * math.pi / 24.0
-    assert rep.kappa_max == pytest.approx(1.5 * k * k, rel=0.02)
+    assert len(peaks) == 2 + 2 * cycles + 2
+    assert peaks[0] > 0.0 and np.all(np.sign(peaks[1:]) == -np.sign(peaks[:-1]))
+    body = slice(2, 2 + 2 * cycles)
+    np.testing.assert_allclose(np.abs(peaks[body]), A, rtol=1e-3)
+    np.testing.assert_allclose(np.diff(xm[ext][body]), 0.5 * lam, rtol=5e-3)   # grid 0.02 m
+    assert abs(peaks[0]) < 0.6 * A and abs(peaks[-1]) < 0.6 * A
+    # the body's curvature theta_m k is the largest (the ramps do not exceed it); it is a
+    # little below the sine's A k^2
+    theta_m, k = slalom_body(A, lam)
+    assert rep.kappa_max == pytest.approx(theta_m * k, rel=2e-3)
+    assert theta_m * k < A * (2.0 * math.pi / lam) ** 2
 
 
 def test_slalom_rejects_bad_cycles():

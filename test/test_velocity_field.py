@@ -234,7 +234,7 @@ def test_path_jerk_is_the_paths_own_curvature_rate_not_the_turning_approximation
     from moto_control.velocity_field import path_jerk_snap, vf_step
     path = build_reference({'type': 'slalom', 'speed': 6.0, 'amplitude': 1.2,
                             'wavelength': 24.0, 'cycles': 2.0, 'lead': 12.0})
-    tau = 3.1                                   # mid-slalom, curvature changing
+    tau = 0.5 * path.t_end                      # mid-slalom: curvature changing fastest
     D = path.evaluate(tau)
     n = np.array([-D[1][1], D[1][0]]) / math.hypot(D[1][0], D[1][1])
     kw = {'X_dot': D[1][0], 'Y_dot': D[1][1]}     # on the path, moving with it

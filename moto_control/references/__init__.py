@@ -21,7 +21,7 @@ Modules, one concept each (every public name is also here):
   :func:`eq69`) and :class:`Circle`, in closed form.
 - :mod:`~moto_control.references.paths`: paths in arc length (:class:`SegmentPath` of
   :class:`Line` and :class:`Arc` with C^3-curvature transitions, :class:`SplinePath` through
-  waypoints, :func:`offset_path`).
+  waypoints, :func:`offset_path`, :func:`slalom_path`).
 - :mod:`~moto_control.references.speed`: speed profiles ``v(s)``.
 - :mod:`~moto_control.references.path_trajectory`: :class:`PathTrajectory`, a path driven at
   a speed profile.
@@ -42,7 +42,7 @@ from .base import ClosestPoint, smoothstep7, smoothstep9, Trajectory
 from .checks import check_reference, ReferenceLimits, ReferenceReport
 from .path_trajectory import PathTrajectory
 from .paths import Arc, ArcLengthPath, Line, offset_path, segment_path, SegmentPath
-from .paths import slalom_offset, SplinePath, waypoint_path
+from .paths import slalom_baseline, slalom_body, slalom_path, SplinePath, waypoint_path
 from .random_refs import random_reference, random_suite
 from .ride import Anchored, anchored, SMOOTHSTEP7_PEAK, start_pose, StopLine
 from .spec import build_reference, parse_reference_text, REFERENCE_TYPES, SaeReference
@@ -59,7 +59,7 @@ __all__ = [
     'Circle', 'Lissajous', 'eq68', 'eq69',
     # paths
     'Arc', 'ArcLengthPath', 'Line', 'SegmentPath', 'SplinePath', 'offset_path',
-    'segment_path', 'slalom_offset', 'waypoint_path',
+    'segment_path', 'slalom_baseline', 'slalom_body', 'slalom_path', 'waypoint_path',
     # speed
     'ConstantSpeed', 'CurvatureSpeed', 'SinusoidalSpeed', 'SpeedProfile', 'curvature_speed',
     # path_trajectory

@@ -15,15 +15,18 @@ Paths in arc length: straights and arcs, splines through waypoints, lateral offs
   by a 7th-degree interpolating spline on a fine arc-length grid (so the path derivatives
   in s are those of one C^6 spline; ``|P_s| = 1`` to about 1e-7).
 - :func:`offset_path`: a C^4 lateral offset ``y(x)`` along a straight baseline, with the
-  same arc-length re-parameterisation; :func:`slalom_offset` the slalom's offset (a sine
-  blended in and out over a quarter wavelength by the 9th-order smoothstep, so every peak
-  is the amplitude).
+  same arc-length re-parameterisation.
+- :func:`slalom_path`: a slalom defined by its curvature in arc length: a sine-generated body
+  (:func:`slalom_body`: peaks of the amplitude, cycles of the wavelength along the
+  baseline) between two ramps of :data:`SLALOM_RAMP_HALF_WAVES` half-waves that raise the
+  curvature's amplitude step by step, so that the ramps' curvature and curvature rate never
+  exceed the body's.
 """
 
 import abc
 import bisect
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 import math
 from typing import Optional, Sequence, Tuple, Union
 
@@ -33,7 +36,8 @@ from .base import _GL8, smoothstep7, smoothstep9
 from ..errors import TrajectoryError
 
 __all__ = ['ArcLengthPath', 'Line', 'Arc', 'SegmentPath', 'segment_path', 'SplinePath',
-           'waypoint_path', 'offset_path', 'slalom_offset']
+           'waypoint_path', 'offset_path', 'SLALOM_RAMP_HALF_WAVES', 'SLALOM_STEEPEST',
+           'slalom_baseline', 'slalom_body', 'slalom_path']
 
 
 class ArcLengthPath(abc.ABC):
@@ -445,6 +449,13 @@ def waypoint_path(points: Sequence[Sequence[float]], closed: bool = True,
     """
     Fit waypoints with a quintic B-spline (C^4) and re-parameterise it by arc length.
 
+    A closed path is periodic. An open one starts and ends straight: its second and third
+    derivatives vanish at the end points (natural ends), so the curvature and its rate are
+    zero there and grow through the first waypoint interval to the body's. A free end (the
+    spline's own, not-a-knot) would extrapolate the curvature of the last waypoints instead:
+    on random points its end intervals asked several times the body's curvature and roll
+    rate. With smoothing, the points are first smoothed (``splprep``), then interpolated so.
+
     :param points: waypoints ``[(X, Y), ...]`` [m]; for a closed path the first point need not
         be repeated
     :param closed: periodic spline through the waypoints
@@ -452,7 +463,7 @@ def waypoint_path(points: Sequence[Sequence[float]], closed: bool = True,
     :param spacing: arc-length grid of the re-parameterisation [m]
     :param name: label used in messages
     """
-    from scipy.interpolate import splev, splprep
+    from scipy.interpolate import make_interp_spline, splev, splprep
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
         raise TrajectoryError(f'{name}: waypoints must be finite (X, Y) pairs')
@@ -464,10 +475,20 @@ def waypoint_path(points: Sequence[Sequence[float]], closed: bool = True,
     if len(pts) < need:
         raise TrajectoryError(f'{name}: a quintic spline needs at least {need} waypoints, '
                               f'got {len(pts)}')
-    data = np.vstack([pts, pts[:1]]) if closed else pts
-    tck, _ = splprep(data.T, k=5, s=smoothing, per=1 if closed else 0)
-    spl, total = _arc_length_spline(lambda u, der: splev(u, tck, der=der), 0.0, 1.0,
-                                    max(400, 40 * len(pts)), closed, spacing)
+    if closed:
+        tck, _ = splprep(np.vstack([pts, pts[:1]]).T, k=5, s=smoothing, per=1)
+
+        def curve(u, der):
+            return splev(u, tck, der=der)
+    else:
+        tck, u = splprep(pts.T, k=5, s=smoothing)     # u: the chord-length parameter
+        fit = np.column_stack(splev(u, tck)) if smoothing > 0.0 else pts
+        natural = [(2, [0.0, 0.0]), (3, [0.0, 0.0])]
+        spl5 = make_interp_spline(u, fit, k=5, bc_type=(natural, natural))
+
+        def curve(u, der):
+            return tuple(spl5(u, der).T)
+    spl, total = _arc_length_spline(curve, 0.0, 1.0, max(400, 40 * len(pts)), closed, spacing)
     return SplinePath(spl, total, bool(closed), name)
 
 
@@ -504,44 +525,192 @@ def offset_path(offset, length: float, X_0: float = 0.0, Y_0: float = 0.0,
     return SplinePath(spl, total, False, name)
 
 
-def slalom_offset(amplitude: float, wavelength: float, cycles: float, lead: float):
+#: Half-waves of the slalom's lead-in ramp, and of its lead-out [1]
+SLALOM_RAMP_HALF_WAVES = 3
+#: Largest ``amplitude / wavelength`` of a slalom: its body then crosses the baseline at
+#: 90 deg (a steeper one would turn back along it) [1]
+SLALOM_STEEPEST = 0.3980818985683826
+
+
+def slalom_body(amplitude: float, wavelength: float) -> Tuple[float, float]:
     """
-    Return the slalom's offset function for :func:`offset_path`.
+    Return ``(theta_m, k)``: the heading amplitude [rad] and wavenumber [1/m] of a slalom body.
 
-    ``y = A sin(phi(x))``: the phase rate ``phi' = k w(x)`` (``k = 2 pi / wavelength``) rises
-    from 0 to k over half a wavelength after ``lead`` and falls back to 0 over the last half
-    (:func:`smoothstep9`), so the path leaves and rejoins the baseline C^4-flat, every peak
-    is exactly ``A`` (``|sin| = 1``), and the total phase is ``2 pi cycles`` over a baseline
-    length of ``(cycles + 1/2) wavelength``.
+    The body is the sine-generated curve of curvature ``kappa(s) = theta_m k sin(k s)`` in
+    arc length ``s``, heading ``-theta_m cos(k s)`` about the baseline. One cycle advances
+    ``2 pi J0(theta_m) / k`` along the baseline and the peak offset is
+    ``pi H0(theta_m) / (2 k)`` (``J0`` the Bessel, ``H0`` the Struve function), so
+    ``amplitude / wavelength = H0(theta_m) / (4 J0(theta_m))`` fixes ``theta_m`` (about
+    ``2 pi amplitude / wavelength`` for a flat slalom, where the body is the sine
+    ``amplitude sin(2 pi x / wavelength)`` to first order). Its curvature peaks at
+    ``theta_m k`` and its curvature rate at ``theta_m k^2``.
 
-    :param amplitude: peak lateral offset A [m]
-    :param wavelength: one full left-right cycle at full phase rate [m]
-    :param cycles: number of cycles (a multiple of 0.5) [1]
-    :param lead: straight before the slalom [m]
+    :param amplitude: peak lateral offset of the body [m]
+    :param wavelength: baseline length of one cycle [m]
+    :raises TrajectoryError: not positive, or steeper than :data:`SLALOM_STEEPEST`
     """
-    k = 2.0 * math.pi / wavelength
-    ramp = 0.5 * wavelength
-    end = lead + cycles * wavelength + ramp
-
-    def phase(x):
-        # int_lead^x w: the rising ramp's integral, the plateau, minus the falling one's
-        u_in = np.clip((x - lead) / ramp, 0.0, 1.0)
-        u_out = np.clip((x - (end - ramp)) / ramp, 0.0, 1.0)
-        return k * (ramp * (_smoothstep9_integral(u_in) - _smoothstep9_integral(u_out))
-                    + np.clip(x - lead - ramp, 0.0, None) - np.clip(x - end, 0.0, None))
-
-    def offset(x):
-        x = np.asarray(x, dtype=float)
-        a, _ = smoothstep9((x - lead) / ramp)
-        b, _ = smoothstep9((end - x) / ramp)
-        ph = phase(x)
-        return amplitude * np.sin(ph), amplitude * np.cos(ph) * k * a * b
-
-    return offset
+    from scipy.optimize import brentq
+    from scipy.special import j0, struve
+    if not (amplitude > 0.0 and wavelength > 0.0):
+        raise TrajectoryError('slalom: need amplitude > 0 and wavelength > 0')
+    ratio = amplitude / wavelength
+    if not ratio < SLALOM_STEEPEST:
+        raise TrajectoryError(
+            f'slalom: amplitude / wavelength = {ratio:.3f} is too steep (at most '
+            f'{SLALOM_STEEPEST:.3f}: the path would cross its baseline at 90 deg or more); '
+            'use a longer wavelength or a smaller amplitude')
+    theta_m = brentq(lambda th: struve(0, th) / (4.0 * j0(th)) - ratio, 1e-300,
+                     0.5 * math.pi, xtol=1e-15, rtol=1e-15)
+    return float(theta_m), float(2.0 * math.pi * j0(theta_m) / wavelength)
 
 
-def _smoothstep9_integral(u):
-    """Return ``int_0^u S(v) dv`` of :func:`smoothstep9` for ``u`` in [0, 1] (1/2 at 1)."""
-    u2 = u * u
-    u3 = u2 * u
-    return u3 * u3 * (21.0 - 60.0 * u + 67.5 * u2 - 35.0 * u3 + 7.0 * u2 * u2)
+def _ramp_weights(eps: float) -> Tuple[float, ...]:
+    """Return the ramp's amplitude steps: binomial (1/4, 1/2, 1/4), the first two by ``eps``."""
+    n = SLALOM_RAMP_HALF_WAVES - 1
+    b = [math.comb(n, j) / 2.0 ** n for j in range(n + 1)]
+    b[0] += eps
+    b[1] -= eps
+    return tuple(b)
+
+
+def _ramp(phi, weights):
+    """Return the ramp ``W(phi)``: one smoothstep9 step of ``weights[j]`` on half-wave ``j``."""
+    return sum(w * smoothstep9(phi / math.pi - j)[0] for j, w in enumerate(weights))
+
+
+def _slalom_integrate(phi, theta_m, weights, end=None):
+    """
+    Return heading [rad] and ``k x``, ``k y`` at the phase nodes ``phi`` (from phi = 0).
+
+    The curvature is ``theta_m k W(phi) W(end - phi) sin(phi)`` (``W(end - phi)`` left out
+    without ``end``), so the heading is ``theta_m int W sin dphi``; 8-point Gauss-Legendre on
+    each node interval, nested for the positions. Nodes on the half-wave boundaries keep every
+    interval inside one polynomial piece of ``W``.
+    """
+    x_g = np.array([x for x, _ in _GL8])
+    w_g = np.array([w for _, w in _GL8])
+
+    def kap(p):
+        out = _ramp(p, weights) * np.sin(p)
+        return out if end is None else out * _ramp(end - p, weights)
+    a, h = phi[:-1], np.diff(phi)
+    pts = a[:, None] + 0.5 * h[:, None] * (x_g + 1.0)
+    dth = np.sum(0.5 * h[:, None] * w_g * kap(pts), axis=1)
+    th0 = np.concatenate(([0.0], np.cumsum(dth)))
+    hp = pts - a[:, None]                                   # node to each GL point
+    sub = a[:, None, None] + 0.5 * hp[:, :, None] * (x_g + 1.0)
+    th_pts = theta_m * (th0[:-1, None] + np.sum(0.5 * hp[:, :, None] * w_g * kap(sub), axis=2))
+    dx = np.sum(0.5 * h[:, None] * w_g * np.cos(th_pts), axis=1)
+    dy = np.sum(0.5 * h[:, None] * w_g * np.sin(th_pts), axis=1)
+    return (theta_m * th0, np.concatenate(([0.0], np.cumsum(dx))),
+            np.concatenate(([0.0], np.cumsum(dy))))
+
+
+def _ramp_nodes(per_half_wave: int, half_waves: int) -> np.ndarray:
+    return np.linspace(0.0, half_waves * math.pi, half_waves * per_half_wave + 1)
+
+
+@lru_cache(maxsize=64)
+def _slalom_design(amplitude: float, wavelength: float):
+    """Return ``(theta_m, k, weights, ramp baseline length [m])`` of a slalom."""
+    from scipy.optimize import brentq
+    theta_m, k = slalom_body(amplitude, wavelength)
+    n = SLALOM_RAMP_HALF_WAVES
+    phi = _ramp_nodes(64, n)
+
+    def offset(eps):        # the body's centre line off the baseline, per theta_m [1/k]
+        return _slalom_integrate(phi, theta_m, _ramp_weights(eps))[2][-1] / theta_m
+    # the heading at the ramp's end is the body's for any weights (each step is centred on a
+    # curvature peak); the first two weights move the body onto the baseline (eps = 0 does
+    # to first order in theta_m)
+    eps = brentq(offset, -0.1, 0.1, xtol=1e-15) if abs(offset(0.0)) > 1e-15 else 0.0
+    weights = _ramp_weights(eps)
+    x_ramp = _slalom_integrate(phi, theta_m, weights)[1][-1] / k
+    return theta_m, k, weights, float(x_ramp)
+
+
+def slalom_baseline(amplitude: float, wavelength: float, cycles: float) -> float:
+    """
+    Return the baseline length [m] of a slalom (:func:`slalom_path`) without lead and tail.
+
+    ``cycles`` wavelengths of body and the two ramps (a little over
+    ``SLALOM_RAMP_HALF_WAVES / 2`` wavelengths each: a ramp's heading is smaller than the
+    body's, so it advances more along the baseline).
+    """
+    _, _, _, x_ramp = _slalom_design(float(amplitude), float(wavelength))
+    return 2.0 * x_ramp + float(cycles) * float(wavelength)
+
+
+def slalom_path(amplitude: float, wavelength: float, cycles: float, lead: float = 0.0,
+                tail: float = 0.0, X_0: float = 0.0, Y_0: float = 0.0, theta_0: float = 0.0,
+                spacing: float = 0.5, name: str = 'slalom') -> SplinePath:
+    """
+    Return a slalom along a straight baseline: lead, ramp, ``cycles`` cycles, ramp, tail.
+
+    The curvature in arc length is ``kappa = theta_m k W sin(phi)``, ``phi = k (s - lead)``,
+    with the body's ``theta_m, k`` (:func:`slalom_body`; its peaks are the amplitude, one
+    cycle is a wavelength along the baseline). The amplitude ``W`` of the curvature rises
+    from 0 to 1 over the first :data:`SLALOM_RAMP_HALF_WAVES` half-waves, in one
+    :func:`smoothstep9` step per half-wave centred on its curvature peak, of a quarter, a half
+    and a quarter (binomial), and falls back mirrored over the last ones. So:
+
+    - ``|kappa| <= theta_m k W <= theta_m k`` and ``|kappa'| <= theta_m k^2``
+      (``W^2 + (W' / k)^2 <= 1`` on the ramps): no curvature, curvature rate or steady-turn
+      roll rate ``d/dt atan(v^2 kappa / g)`` of a ramp exceeds the body's (whose largest
+      roll rate is at its crossings of the baseline, where ``kappa = 0``);
+    - the heading at the end of the ramp is exactly the body's (each step is centred on a
+      curvature peak), and the first two steps are adjusted (by ``eps``, of order
+      ``theta_m^2``) so that the body is centred on the baseline: the lead-out, mirrored
+      (point- or line-symmetric about the middle), rejoins it on the lead-in's line;
+    - the path is C^4 (``W`` is C^4: the curvature C^4 in s), straight on lead and tail;
+    - the ramps' own peaks are below the amplitude but for the last one, up to about 1.5 %
+      above it.
+
+    Positions: quadrature of the heading on nodes of ``spacing`` or finer (aligned to the
+    half-waves), then one 7th-degree interpolating spline in arc length (as
+    :class:`SplinePath`).
+
+    :param amplitude: peak lateral offset of the body [m]
+    :param wavelength: baseline length of one body cycle [m]
+    :param cycles: full-amplitude cycles, a positive multiple of 0.5 [1]
+    :param lead: straight before the first ramp [m]
+    :param tail: straight after the last ramp [m]
+    :param X_0: start X [m]
+    :param Y_0: start Y [m]
+    :param theta_0: baseline heading [rad]
+    :param spacing: largest node spacing [m]
+    :param name: label used in messages
+    """
+    from scipy.interpolate import make_interp_spline
+    if not (cycles >= 0.5 and abs(2.0 * cycles - round(2.0 * cycles)) < 1e-9):
+        raise TrajectoryError(f'{name}: cycles must be a positive multiple of 0.5, got {cycles}')
+    if lead < 0.0 or tail < 0.0:
+        raise TrajectoryError(f'{name}: lead and tail must be >= 0')
+    theta_m, k, weights, _ = _slalom_design(float(amplitude), float(wavelength))
+    half_waves = 2 * SLALOM_RAMP_HALF_WAVES + int(round(2.0 * cycles))
+    end = half_waves * math.pi
+    per = max(8, int(math.ceil(math.pi / (k * spacing))))
+    phi = _ramp_nodes(per, half_waves)
+    th, kx, ky = _slalom_integrate(phi, theta_m, weights, end)
+    x_sl, y_sl = lead + kx / k, ky / k
+    s_sl = lead + phi / k
+    parts_s, parts_x, parts_y = [], [], []
+    if lead > 0.0:
+        s_lead = np.linspace(0.0, lead, max(1, int(math.ceil(lead / spacing))) + 1)[:-1]
+        parts_s.append(s_lead)
+        parts_x.append(s_lead)
+        parts_y.append(np.zeros_like(s_lead))
+    parts_s.append(s_sl)
+    parts_x.append(x_sl)
+    parts_y.append(y_sl)
+    if tail > 0.0:
+        d = np.linspace(0.0, tail, max(1, int(math.ceil(tail / spacing))) + 1)[1:]
+        parts_s.append(s_sl[-1] + d)
+        parts_x.append(x_sl[-1] + d * math.cos(th[-1]))
+        parts_y.append(y_sl[-1] + d * math.sin(th[-1]))
+    s_all = np.concatenate(parts_s)
+    bx, by = np.concatenate(parts_x), np.concatenate(parts_y)
+    c, sn = math.cos(theta_0), math.sin(theta_0)
+    xy = np.column_stack([X_0 + c * bx - sn * by, Y_0 + sn * bx + c * by])
+    spl = make_interp_spline(s_all, xy, k=7)
+    return SplinePath(spl, float(s_all[-1]), False, name)

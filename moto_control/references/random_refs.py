@@ -68,6 +68,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from .paths import slalom_baseline
 from .spec import build_reference
 from .tracks import ISO3888_SECTIONS
 from ..errors import TrajectoryError
@@ -241,12 +242,13 @@ def _slalom(env, rng, duration, margin=MARGIN):
     v = _speed(env, rng)
     A = float(rng.uniform(0.5, 1.5)) * env.wheelbase
     R = R_lo(env, v, margin) * float(rng.uniform(1.05, 3.0))
-    wavelength = 2.0 * math.pi * math.sqrt(A * R)     # A k^2 = 1 / R
+    # A k^2 = 1 / R: the sine's peak curvature (the slalom body's is a little lower)
+    wavelength = 2.0 * math.pi * math.sqrt(A * R)
     cycles = float(rng.choice([1.0, 1.5, 2.0, 2.5, 3.0]))
     lead = v * float(rng.uniform(2.0, 4.0))
     return {'type': 'slalom', 'speed': v, 'amplitude': A, 'wavelength': wavelength,
             'cycles': cycles, 'lead': lead,
-            'tail': _tail(v, duration, lead + (cycles + 0.5) * wavelength)}
+            'tail': _tail(v, duration, lead + slalom_baseline(A, wavelength, cycles))}
 
 
 def _fit_scale(env, v, kappa_unit, rng, margin=MARGIN):
@@ -415,8 +417,9 @@ def _stretch_slalom(spec, f):
     """Return the slalom with ``f`` times the radius at its peaks (the same amplitude)."""
     out = dict(spec)
     out['wavelength'] = spec['wavelength'] * math.sqrt(f)
-    out['tail'] = spec['tail'] + (spec['cycles'] + 0.5) * (out['wavelength']
-                                                           - spec['wavelength'])
+    A, cycles = spec['amplitude'], spec['cycles']
+    out['tail'] = spec['tail'] + (slalom_baseline(A, out['wavelength'], cycles)
+                                  - slalom_baseline(A, spec['wavelength'], cycles))
     return out
 
 

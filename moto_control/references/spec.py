@@ -21,8 +21,10 @@ Kinds (``type``), fields in SI (angles in rad; an angle may be written ``{deg: x
   ``smoothing``.
 - ``slalom``: ``speed, amplitude, wavelength, cycles`` (a multiple of 0.5) and optional
   ``lead`` (straight before it; default one wavelength), ``tail`` (after it; default
-  ``lead``), ``X_0, Y_0, theta_0``: a sine of the amplitude along a straight baseline, its
-  phase rate blended in and out (C^4; every peak is the amplitude, the first to the left).
+  ``lead``), ``X_0, Y_0, theta_0``: ``cycles`` full cycles of the amplitude (peak offset)
+  and wavelength along a straight baseline, between two ramps of 1.5 wavelengths whose
+  curvature, curvature rate and roll rate stay within the full cycles' (C^4; the first
+  swing to the left).
 - ``double_lane_change``: ``speed`` and optional ``scale`` (default 1: the ISO 3888-1 car
   course, sections 15/30/25/25/15 m and a 3.5 m offset; every length and the offset are
   multiplied by it), ``lead`` and ``tail`` (entry and exit straights; default ``15 scale``),

@@ -11,10 +11,10 @@ Ready-made references: tracks, the figure eight, waypoints, slalom and double la
   about 15 deg). The paper's profile is not given.
 - :func:`stadium`, :func:`straights_and_arcs`: straights and arcs at a speed;
   :func:`waypoint_trajectory`: a spline through waypoints at a curvature speed profile.
-- :func:`slalom` (a sine blended in and out over a quarter wavelength by the 9th-order
-  smoothstep, so every peak is the amplitude) and :func:`double_lane_change` (ISO 3888-1
+- :func:`slalom` (:func:`~moto_control.references.paths.slalom_path`: full cycles of the
+  amplitude between ramps no harsher than them) and :func:`double_lane_change` (ISO 3888-1
   sections 15/30/25/25/15 m and a 3.5 m offset, all times ``scale``; the two changes are
-  9th-order smoothstep blends), built on :func:`~moto_control.references.paths.offset_path`.
+  9th-order smoothstep blends, built on :func:`~moto_control.references.paths.offset_path`).
 """
 
 import math
@@ -24,7 +24,7 @@ import numpy as np
 
 from .base import smoothstep9
 from .path_trajectory import PathTrajectory
-from .paths import Arc, Line, offset_path, segment_path, slalom_offset, waypoint_path
+from .paths import Arc, Line, offset_path, segment_path, slalom_path, waypoint_path
 from .speed import ConstantSpeed, curvature_speed, SinusoidalSpeed, SpeedProfile
 from ..errors import TrajectoryError
 
@@ -154,15 +154,19 @@ def slalom(speed: float, amplitude: float, wavelength: float, cycles: float = 3.
            lead: Optional[float] = None, tail: Optional[float] = None, X_0: float = 0.0,
            Y_0: float = 0.0, theta_0: float = 0.0) -> PathTrajectory:
     """
-    Return a slalom: a straight lead-in, ``cycles`` sine cycles of ``amplitude``, a lead-out.
+    Return a slalom: a straight lead-in, a ramp, ``cycles`` full cycles, a ramp, a lead-out.
 
-    The first swing goes to the left (+Y for ``theta_0 = 0``). The slalom itself takes
-    ``(cycles + 1/2) wavelength`` of baseline (:func:`slalom_offset`).
+    :func:`~moto_control.references.paths.slalom_path`: the body is a sine-generated curve
+    whose peaks are ``amplitude`` and whose cycles are ``wavelength`` long along the baseline;
+    each ramp (1.5 wavelengths) raises or lowers the curvature's amplitude so that neither its
+    curvature nor its curvature rate (nor so the roll rate at the constant speed) exceeds the
+    body's. The first swing goes to the left (+Y for ``theta_0 = 0``). Baseline length:
+    ``lead`` + :func:`~moto_control.references.paths.slalom_baseline` + ``tail``.
 
     :param speed: constant speed [m/s]
     :param amplitude: peak lateral offset [m]
     :param wavelength: length of one cycle along the baseline [m]
-    :param cycles: number of cycles, a positive multiple of 0.5 [1]
+    :param cycles: number of full-amplitude cycles, a positive multiple of 0.5 [1]
     :param lead: straight before the slalom [m] (default: one wavelength)
     :param tail: straight after it [m] (default: ``lead``)
     :param X_0: start X [m]
@@ -177,10 +181,9 @@ def slalom(speed: float, amplitude: float, wavelength: float, cycles: float = 3.
     tail = lead if tail is None else float(tail)
     if lead < 0.0 or tail < 0.0:
         raise TrajectoryError('slalom: lead and tail must be >= 0')
-    length = lead + (cycles + 0.5) * wavelength + tail
     spacing = min(0.5, wavelength / 60.0)
-    path = offset_path(slalom_offset(amplitude, wavelength, cycles, lead), length, X_0, Y_0,
-                       theta_0, spacing, name='slalom')
+    path = slalom_path(amplitude, wavelength, cycles, lead, tail, X_0, Y_0, theta_0, spacing,
+                       name='slalom')
     return PathTrajectory(path, ConstantSpeed(float(speed)), name='slalom')
 
 

@@ -527,8 +527,8 @@ def offset_path(offset, length: float, X_0: float = 0.0, Y_0: float = 0.0,
 
 #: Half-waves of the slalom's lead-in ramp, and of its lead-out [1]
 SLALOM_RAMP_HALF_WAVES = 3
-#: Largest ``amplitude / wavelength`` of a slalom: its body then crosses the baseline at
-#: 90 deg (a steeper one would turn back along it) [1]
+#: Largest ``amplitude / wavelength`` of a slalom, ``H0(pi/2) / (4 J0(pi/2))``: its body then
+#: crosses the baseline at 90 deg (a steeper one would turn back along it) [1]
 SLALOM_STEEPEST = 0.3980818985683826
 
 

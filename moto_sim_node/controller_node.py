@@ -384,6 +384,8 @@ class ControllerNode(Node):
                                   1.0 / v['rate_hz'], model.r) if v['model_check'] else None
         self._mismatch = None                    # the model check's last answer
         self._model_vec = model.to_array()
+        if self._mcheck is not None:             # compiled now, not in the control loop
+            self._mcheck.warm_up(self._model_vec)
         self._anchor_bike = v['reference_anchor'] == 'bike'
         self._traj_written = self.traj           # the reference as written (not anchored)
         self._line = None                        # (_SaeView of the StopLine, its t0 [ns])

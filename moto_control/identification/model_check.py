@@ -63,6 +63,24 @@ class ModelCheck:
         self._err: Deque[Tuple[float, float, float, float, float]] = deque()
         self._checked_to = -math.inf
 
+    def warm_up(self, p: np.ndarray) -> None:
+        """
+        Compile the plant's simulation once (numba), before the first check needs it.
+
+        A first compilation takes seconds: done inside the control loop it would stall it
+        (a lockstep sim re-publishes, a bike on its drivers falls). Loading the compiled code
+        from numba's cache afterwards takes a fraction of a second.
+        """
+        from moto_dynamics.params import P
+        from .simulate import simulate_segments
+        xm = np.zeros((4, 15))
+        xm[:, 5] = 1.0
+        xm[:, 9] = xm[:, 10] = 1.0 / self.r
+        Y = np.empty((1, 2, len(CHANNELS)))
+        spp = max(1, int(round(self.period / float(p[P.dt]))))
+        simulate_segments(p, xm, np.full(4, np.nan), np.array([1], dtype=np.int64), 2, 1,
+                          np.zeros((4, 3)), spp, float(p[P.dt]), Y)
+
     def add(self, t: float, channels: Dict[str, float], u: np.ndarray) -> None:
         """Record one control period: the measured channels (SAE) and the command sent."""
         y = np.full(len(CHANNELS), np.nan)

@@ -90,6 +90,7 @@ import json
 import math
 import os
 from pathlib import Path
+import struct
 import sys
 
 from moto_control.offline import ERROR_WINDOW_START, finite_max_abs as _finite_max_abs
@@ -97,6 +98,7 @@ from moto_control.offline import polyline_errors, rms as _rms
 from moto_dynamics import frames
 import numpy as np
 
+from .cdr import make_reader
 from .errors import BagError
 from .reader import iter_raw, open_reader
 from .typesys import register_bag_types, typestore
@@ -138,26 +140,62 @@ REFERENCE_POINT_TYPES = ('geometry_msgs/msg/PointStamped', 'geometry_msgs/msg/Po
                          'nav_msgs/msg/Odometry')
 #: Joint names on ``/joint_states`` and ``/moto/command`` (docs/interface.md).
 JOINTS = ('steering', 'front_wheel', 'rear_wheel')
+#: read the bulk topics with :mod:`.cdr` (False: rosbags decodes every message; the same data)
+_FAST_READERS = True
 
 
 class _Series:
-    """Samples of one topic: stamps [ns] and named values, appended message by message."""
+    """
+    Samples of one topic: stamps [ns] and named values, appended message by message.
+
+    A sample's values are kept as given (its names and values, one tuple each) and turned
+    into columns once, when :attr:`values` is first read: a name a sample lacks is NaN there.
+    """
 
     def __init__(self):
         self.stamp = []
         self.log = []
-        self.values = {}
+        self._names = []        # per sample: the names of its values (a tuple)
+        self._rows = []         # per sample: its values, in the order of its names
+        self._columns = None    # {name: float array of every sample}, built on demand
+        self._known = {}        # names tuples seen: equal ones become the same object
 
     def add(self, stamp, log, **values):
-        n = len(self.stamp)
+        self.add_row(stamp, log, tuple(values), tuple(values.values()))
+
+    def add_row(self, stamp, log, names, values):
+        """Append one sample: ``values[i]`` is the value of ``names[i]`` (names unique)."""
         self.stamp.append(stamp)
         self.log.append(log)
-        for key, value in values.items():
-            column = self.values.setdefault(key, [math.nan] * n)
-            column.append(value)
-        for key, column in self.values.items():
-            if len(column) == n:
-                column.append(math.nan)
+        self._names.append(self._known.setdefault(names, names))
+        self._rows.append(values)
+        self._columns = None
+
+    @property
+    def values(self):
+        """Return ``{name: column}`` in the order the names first appeared (NaN: missing)."""
+        if self._columns is None:
+            self._columns = self._build_columns()
+        return self._columns
+
+    def _build_columns(self):
+        n = len(self.stamp)
+        columns = {}
+        i = 0
+        while i < n:        # runs of samples with the same names become one 2-D block
+            names = self._names[i]
+            j = i + 1
+            while j < n and (self._names[j] is names or self._names[j] == names):
+                j += 1
+            if names:
+                block = np.array(self._rows[i:j], dtype=float).reshape(j - i, len(names))
+                for k, name in enumerate(names):
+                    column = columns.get(name)
+                    if column is None:
+                        column = columns[name] = np.full(n, math.nan)
+                    column[i:j] = block[:, k]
+            i = j
+        return columns
 
     def __len__(self):
         return len(self.stamp)
@@ -170,7 +208,10 @@ class _Series:
         return stamps
 
     def column(self, key):
-        return np.asarray(self.values.get(key, [math.nan] * len(self)), dtype=float)
+        column = self.values.get(key)
+        if column is None:
+            return np.full(len(self), math.nan)
+        return column.copy()
 
 
 @dataclass
@@ -200,8 +241,9 @@ def _stamp(header):
 
 
 def _roll_yaw(q):
+    """Return ``(roll, yaw)`` of the quaternion ``(x, y, z, w)``; NaN if it has no rotation."""
     try:
-        return frames.quaternion_to_roll_yaw((q.x, q.y, q.z, q.w))
+        return frames.quaternion_to_roll_yaw(q)
     except ValueError:
         return math.nan, math.nan
 
@@ -210,26 +252,20 @@ def _by_name(names, values):
     return {n: float(v) for n, v in zip(names, values)}
 
 
-def _add_odometry(series, msg, log):
-    roll, yaw = _roll_yaw(msg.pose.pose.orientation)
-    tw = msg.twist.twist
-    series.add(_stamp(msg.header), log, x=msg.pose.pose.position.x, y=msg.pose.pose.position.y,
-               roll=roll, yaw=yaw, v_x=tw.linear.x, v_y=tw.linear.y, yaw_rate=tw.angular.z)
+_ODOMETRY_NAMES = ('x', 'y', 'roll', 'yaw', 'v_x', 'v_y', 'yaw_rate')
+_IMU_NAMES = ('roll', 'yaw', 'roll_rate')
+_POINT_NAMES = ('x', 'y')
 
 
-def _add_imu(series, msg, log):
-    roll, yaw = _roll_yaw(msg.orientation)
-    series.add(_stamp(msg.header), log, roll=roll, yaw=yaw, roll_rate=msg.angular_velocity.x)
+def _odometry_row(x, y, q, v_x, v_y, yaw_rate):
+    roll, yaw = _roll_yaw(q)
+    return x, y, roll, yaw, v_x, v_y, yaw_rate
 
 
-def _add_joints(series, msg, log, attr):
-    values = _by_name(msg.name, getattr(msg, attr))
-    series.add(_stamp(msg.header), log, **{k: values[k] for k in JOINTS if k in values})
-
-
-def _add_joint_rates(series, msg, log):
-    pos = _by_name(msg.name, msg.position)
-    vel = _by_name(msg.name, msg.velocity)
+def _joint_rates(names, position, velocity):
+    """Return ``(names, values)`` of ``/joint_states``: steer, steer rate, wheel speeds."""
+    pos = _by_name(names, position)
+    vel = _by_name(names, velocity)
     values = {}
     if 'steering' in pos:
         values['steer'] = pos['steering']
@@ -238,22 +274,88 @@ def _add_joint_rates(series, msg, log):
     for wheel in ('front_wheel', 'rear_wheel'):
         if wheel in vel:
             values[wheel] = vel[wheel]
-    series.add(_stamp(msg.header), log, **values)
+    return tuple(values), tuple(values.values())
 
 
-def _add_state(series, msg, log):
-    values = msg.position if len(msg.position) == len(msg.name) else msg.velocity
-    series.add(_stamp(msg.header), log, **_by_name(msg.name, values))
+def _joints(names, values):
+    """Return ``(names, values)`` of the :data:`JOINTS` among ``names`` (a command)."""
+    by_name = _by_name(names, values)
+    return (tuple(k for k in JOINTS if k in by_name),
+            tuple(by_name[k] for k in JOINTS if k in by_name))
 
 
-def _add_point(series, msg, log, msgtype):
-    if msgtype == 'geometry_msgs/msg/PointStamped':
-        p = msg.point
-    elif msgtype == 'geometry_msgs/msg/PoseStamped':
-        p = msg.pose.position
-    else:
-        p = msg.pose.pose.position
-    series.add(_stamp(msg.header), log, x=p.x, y=p.y)
+#: names tuples of JointState messages that hold no name twice
+_UNIQUE_NAMES = {}
+
+
+def _named(names, values):
+    """Return ``(names, values)`` paired as :func:`_by_name` pairs them (repeated: the last)."""
+    names = tuple(names)
+    unique = _UNIQUE_NAMES.get(names)
+    if unique is None:
+        unique = _UNIQUE_NAMES[names] = len(set(names)) == len(names)
+    if unique and len(values) == len(names):
+        return names, values
+    by_name = _by_name(names, values)
+    return tuple(by_name), tuple(by_name.values())
+
+
+def _state(names, position, velocity):
+    """Return ``(names, values)`` of a ``"<quantity> [<unit>]"`` JointState (truth, controller)."""
+    return _named(names, position if len(position) == len(names) else velocity)
+
+
+def _add_message(series, key, msgtype, msg, log):
+    """Add a message rosbags decoded to the series of ``key`` (see :func:`_add_fast`)."""
+    if key == 'clock':
+        series.add_row(int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec), log, (), ())
+        return
+    stamp = _stamp(msg.header)
+    if key in ('gt_odom', 'odom'):
+        p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+        series.add_row(stamp, log, _ODOMETRY_NAMES, _odometry_row(
+            p.x, p.y, (q.x, q.y, q.z, q.w), tw.linear.x, tw.linear.y, tw.angular.z))
+    elif key == 'imu':
+        q = msg.orientation
+        roll, yaw = _roll_yaw((q.x, q.y, q.z, q.w))
+        series.add_row(stamp, log, _IMU_NAMES, (roll, yaw, msg.angular_velocity.x))
+    elif key == 'joints':
+        series.add_row(stamp, log, *_joint_rates(msg.name, msg.position, msg.velocity))
+    elif key == 'command':
+        series.add_row(stamp, log, *_joints(msg.name, msg.velocity))
+    elif key in ('gt_state', 'controller_state'):
+        series.add_row(stamp, log, *_state(msg.name, msg.position, msg.velocity))
+    elif key == 'reference':
+        if msgtype == 'geometry_msgs/msg/PointStamped':
+            p = msg.point
+        elif msgtype == 'geometry_msgs/msg/PoseStamped':
+            p = msg.pose.position
+        else:
+            p = msg.pose.pose.position
+        series.add_row(stamp, log, _POINT_NAMES, (p.x, p.y))
+
+
+def _add_fast(series, key, stamp, fields, log):
+    """Add what a :mod:`.cdr` reader read, as :func:`_add_message` adds the decoded message."""
+    if key == 'clock':
+        series.add_row(stamp, log, (), ())
+    elif key in ('gt_odom', 'odom', 'reference') and len(fields) == 85:    # Odometry
+        if key == 'reference':
+            series.add_row(stamp, log, _POINT_NAMES, fields[:2])
+        else:
+            series.add_row(stamp, log, _ODOMETRY_NAMES, _odometry_row(
+                fields[0], fields[1], fields[3:7], fields[43], fields[44], fields[48]))
+    elif key == 'imu':
+        roll, yaw = _roll_yaw(fields[:4])
+        series.add_row(stamp, log, _IMU_NAMES, (roll, yaw, fields[13]))
+    elif key == 'joints':
+        series.add_row(stamp, log, *_joint_rates(*fields))
+    elif key == 'command':
+        series.add_row(stamp, log, *_joints(fields[0], fields[2]))
+    elif key in ('gt_state', 'controller_state'):
+        series.add_row(stamp, log, *_state(*fields))
+    elif key == 'reference':                                                # PointStamped
+        series.add_row(stamp, log, _POINT_NAMES, fields[:2])
 
 
 def _diag_key(key):
@@ -391,35 +493,36 @@ def _read(reader, path, namespace=None):
                        f'is in the bag (topics: {found})')
     store = typestore()
     conns = [c for c in reader.connections if c.id in wanted]
+    # the bulk topics are read by .cdr's readers; rosbags decodes the rest, and whatever
+    # those readers refuse (it then decodes the message or names its problem)
+    fast = {c.id: make_reader(wanted[c.id][1]) if _FAST_READERS else None for c in conns}
     paths = []
+    counts = data.message_counts
     for conn, log, raw in iter_raw(reader, conns):
         key, msgtype = wanted[conn.id]
+        counts[conn.topic] = counts.get(conn.topic, 0) + 1
+        series = data.series.setdefault(key, _Series()) if key != 'diagnostics' else None
+        read = fast[conn.id]
+        if read is not None:
+            try:
+                stamp, fields = read(raw)
+            except (ValueError, struct.error):
+                pass
+            else:
+                _add_fast(series, key, stamp, fields, log)
+                continue
         try:
             msg = store.deserialize_cdr(raw, msgtype)
         except Exception as err:  # noqa: B902 - any decoder failure means corrupt data
             raise BagError(f'a message on {conn.topic} (log time {log} ns) in {path} does '
                            f'not decode as {msgtype}: corrupt ({err})') from None
-        data.message_counts[conn.topic] = data.message_counts.get(conn.topic, 0) + 1
-        series = data.series.setdefault(key, _Series()) if key != 'diagnostics' else None
-        if key in ('gt_odom', 'odom'):
-            _add_odometry(series, msg, log)
-        elif key == 'imu':
-            _add_imu(series, msg, log)
-        elif key == 'joints':
-            _add_joint_rates(series, msg, log)
-        elif key == 'command':
-            _add_joints(series, msg, log, 'velocity')
-        elif key in ('gt_state', 'controller_state'):
-            _add_state(series, msg, log)
-        elif key == 'reference':
-            _add_point(series, msg, log, msgtype)
-        elif key == 'clock':
-            series.add(int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec), log)
-        elif key == 'diagnostics':
+        if key == 'diagnostics':
             _add_diagnostics(data, msg, log)
         elif key == 'path':
             paths.append(np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses],
                                   dtype=float).reshape(-1, 2))
+        else:
+            _add_message(series, key, msgtype, msg, log)
     if not any(data.has(k) for k in PLANT_KEYS):
         found = ', '.join(f'{t} ({n})' for t, n in sorted(data.message_counts.items()))
         raise BagError(f'{path}: no plant data: none of '

@@ -10,13 +10,14 @@
     sync: latest                  # the drivers are not synchronised
     rate_hz: 100.0
     mode: path_following
-    # a compact "8" (two 6 m loops, centres 16 m apart: a 30 m x 12 m lot), speeds 2-4 m/s
-    reference: "{type: eight_r25, radius: 6.0, center_distance: 16.0, transition: 3.0, v_mean: 3.0, v_amplitude: 1.0}"
+    # a compact "8" (two 6 m loops, centres 16 m apart: a 30 m x 12 m lot), speeds 2.5-4 m/s
+    reference: "{type: eight_r25, radius: 6.0, center_distance: 16.0, transition: 3.0, v_mean: 3.25, v_amplitude: 0.75}"
     reference_anchor: bike        # the 8 starts where the bike engages, along its heading
     path_v_max: 4.0               # [m/s] cap of the path speed
     speed_cap: 4.5                # [m/s] hard cap: no command and no approach asks more
     engage_speed: -1.0            # [m/s] -1: the envelope's lowest speed
     excitation: 0.4               # [rad/s] RMS of the steering-rate multisine; 0: off
+    excitation_v_full: 3.0        # [m/s] full multisine from here on, (v / this)^2 below
     excitation_speed_step: 0.1    # [m/s] speed steps on the rear wheel
     stale_timeout: 0.25           # [s] five periods of the 20 Hz GNSS
     odom_loss_timeout: 2.0        # [s] dead reckoning, then straight and slow

@@ -374,7 +374,7 @@ class ControllerNode(Node):
                 self._exc = Excitation(
                     steer_rate_rms=v['excitation'], speed_step=v['excitation_speed_step'],
                     f_min=v['excitation_f_min'], f_max=v['excitation_f_max'],
-                    t_on=v['excitation_start'],
+                    t_on=v['excitation_start'], v_full=v['excitation_v_full'],
                     t_off=(v['excitation_start'] + v['excitation_duration']
                            if v['excitation_duration'] > 0.0 else 1e9))
             except MotoControlError as exc:
@@ -987,7 +987,7 @@ class ControllerNode(Node):
             cmd = (out.steer_rate, out.omega_f, out.omega_r)
             if self._exc is not None and action == sv.RIDE and self._t_engaged is not None:
                 d_sr, d_om = excitation_command(self._exc, now * 1e-9 - self._t_engaged,
-                                                self.cfg.wheel_radius)
+                                                self.cfg.wheel_radius, speed)
                 lim = self.cfg.eic.params.steer_rate_max
                 cmd = (min(max(cmd[0] + d_sr, -lim), lim), cmd[1], max(cmd[2] + d_om, 0.0))
         w_cap = self.cfg.speed_cap / self.cfg.wheel_radius      # the hard speed cap
@@ -1141,7 +1141,8 @@ class ControllerNode(Node):
                 if self._exc is not None:
                     self.get_logger().info(
                         f'identification excitation: {self._exc.steer_rate_rms:.2f} rad/s RMS '
-                        f'steering, {self._exc.speed_step:.2f} m/s speed steps, from '
+                        f'steering (full from {self._exc.v_full:.1f} m/s), '
+                        f'{self._exc.speed_step:.2f} m/s speed steps, from '
                         f'{self._exc.t_on:.1f} s after the engagement')
         elif dec.action == sv.RIDE and old.action == sv.SLOW:            # re-join
             # at the bike's own projection (a point kept 2 m ahead would make the field

@@ -17,7 +17,10 @@ Usage::
 
 ``make bench`` runs every case (``bench/bench_faults.py``); ``test/test_first_ride.py`` runs
 the first ride and a combined fault ride. The processes of a case run in their own process
-groups and are killed with them.
+groups and are killed with them. Where the user may (root or ``CAP_SYS_NICE``), the
+emulator and the controller run at nice ``PRIORITY_NICE``, as the controller does on the
+bike's computer (docs/realtime.md): a rehearsal on a busy machine (a parallel test suite, a
+build) then rehearses the bike, not the machine's load.
 """
 
 import argparse
@@ -51,6 +54,8 @@ CIRCLE_CONTROLLER = {'reference': '"{type: circle, radius: 5.0, speed: 3.0}"',
                      'speed_cap': 3.5}
 #: when a case's fault starts, after the arm [s wall]
 FAULT_AT = 6.0
+#: nice value of the rehearsal's emulator and controller, where the user may lower it
+PRIORITY_NICE = -10
 _LOG = re.compile(r'^\[(\w+)\] \[(\d+\.\d+)\] \[([\w./]+)\]: (.*)$')
 
 
@@ -123,9 +128,20 @@ class RideResult:
         return None
 
 
+def _may_raise_priority() -> bool:
+    """Return whether this user may start a process at :data:`PRIORITY_NICE`."""
+    import resource
+    if os.geteuid() == 0:
+        return True
+    soft = resource.getrlimit(resource.RLIMIT_NICE)[0]      # the floor is 20 - soft
+    return soft == resource.RLIM_INFINITY or 20 - soft <= PRIORITY_NICE
+
+
 def _python_module(name: str, args, log: Path, env) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, '-m', f'moto_sim_node.{name}', '--ros-args',
-                             *args], cwd=REPO, env=env, stdout=log.open('w'),
+    cmd = [sys.executable, '-m', f'moto_sim_node.{name}', '--ros-args', *args]
+    if _may_raise_priority():       # every thread (DDS's too) starts at the raised priority
+        cmd = ['nice', '-n', str(PRIORITY_NICE - os.nice(0)), *cmd]
+    return subprocess.Popen(cmd, cwd=REPO, env=env, stdout=log.open('w'),
                             stderr=subprocess.STDOUT, start_new_session=True)
 
 

@@ -67,6 +67,21 @@ def test_predicted_channels_are_the_sensor_models_samples():
             assert y[i] == pytest.approx(ch[name], abs=1e-9), name
 
 
+def test_the_multisine_scales_with_the_square_of_the_speed_below_v_full():
+    """Same roll excitation at every speed: the steering's roll moment grows with v^2."""
+    exc, full = Excitation(v_full=3.0), Excitation()
+    t = np.linspace(6.0, 9.0, 301)          # after the fade-in
+    ref = np.array([full.steer_rate(x) for x in t])
+    rms = float(np.sqrt(np.mean(ref ** 2)))
+    assert 0.3 < rms < 0.5                  # about the RMS asked (a short window)
+    for v, scale in ((1.5, 0.25), (-1.5, 0.25), (3.0, 1.0), (4.5, 1.0), (0.0, 0.0)):
+        got = np.array([exc.steer_rate(x, v) for x in t])
+        np.testing.assert_allclose(got, scale * ref, rtol=1e-12, atol=1e-15)
+    # the speed steps are not scaled; without a speed the multisine is full
+    assert excitation_command(exc, 7.0, 0.2, 1.0)[1] == excitation_command(full, 7.0, 0.2)[1]
+    assert excitation_command(exc, 7.0, 0.2)[0] == full.steer_rate(7.0)
+
+
 def test_grid_holds_each_command_over_its_period_and_marks_gaps():
     t = np.arange(0, 100) * 0.01
     t = np.delete(t, [50, 51, 52])          # a gap of 4 periods

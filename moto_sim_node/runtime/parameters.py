@@ -239,6 +239,9 @@ _controller = (
      'the command while riding [rad/s]; 0: off', (0.0, 2.0)),
     ('excitation_speed_step', 0.1, 'with excitation > 0: speed steps added to the '
      'rear-wheel command [m/s]', (0.0, 2.0)),
+    ('excitation_v_full', 3.0, 'with excitation > 0: the multisine is full from this speed on '
+     'and scales with (speed / excitation_v_full)^2 below it, so the roll excitation is the '
+     'same at every speed [m/s]; 0: full at every speed', (0.0, 100.0)),
     ('excitation_f_min', 0.3, 'lowest multisine frequency [Hz]', (0.01, 20.0)),
     ('excitation_f_max', 4.0, 'highest multisine frequency [Hz]', (0.02, 40.0)),
     ('excitation_start', 3.0, 'the excitation fades in this long after the engagement [s]',

@@ -19,6 +19,8 @@ VENV ?= .venv
 VENV_PY := $(VENV)/bin/python
 STAMP := $(VENV)/.moto-stamp
 PYTEST_TIMEOUT ?= 300
+# test processes (pytest-xdist); each runs whole test files, on ROS domains of its own
+TEST_WORKERS ?= 2
 PYTEST_ARGS ?=
 DEMO_ARGS ?=
 LINT_PATHS := $(wildcard moto_dynamics moto_control moto_sim_node test bench tools launch) setup.py
@@ -47,7 +49,8 @@ $(STAMP): requirements.txt constraints.txt $(TF2_MSGS_SOURCES)
 	@touch $@
 
 test: venv
-	$(VENV_PY) -m pytest -q test --timeout=$(PYTEST_TIMEOUT) $(PYTEST_ARGS)
+	$(VENV_PY) -m pytest -q test -n $(TEST_WORKERS) --dist loadfile --timeout=$(PYTEST_TIMEOUT) \
+	    $(PYTEST_ARGS)
 
 demo: venv
 	$(VENV_PY) -m moto_sim_node.demo $(DEMO_ARGS)

@@ -1,10 +1,14 @@
 """
 Pytest set-up shared by every test module.
 
-DDS isolation: other engineers and CI run DDS tests on this machine at the same time. Unless
-``ROS_DOMAIN_ID`` is already set, this picks a random domain in 1..200 at import time, before
-any test creates a ROS context, and keeps discovery on this host
-(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``). Subprocesses started by tests inherit both.
+DDS isolation: each test runs on its own ``ROS_DOMAIN_ID``, set in the environment before
+its fixtures are made, with discovery kept on this host
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``); subprocesses started by a test inherit both.
+The domains come from 1..200, split into one disjoint range per pytest-xdist worker
+(``make test`` runs ``-n 2``), taken in turn from a random start: two tests that run at the
+same time never share a domain, and other runs on the machine rarely meet this one. A module
+whose module-scoped fixtures start ROS processes that its tests talk to is marked
+``pytestmark = pytest.mark.ros_domain('module')``: its tests share one domain.
 
 Shared helpers are the package ``test/helpers`` (:mod:`helpers.ros`, :mod:`helpers.bags`, ...),
 never another test module: this directory goes on ``sys.path`` here, whatever pytest's import
@@ -16,11 +20,55 @@ from pathlib import Path
 import random
 import sys
 
+import pytest
+
 _TEST_DIR = str(Path(__file__).resolve().parent)
 if _TEST_DIR not in sys.path:
     sys.path.insert(0, _TEST_DIR)
 
-if 'ROS_DOMAIN_ID' not in os.environ:
-    os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 200))
+DOMAINS = range(1, 201)             #: the ROS domains tests use (manual runs: 201..232)
+
+
+def _worker_domains():
+    """Return this worker's share of :data:`DOMAINS` (all of it without xdist)."""
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    count = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1') or 1)
+    index = int(worker[2:]) if worker.startswith('gw') and worker[2:].isdigit() else 0
+    size = len(DOMAINS) // max(count, 1)
+    return DOMAINS[index * size:(index + 1) * size] if count > 1 else DOMAINS
+
+
+class _DomainPool:
+    """Hand out this worker's domains in turn, one per test (or per marked module)."""
+
+    def __init__(self):
+        self.domains = _worker_domains()
+        self.next = random.SystemRandom().randrange(len(self.domains))
+        self.key = None
+
+    def take(self, key) -> str:
+        if key != self.key:
+            self.key = key
+            self.next = (self.next + 1) % len(self.domains)
+        return str(self.domains[self.next])
+
+
+_POOL = _DomainPool()
+os.environ['ROS_DOMAIN_ID'] = _POOL.take(None)     # for anything made at collection time
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+
+def pytest_configure(config):
+    """Register the markers of this suite."""
+    config.addinivalue_line(
+        'markers', "ros_domain(scope): 'module' makes a module's tests share one ROS domain")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """Give the test its ROS domain before any of its fixtures is made."""
+    marker = item.get_closest_marker('ros_domain')
+    scope = marker.args[0] if marker is not None and marker.args else 'test'
+    key = item.module.__name__ if scope == 'module' else item.nodeid
+    os.environ['ROS_DOMAIN_ID'] = _POOL.take(key)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

@@ -32,6 +32,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 import yaml
 
+#: the module's fixtures start the ROS processes its tests talk to
+pytestmark = pytest.mark.ros_domain('module')
+
 N = 3000  # messages per sensor topic in the zero-loss run
 SENSORS = {'/imu/data': Imu, '/odom': Odometry, '/joint_states': JointState}
 MCAP_MAGIC = b'\x89MCAP0\r\n'

@@ -47,7 +47,7 @@ FIRST_MESSAGE_TIMEOUT = 60.0  # covers a cold numba cache in the fresh install s
 TOPIC_NAMES = ('/clock', '/imu/data', '/odom', '/joint_states', '/diagnostics')
 CLEAN_EXIT = (0, -signal.SIGINT, 128 + signal.SIGINT)
 
-pytestmark = pytest.mark.colcon
+pytestmark = [pytest.mark.colcon, pytest.mark.ros_domain('module')]
 
 
 def _declared_executables(setup_py):
@@ -66,7 +66,7 @@ def _clean_env(tmp_path):
     env.pop('PYTHONPATH', None)
     env['PATH'] = os.pathsep.join([str(Path(sys.executable).parent), env.get('PATH', '')])
     env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')
-    # conftest.py picks a random domain per run; keep it (or pick one if run without it).
+    # conftest.py gives the module its domain; keep it (or pick one if run without it).
     env['ROS_DOMAIN_ID'] = os.environ.get('ROS_DOMAIN_ID') or str(random.randint(1, 200))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'

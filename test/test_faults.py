@@ -2,7 +2,7 @@
 Fault injection into the real processes over real DDS, each case bounded in time.
 
 Every process a test starts runs in a process group of its own and is ended with its group
-(SIGINT, then SIGKILL after 10 s). DDS isolation: the test run's random ``ROS_DOMAIN_ID`` and
+(SIGINT, then SIGKILL after 10 s). DDS isolation: the test's own ``ROS_DOMAIN_ID`` and
 localhost discovery (conftest.py), inherited by every process started here.
 
 The numbered fault cases and the test that keeps each fixed (a case covered elsewhere

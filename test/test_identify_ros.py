@@ -25,7 +25,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 import yaml
 
-pytestmark = pytest.mark.timeout(420)
+pytestmark = [pytest.mark.timeout(420), pytest.mark.ros_domain('module')]
 
 OFF = {'h': 1.25, 'I_x': 0.6, 'l_t': 1.3, 'k_gamma': 0.7, 'k_phi': 1.3, 'tau_steer': 1.4}
 

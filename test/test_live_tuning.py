@@ -20,6 +20,9 @@ import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
+#: the module's fixtures start the ROS processes its tests talk to
+pytestmark = pytest.mark.ros_domain('module')
+
 TIMEOUT = 45.0
 
 

@@ -1,7 +1,7 @@
 """
 Tool subprocesses, polling and rclpy nodes for the tests that run over real DDS.
 
-DDS isolation comes from test/conftest.py (a random ``ROS_DOMAIN_ID`` and localhost
+DDS isolation comes from test/conftest.py (a ``ROS_DOMAIN_ID`` per test and localhost
 discovery, inherited by subprocesses); every rclpy context here uses that domain. Every
 subprocess starts with SIGINT at its default, as from a terminal, whatever the test runner
 inherited (a background ``make test &`` of a script ignores SIGINT, and so would its

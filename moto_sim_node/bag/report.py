@@ -90,6 +90,7 @@ import json
 import math
 import os
 from pathlib import Path
+import signal
 import struct
 import sys
 
@@ -567,6 +568,11 @@ def _rel(data, t0, ns):
 
 
 def _derive(data):
+    return _derive_errors(data, _derive_path(data))
+
+
+def _derive_path(data):
+    """Return the time origin and the path (:func:`_derive_errors` adds the errors)."""
     stamped = [data.series[k].times().min() for k in
                ('gt_odom', 'gt_state', 'odom', 'imu', 'joints', 'command') if data.has(k)]
     d = _Derived(t0=min(stamped) if stamped else data.start_ns)
@@ -576,6 +582,11 @@ def _derive(data):
         d.path_source = 'ground_truth' if src == 'gt_odom' else 'odom'
         d.path_t = _rel(data, d.t0, series.times())
         d.path_xy = np.column_stack([series.column('x'), series.column('y')])
+    return d
+
+
+def _derive_errors(data, d):
+    """Add the tracking errors against the reference path to ``d``; return it."""
     if d.path_xy is not None and data.reference_path is not None and len(data.reference_path) > 1:
         _, d.cross, s_bike = polyline_errors(d.path_xy, data.reference_path)
         if data.has('reference'):
@@ -751,147 +762,287 @@ def summarise(data, d=None, wall_time=None):
 
 # -- plots ------------------------------------------------------------------------------------
 
-def _plots(data, d, report_dir):
+#: the dpi of the PNGs; the figures are made at it, so that tight_layout measures the text
+#: with the renderer savefig then draws with (one text layout per figure, not two)
+_DPI = 110
+#: zlib level of the PNGs: 1 writes them several times faster than the default 6, same pixels
+_PNG = {'compress_level': 1}
+
+
+def _pyplot():
+    """Return matplotlib's pyplot on the Agg backend (imported on first use)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    return plt
 
-    report_dir.mkdir(parents=True, exist_ok=True)
-    written = []
 
-    def save(fig, name):
-        fig.tight_layout()
-        path = report_dir / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(str(path))
+def _save(plt, fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI, pil_kwargs=_PNG)
+    plt.close(fig)
 
-    def time_axes(n, title):
-        fig, axes = plt.subplots(n, 1, figsize=(9, 2.6 * n + 0.6), sharex=True, squeeze=False)
-        axes = axes[:, 0]
-        axes[0].set_title(title)
-        axes[-1].set_xlabel('time [s]')
-        for ax in axes:
-            ax.grid(True, alpha=0.3)
-        return fig, axes
 
-    def diag_series(name):
-        return controller_series(data, d, name)
-
-    # XY path against the reference
-    if d.path_xy is not None or data.reference_path is not None:
-        fig, ax = plt.subplots(figsize=(7.5, 7))
-        if data.reference_path is not None:
-            ax.plot(data.reference_path[:, 0], data.reference_path[:, 1], 'k--', lw=1.2,
-                    label='reference path')
-        if d.path_xy is not None:
-            label = 'true path' if d.path_source == 'ground_truth' else 'path (odom)'
-            ax.plot(d.path_xy[:, 0], d.path_xy[:, 1], 'C0', lw=1.4, label=label)
-            ax.plot(d.path_xy[:1, 0], d.path_xy[:1, 1], 'C0o', label='start')
-        if d.path_source == 'ground_truth' and data.has('odom'):
-            o = data.series['odom']
-            ax.plot(o.column('x'), o.column('y'), 'C1', lw=0.6, alpha=0.6, label='odom')
-        ax.set_xlabel('x (east) [m]')
-        ax.set_ylabel('y (north) [m]')
-        ax.set_aspect('equal', adjustable='datalim')
+def _time_axes(plt, n, title):
+    fig, axes = plt.subplots(n, 1, figsize=(9, 2.6 * n + 0.6), sharex=True, squeeze=False,
+                             dpi=_DPI)
+    axes = axes[:, 0]
+    axes[0].set_title(title)
+    axes[-1].set_xlabel('time [s]')
+    for ax in axes:
         ax.grid(True, alpha=0.3)
-        ax.legend(loc='best')
-        ax.set_title('XY path (odom frame, ENU)')
-        save(fig, 'xy_path.png')
+    return fig, axes
 
-    # cross- and along-track error
-    if d.cross is not None:
-        rows = 2 if d.along is not None else 1
-        fig, axes = time_axes(rows, f'Tracking error ({d.path_source} vs reference path)')
-        axes[0].plot(d.path_t, d.cross, 'C0')
-        axes[0].axvline(d.path_t[0] + ERROR_WINDOW_START, color='0.5', ls=':', lw=1)
-        axes[0].set_ylabel('cross-track error [m]\n(+ left of path)')
-        if d.along is not None:
-            axes[1].plot(d.path_t, d.along, 'C1')
-            axes[1].set_ylabel('along-track error [m]\n(+ bike behind)')
-        save(fig, 'tracking_error.png')
 
-    # roll and steer
+def _plot_xy_path(plt, data, d, path):
+    """Plot the XY path against the reference; return False if there is neither."""
+    if d.path_xy is None and data.reference_path is None:
+        return False
+    fig, ax = plt.subplots(figsize=(7.5, 7), dpi=_DPI)
+    if data.reference_path is not None:
+        ax.plot(data.reference_path[:, 0], data.reference_path[:, 1], 'k--', lw=1.2,
+                label='reference path')
+    if d.path_xy is not None:
+        label = 'true path' if d.path_source == 'ground_truth' else 'path (odom)'
+        ax.plot(d.path_xy[:, 0], d.path_xy[:, 1], 'C0', lw=1.4, label=label)
+        ax.plot(d.path_xy[:1, 0], d.path_xy[:1, 1], 'C0o', label='start')
+    if d.path_source == 'ground_truth' and data.has('odom'):
+        o = data.series['odom']
+        ax.plot(o.column('x'), o.column('y'), 'C1', lw=0.6, alpha=0.6, label='odom')
+    ax.set_xlabel('x (east) [m]')
+    ax.set_ylabel('y (north) [m]')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='best')
+    ax.set_title('XY path (odom frame, ENU)')
+    _save(plt, fig, path)
+    return True
+
+
+def _plot_tracking_error(plt, data, d, path):
+    """Plot the cross- and along-track error; return False without them."""
+    if d.cross is None:
+        return False
+    rows = 2 if d.along is not None else 1
+    fig, axes = _time_axes(plt, rows, f'Tracking error ({d.path_source} vs reference path)')
+    axes[0].plot(d.path_t, d.cross, 'C0')
+    axes[0].axvline(d.path_t[0] + ERROR_WINDOW_START, color='0.5', ls=':', lw=1)
+    axes[0].set_ylabel('cross-track error [m]\n(+ left of path)')
+    if d.along is not None:
+        axes[1].plot(d.path_t, d.along, 'C1')
+        axes[1].set_ylabel('along-track error [m]\n(+ bike behind)')
+    _save(plt, fig, path)
+    return True
+
+
+def _plot_roll_steer(plt, data, d, path):
+    """Plot roll and steer angle with the controller's references; False without them."""
     roll, steer = _roll_series(data, d), _steer_series(data, d)
-    if roll or steer:
-        fig, axes = time_axes(2, 'Roll and steer angle')
-        if roll:
-            axes[0].plot(roll[0], np.degrees(roll[1]), 'C0', label=roll[2])
-            for key, label, style in (('roll_eq', 'roll equilibrium', 'C3--'),
-                                      ('roll_ref', 'roll reference', 'C2--')):
-                s = diag_series(key)
-                if s is not None:
-                    axes[0].plot(s[0], np.degrees(s[1]), style, label=label)
-            axes[0].legend(loc='best')
-        axes[0].set_ylabel('roll [deg]\n(+ right side down)')
-        if steer:
-            axes[1].plot(steer[0], np.degrees(steer[1]), 'C0', label=steer[2])
-            s = diag_series('steer_ref')
+    if not (roll or steer):
+        return False
+    fig, axes = _time_axes(plt, 2, 'Roll and steer angle')
+    if roll:
+        axes[0].plot(roll[0], np.degrees(roll[1]), 'C0', label=roll[2])
+        for key, label, style in (('roll_eq', 'roll equilibrium', 'C3--'),
+                                  ('roll_ref', 'roll reference', 'C2--')):
+            s = controller_series(data, d, key)
             if s is not None:
-                axes[1].plot(s[0], np.degrees(s[1]), 'C2--', label='steer reference')
-            axes[1].legend(loc='best')
-        axes[1].set_ylabel('steer angle [deg]\n(+ left)')
-        save(fig, 'roll_steer.png')
-
-    # speed and tau_dot
-    speed, speed_ref, tau_dot = _speed_series(data, d), diag_series('speed_ref'), \
-        diag_series('tau_dot')
-    if speed or speed_ref or tau_dot:
-        rows = 2 if tau_dot is not None else 1
-        fig, axes = time_axes(rows, 'Speed' + (' and path-following rate' if tau_dot else ''))
-        if speed:
-            axes[0].plot(speed[0], speed[1], 'C0', label=speed[2])
-        if speed_ref is not None:
-            axes[0].plot(speed_ref[0], speed_ref[1], 'C2--', label='speed reference')
-        axes[0].set_ylabel('speed [m/s]')
+                axes[0].plot(s[0], np.degrees(s[1]), style, label=label)
         axes[0].legend(loc='best')
-        if tau_dot is not None:
-            axes[1].plot(tau_dot[0], tau_dot[1], 'C1')
-            axes[1].set_ylabel('tau_dot [1]\n(path parameter rate)')
-        save(fig, 'speed_tau_dot.png')
-
-    st = data.series.get('gt_state') if data.has('gt_state') else None
-    if st is not None:
-        t = _rel(data, d.t0, st.times())
-        panels = [('slip ratio [1]', ('slip_ratio_front', 'slip_ratio_rear'), 1.0),
-                  ('slip angle [deg]', ('slip_angle_front', 'slip_angle_rear'), 180 / math.pi)]
-        panels = [(label, [_find(st.values, q) for q in qs], k) for label, qs, k in panels]
-        panels = [(label, names, k) for label, names, k in panels if any(names)]
-        if panels:
-            fig, axes = time_axes(len(panels), 'Tyre slip (ground truth)')
-            for ax, (label, names, k) in zip(axes, panels):
-                for name, wheel, color in zip(names, ('front', 'rear'), ('C0', 'C1')):
-                    if name:
-                        ax.plot(t, st.column(name) * k, color, label=wheel)
-                ax.set_ylabel(label)
-                ax.legend(loc='best')
-            save(fig, 'slip.png')
-        loads = [(_find(st.values, q), w)
-                 for q, w in (('normal_load_front', 'front'), ('normal_load_rear', 'rear'))]
-        if any(n for n, _ in loads):
-            fig, axes = time_axes(1, 'Normal loads (ground truth)')
-            for (name, wheel), color in zip(loads, ('C0', 'C1')):
-                if name:
-                    axes[0].plot(t, st.column(name), color, label=wheel)
-            axes[0].set_ylabel('normal load [N]')
-            axes[0].legend(loc='best')
-            save(fig, 'normal_loads.png')
-
-    if data.has('command'):
-        c = data.series['command']
-        t = _rel(data, d.t0, c.times())
-        fig, axes = time_axes(2, 'Command history (/moto/command)')
-        if 'steering' in c.values:
-            axes[0].plot(t, c.column('steering'), 'C0', drawstyle='steps-post')
-        axes[0].set_ylabel('steering-rate command\n[rad/s]')
-        for wheel, color in (('front_wheel', 'C0'), ('rear_wheel', 'C1')):
-            if wheel in c.values:
-                axes[1].plot(t, c.column(wheel), color, drawstyle='steps-post',
-                             label=wheel.replace('_', ' '))
-        axes[1].set_ylabel('wheel-speed command\n[rad/s]')
+    axes[0].set_ylabel('roll [deg]\n(+ right side down)')
+    if steer:
+        axes[1].plot(steer[0], np.degrees(steer[1]), 'C0', label=steer[2])
+        s = controller_series(data, d, 'steer_ref')
+        if s is not None:
+            axes[1].plot(s[0], np.degrees(s[1]), 'C2--', label='steer reference')
         axes[1].legend(loc='best')
-        save(fig, 'commands.png')
-    return written
+    axes[1].set_ylabel('steer angle [deg]\n(+ left)')
+    _save(plt, fig, path)
+    return True
+
+
+def _plot_speed_tau_dot(plt, data, d, path):
+    """Plot the speed and the path-following rate; return False without them."""
+    speed, speed_ref = _speed_series(data, d), controller_series(data, d, 'speed_ref')
+    tau_dot = controller_series(data, d, 'tau_dot')
+    if not (speed or speed_ref or tau_dot):
+        return False
+    rows = 2 if tau_dot is not None else 1
+    fig, axes = _time_axes(plt, rows, 'Speed' + (' and path-following rate' if tau_dot else ''))
+    if speed:
+        axes[0].plot(speed[0], speed[1], 'C0', label=speed[2])
+    if speed_ref is not None:
+        axes[0].plot(speed_ref[0], speed_ref[1], 'C2--', label='speed reference')
+    axes[0].set_ylabel('speed [m/s]')
+    axes[0].legend(loc='best')
+    if tau_dot is not None:
+        axes[1].plot(tau_dot[0], tau_dot[1], 'C1')
+        axes[1].set_ylabel('tau_dot [1]\n(path parameter rate)')
+    _save(plt, fig, path)
+    return True
+
+
+def _ground_truth_state(data, d):
+    """Return ``(series, relative times)`` of ``/ground_truth/state``, or None."""
+    if not data.has('gt_state'):
+        return None
+    st = data.series['gt_state']
+    return st, _rel(data, d.t0, st.times())
+
+
+def _plot_slip(plt, data, d, path):
+    """Plot the tyre slip ratios and angles (ground truth); return False without them."""
+    gt = _ground_truth_state(data, d)
+    if gt is None:
+        return False
+    st, t = gt
+    panels = [('slip ratio [1]', ('slip_ratio_front', 'slip_ratio_rear'), 1.0),
+              ('slip angle [deg]', ('slip_angle_front', 'slip_angle_rear'), 180 / math.pi)]
+    panels = [(label, [_find(st.values, q) for q in qs], k) for label, qs, k in panels]
+    panels = [(label, names, k) for label, names, k in panels if any(names)]
+    if not panels:
+        return False
+    fig, axes = _time_axes(plt, len(panels), 'Tyre slip (ground truth)')
+    for ax, (label, names, k) in zip(axes, panels):
+        for name, wheel, color in zip(names, ('front', 'rear'), ('C0', 'C1')):
+            if name:
+                ax.plot(t, st.column(name) * k, color, label=wheel)
+        ax.set_ylabel(label)
+        ax.legend(loc='best')
+    _save(plt, fig, path)
+    return True
+
+
+def _plot_normal_loads(plt, data, d, path):
+    """Plot the normal loads (ground truth); return False without them."""
+    gt = _ground_truth_state(data, d)
+    if gt is None:
+        return False
+    st, t = gt
+    loads = [(_find(st.values, q), w)
+             for q, w in (('normal_load_front', 'front'), ('normal_load_rear', 'rear'))]
+    if not any(n for n, _ in loads):
+        return False
+    fig, axes = _time_axes(plt, 1, 'Normal loads (ground truth)')
+    for (name, wheel), color in zip(loads, ('C0', 'C1')):
+        if name:
+            axes[0].plot(t, st.column(name), color, label=wheel)
+    axes[0].set_ylabel('normal load [N]')
+    axes[0].legend(loc='best')
+    _save(plt, fig, path)
+    return True
+
+
+def _plot_commands(plt, data, d, path):
+    """Plot the command history; return False without commands."""
+    if not data.has('command'):
+        return False
+    c = data.series['command']
+    t = _rel(data, d.t0, c.times())
+    fig, axes = _time_axes(plt, 2, 'Command history (/moto/command)')
+    if 'steering' in c.values:
+        axes[0].plot(t, c.column('steering'), 'C0', drawstyle='steps-post')
+    axes[0].set_ylabel('steering-rate command\n[rad/s]')
+    for wheel, color in (('front_wheel', 'C0'), ('rear_wheel', 'C1')):
+        if wheel in c.values:
+            axes[1].plot(t, c.column(wheel), color, drawstyle='steps-post',
+                         label=wheel.replace('_', ' '))
+    axes[1].set_ylabel('wheel-speed command\n[rad/s]')
+    axes[1].legend(loc='best')
+    _save(plt, fig, path)
+    return True
+
+
+#: the PNGs in the order summary.json lists them: (file, function, needs the tracking errors)
+PLOTS = (
+    ('xy_path.png', _plot_xy_path, False),
+    ('tracking_error.png', _plot_tracking_error, True),
+    ('roll_steer.png', _plot_roll_steer, False),
+    ('speed_tau_dot.png', _plot_speed_tau_dot, False),
+    ('slip.png', _plot_slip, False),
+    ('normal_loads.png', _plot_normal_loads, False),
+    ('commands.png', _plot_commands, False),
+)
+#: the plots a second process draws while this one computes the tracking errors
+_FORKED = ('roll_steer.png', 'speed_tau_dot.png', 'slip.png', 'normal_loads.png')
+
+
+def _draw(names, data, d, report_dir):
+    """Draw the plots ``names`` of :data:`PLOTS`; return the names of those written."""
+    plt = _pyplot()
+    report_dir.mkdir(parents=True, exist_ok=True)
+    return [name for name, plot, _ in PLOTS
+            if name in names and plot(plt, data, d, report_dir / name)]
+
+
+def _plots(data, d, report_dir):
+    """Draw every plot the data allows (``d`` with its errors); return their paths."""
+    return [str(report_dir / n) for n in _draw({n for n, _, _ in PLOTS}, data, d, report_dir)]
+
+
+class _PlotWorker:
+    """
+    A forked child that draws some plots while the parent goes on (2 cores: ~2x faster).
+
+    The child inherits the data (no copy), writes its PNGs and sends back the names it
+    wrote, or its error; it runs nothing but matplotlib and leaves by ``os._exit``.
+    """
+
+    def __init__(self, names, data, d, report_dir):
+        _pyplot()
+        import matplotlib.backends.backend_agg  # noqa: F401 - imported before the fork
+        import PIL.PngImagePlugin  # noqa: F401 - (an import in the child could meet a lock)
+        report_dir.mkdir(parents=True, exist_ok=True)
+        read, write = os.pipe()
+        pid = os.fork()
+        if pid == 0:        # the child
+            code = 1
+            try:
+                os.close(read)
+                try:
+                    answer = {'written': _draw(names, data, d, report_dir)}
+                except Exception as exc:  # noqa: B902 - told to the parent, which raises it
+                    answer = {'error': f'{type(exc).__name__}: {exc}'}
+                with os.fdopen(write, 'w') as pipe:
+                    json.dump(answer, pipe)
+                code = 0
+            finally:
+                os._exit(code)
+        os.close(write)
+        self._pid, self._read = pid, read
+
+    def result(self):
+        """Wait for the child; return the names it wrote (raise its error)."""
+        try:
+            with os.fdopen(self._read) as pipe:
+                text = pipe.read()
+            self._read = None
+            _, status = os.waitpid(self._pid, 0)
+            self._pid = None
+        finally:
+            self.stop()
+        answer = json.loads(text) if text else {'error': f'the plot process died ({status})'}
+        if 'error' in answer:
+            raise RuntimeError(f'bag_report: a plot failed: {answer["error"]}')
+        return answer['written']
+
+    def stop(self):
+        """Kill the child if it still runs (Ctrl-C, an error here)."""
+        if self._read is not None:
+            os.close(self._read)
+            self._read = None
+        if self._pid is not None:
+            try:
+                os.kill(self._pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            os.waitpid(self._pid, 0)
+            self._pid = None
+
+
+def _parallel():
+    """Return True if a forked plot process can draw beside this one."""
+    return hasattr(os, 'fork') and (os.cpu_count() or 1) > 1
 
 
 def make_report(bag, report_dir=None, summary_path=None, *, wall_time=None, plots=True,
@@ -912,9 +1063,23 @@ def make_report(bag, report_dir=None, summary_path=None, *, wall_time=None, plot
     report_dir = Path(report_dir) if report_dir else run_dir / 'report'
     summary_path = Path(summary_path) if summary_path else run_dir / 'summary.json'
     data = load_bag(bag, namespace)
-    d = _derive(data)
-    summary = summarise(data, d, wall_time)
-    summary['plots'] = _plots(data, d, report_dir) if plots else []
+    d = _derive_path(data)
+    worker = None
+    try:
+        if plots and _parallel():
+            worker = _PlotWorker(_FORKED, data, d, report_dir)
+        _derive_errors(data, d)
+        summary = summarise(data, d, wall_time)
+        written = []
+        if plots:
+            mine = {n for n, _, _ in PLOTS if worker is None or n not in _FORKED}
+            written = _draw(mine, data, d, report_dir)
+            if worker is not None:
+                written += worker.result()
+        summary['plots'] = [str(report_dir / n) for n, _, _ in PLOTS if n in written]
+    finally:
+        if worker is not None:
+            worker.stop()
     summary_path.parent.mkdir(parents=True, exist_ok=True)
     tmp = summary_path.with_suffix('.json.tmp')
     tmp.write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')

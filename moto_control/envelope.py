@@ -97,6 +97,10 @@ class EnvelopeConfig:
                 raise EnvelopeError(f'envelope.{name}: must be finite and >= 0, got {v}')
 
 
+#: speeds whose :meth:`Envelope.kappa_max` an envelope keeps [1]
+_KAPPA_MEMO_SIZE = 1 << 16
+
+
 def _k_t(params) -> float:
     return params.g * params.b * params.l_t * math.cos(params.xi) / (params.h * params.l)
 
@@ -201,8 +205,25 @@ class Envelope:
     def _steer_cap(self) -> float:
         return self.config.lock_fraction * self.params.steer_max
 
+    @cached_property
+    def _kappa_memo(self) -> dict:
+        """Return the :meth:`kappa_max` values computed so far, by speed."""
+        return {}
+
     def kappa_max(self, v: float) -> float:
         """Return the largest path curvature [1/m] whose steady turn is inside at ``v``."""
+        # a pure function of the speed, asked again and again at the same speeds (R_min,
+        # phi_limit and a_lat_limit of one speed; a reference's samples at one speed): each
+        # speed's bisection runs once, the value is the same float
+        memo = self._kappa_memo
+        k = memo.get(v)
+        if k is None:
+            if len(memo) >= _KAPPA_MEMO_SIZE:
+                memo.clear()
+            k = memo[v] = self._kappa_max(v)
+        return k
+
+    def _kappa_max(self, v: float) -> float:
         p = self.params
         steer_cap = self._steer_cap()
         # the steer of the steady turn grows with kappa; so does the roll above v*

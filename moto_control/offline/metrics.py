@@ -24,6 +24,12 @@ def polyline_errors(points, polyline):
     """
     Project points onto a polyline.
 
+    Each point is projected onto every segment that can be its nearest (a k-d tree of the
+    segments' midpoints rules the others out: a segment is no nearer than its midpoint's
+    distance less its half length) and the nearest is kept, the first of equals in the
+    polyline's order: the numbers of projecting onto all segments, bit for bit
+    (:func:`_project`), in a few hundredths of the time.
+
     :param points: (N, 2) positions [m]
     :param polyline: (M, 2) vertices [m], M >= 2
     :returns: ``(distance, signed, s)``: distance to the polyline [m], the same signed
@@ -41,20 +47,71 @@ def polyline_errors(points, polyline):
     dist = np.empty(len(pts))
     signed = np.empty(len(pts))
     s = np.empty(len(pts))
+    finite = np.isfinite(pts).all(axis=1)
+    if len(a) <= _PRUNE_MIN_SEGMENTS or not finite.any() \
+            or not np.isfinite(a).all() or not np.isfinite(d).all():
+        _project_all(pts, a, d, seg2, seg, s0, dist, signed, s)
+        return dist, signed, s
+    if not finite.all():                  # NaN or infinite points: against every segment
+        bad = np.flatnonzero(~finite)
+        out = [np.empty(len(bad)) for _ in range(3)]
+        _project_all(pts[bad], a, d, seg2, seg, s0, *out)
+        dist[bad], signed[bad], s[bad] = out
+    from scipy.spatial import cKDTree
+    half = 0.5 * seg
+    mid = a + 0.5 * d
+    tree = cKDTree(mid)
+    good = np.flatnonzero(finite)
+    # a segment's midpoint bounds the distance to it from above: the nearest midpoint's
+    # distance bounds the nearest segment's; a segment whose midpoint is further than that
+    # plus its half length cannot be nearer (the slack covers rounding)
+    near, _ = tree.query(pts[good])
+    scale = 1e-9 * (1.0 + float(np.max(np.abs(mid))) + float(np.max(np.abs(pts[good]))))
+    h_max = float(half.max())
+    for i in range(0, len(good), _BLOCK):
+        rows = good[i:i + _BLOCK]
+        p = pts[rows]
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        radius = 0.5 * float(np.hypot(*(hi - lo))) + float(near[i:i + _BLOCK].max()) \
+            + h_max + scale
+        cand = np.array(sorted(tree.query_ball_point(centre, radius)), dtype=np.intp)
+        out = [np.empty(len(rows)) for _ in range(3)]
+        _project(p, a[cand], d[cand], seg2[cand], seg[cand], s0[cand], *out)
+        dist[rows], signed[rows], s[rows] = out
+    return dist, signed, s
+
+
+#: polylines of at most this many segments are projected onto whole [1]
+_PRUNE_MIN_SEGMENTS = 64
+#: consecutive points projected onto one candidate set [1]
+_BLOCK = 32
+
+
+def _project_all(pts, a, d, seg2, seg, s0, dist, signed, s):
+    """Project ``pts`` onto every segment, in chunks of about 2e6 point-segment pairs."""
     chunk = max(1, 2_000_000 // max(len(a), 1))
     for i in range(0, len(pts), chunk):
-        p = pts[i:i + chunk]
-        ap = p[:, None, :] - a[None, :, :]
-        u = np.clip(np.einsum('nmk,mk->nm', ap, d) / seg2, 0.0, 1.0)
-        off = ap - u[:, :, None] * d[None, :, :]
-        d2 = np.einsum('nmk,nmk->nm', off, off)
-        j = np.argmin(d2, axis=1)
-        rows = np.arange(len(p))
-        dist[i:i + chunk] = np.sqrt(d2[rows, j])
-        cross = d[j, 0] * ap[rows, j, 1] - d[j, 1] * ap[rows, j, 0]
-        signed[i:i + chunk] = np.where(cross >= 0.0, 1.0, -1.0) * dist[i:i + chunk]
-        s[i:i + chunk] = s0[j] + u[rows, j] * seg[j]
-    return dist, signed, s
+        sl = slice(i, i + chunk)
+        _project(pts[sl], a, d, seg2, seg, s0, dist[sl], signed[sl], s[sl])
+
+
+def _project(p, a, d, seg2, seg, s0, dist, signed, s):
+    """
+    Write each point's projection onto the nearest of the segments ``a + u d``, u in [0, 1].
+
+    Into ``dist``, ``signed`` and ``s``; the first of equally near segments wins.
+    """
+    ap = p[:, None, :] - a[None, :, :]
+    u = np.clip(np.einsum('nmk,mk->nm', ap, d) / seg2, 0.0, 1.0)
+    off = ap - u[:, :, None] * d[None, :, :]
+    d2 = np.einsum('nmk,nmk->nm', off, off)
+    j = np.argmin(d2, axis=1)
+    rows = np.arange(len(p))
+    dist[:] = np.sqrt(d2[rows, j])
+    cross = d[j, 0] * ap[rows, j, 1] - d[j, 1] * ap[rows, j, 0]
+    signed[:] = np.where(cross >= 0.0, 1.0, -1.0) * dist
+    s[:] = s0[j] + u[rows, j] * seg[j]
 
 
 def finite_max_abs(values):

@@ -3,7 +3,8 @@ Seeded random references inside a bike's operating envelope.
 
 :func:`random_reference` draws one reference mapping (the plain, YAML-able form that
 :func:`~moto_control.references.spec.build_reference` and scenario files take);
-:func:`random_suite` draws a list of sweep cases cycling over the kinds and modes.
+:func:`random_suite` draws a list of sweep cases cycling over the kinds and modes,
+:func:`random_case` one of them by its index.
 
 Envelope interface (the only attributes used): ``env.name``, ``env.v_min``, ``env.v_max``
 [m/s], ``env.phi_limit(v)`` [rad], ``env.a_lat_limit(v)`` [m/s^2], ``env.R_min(v)`` [m],
@@ -74,8 +75,8 @@ from .tracks import ISO3888_SECTIONS
 from ..errors import TrajectoryError
 
 __all__ = ['ALL_KINDS', 'envelope_report', 'EXTRA_KINDS', 'G', 'inside_envelope', 'KINDS',
-           'LISSAJOUS_RATIOS', 'MARGIN', 'MODES', 'path_samples', 'R_lo', 'random_reference',
-           'random_suite']
+           'LISSAJOUS_RATIOS', 'MARGIN', 'MODES', 'path_samples', 'R_lo', 'random_case',
+           'random_reference', 'random_suite']
 
 #: Kinds drawn by :func:`random_suite`, in cycling order.
 KINDS = ('circle', 'lane_change', 'double_lane_change', 'slalom', 'lissajous', 'spline')
@@ -524,7 +525,9 @@ def random_suite(env, n: int, seed: int, modes: Sequence[str] = MODES,
     comes from ``numpy.random.SeedSequence(seed)`` and alone reproduces the case: the
     reference is drawn from ``default_rng(case seed)``, and the runner uses the same seed for
     the sensor noise. Each case is a plain dict: ``index, bike, kind, mode, entry, seed,
-    duration, spec`` and ``design`` (the :func:`envelope_report` of the reference).
+    duration, spec`` and ``design`` (the :func:`envelope_report` of the reference). Case ``i``
+    is :func:`random_case` ``(env, i, seed, ...)``, whatever ``n``: the cases can be drawn
+    one by one, anywhere (the sweep draws them on its workers).
 
     :param env: the envelope
     :param n: number of cases [1]
@@ -536,20 +539,36 @@ def random_suite(env, n: int, seed: int, modes: Sequence[str] = MODES,
     :param margin: fraction of each envelope limit a reference may use (0, 1]; the default
         0.8 is the README's suite, 1.0 draws up to the envelope's edge
     """
+    _check_suite(modes, margin)
+    return [random_case(env, i, seed, modes, duration, bike, kinds, margin) for i in range(n)]
+
+
+def random_case(env, index: int, seed: int, modes: Sequence[str] = MODES,
+                duration: float = 30.0, bike: Optional[str] = None,
+                kinds: Sequence[str] = KINDS, margin: float = MARGIN) -> Dict[str, Any]:
+    """
+    Return case ``index`` of :func:`random_suite` ``(env, n, seed, ...)`` (any ``n > index``).
+
+    Its seed is that of child ``index`` of ``numpy.random.SeedSequence(seed)``
+    (``SeedSequence(seed).spawn(n)[index]``, the same as ``SeedSequence(seed,
+    spawn_key=(index,))``); the arguments are :func:`random_suite`'s.
+    """
+    _check_suite(modes, margin)
+    ss = np.random.SeedSequence(int(seed), spawn_key=(int(index),))
+    case_seed = int(ss.generate_state(1)[0]) & 0x7FFFFFFF     # a scenario's seed range
+    rng = np.random.default_rng(case_seed)
+    i = int(index)
+    kind = kinds[i % len(kinds)]
+    mode = modes[(i // len(kinds)) % len(modes)]
+    spec, rep = _draw(env, rng, kind, duration, margin)
+    entry = 'straight' if kind in _OPEN else str(rng.choice(['straight', 'steady']))
+    return {'index': i, 'bike': bike or env.name, 'kind': kind, 'mode': mode,
+            'entry': entry, 'seed': case_seed, 'duration': float(duration),
+            'spec': spec, 'design': rep}
+
+
+def _check_suite(modes, margin) -> None:
     _check_margin(margin)
     for m in modes:
         if m not in MODES:
             raise TrajectoryError(f'random_suite: mode must be one of {list(MODES)}, got {m!r}')
-    seeds = np.random.SeedSequence(int(seed)).spawn(int(n))
-    cases = []
-    for i, ss in enumerate(seeds):
-        case_seed = int(ss.generate_state(1)[0]) & 0x7FFFFFFF     # a scenario's seed range
-        rng = np.random.default_rng(case_seed)
-        kind = kinds[i % len(kinds)]
-        mode = modes[(i // len(kinds)) % len(modes)]
-        spec, rep = _draw(env, rng, kind, duration, margin)
-        entry = 'straight' if kind in _OPEN else str(rng.choice(['straight', 'steady']))
-        cases.append({'index': i, 'bike': bike or env.name, 'kind': kind, 'mode': mode,
-                      'entry': entry, 'seed': case_seed, 'duration': float(duration),
-                      'spec': spec, 'design': rep})
-    return cases

@@ -3,7 +3,7 @@ The main job behind ``make demo``: a scenario run by separate ROS processes, the
 
 It starts ``bag_recorder``, ``sim_node`` (lockstep) and ``controller_node`` as three
 processes, as a user would in three terminals, runs the scenario as fast as the machine
-allows with a progress line, shuts everything down cleanly and runs ``bag_report``::
+allows with a progress line, shuts everything down cleanly and writes ``bag_report``'s report::
 
     python -m moto_sim_node.demo [--scenario NAME|PATH] [--out DIR] [--duration S]
 
@@ -11,13 +11,18 @@ allows with a progress line, shuts everything down cleanly and runs ``bag_report
 ``pocket_figure8``: the pocket bike's velocity-field path following of a 24 m x 36 m figure-8
 with the paper's sensor noise; ``figure8_path_following`` is the paper's eq. 68 run) or any
 path; ``--out`` (default ``runs/latest``) receives ``bag/`` (rosbag2, MCAP), ``report/*.png``,
-``summary.json`` and the processes' logs. Start-up order, so that the bag holds every message
-from the first: the recorder; the controller (it publishes nothing before sensor data), and a
-wait until the recorder subscribes to its topics; the sim, which in lockstep waits for the
-command publisher and three subscribers per sensor topic (controller, recorder, and this
-process's gate); once the recorder also subscribes to every sim topic, the gate opens and
-sample 0 goes out. Exit status: 0 the bike stayed up, 1 it fell (the bag and report are still
-written), 2 a set-up error (bad scenario, a process failed).
+``summary.json`` and the processes' logs. Start-up, so that the bag holds every message from
+the first: the recorder, the controller (it publishes nothing before sensor data) and the sim
+start together; the sim, in lockstep, waits for the command publisher and three subscribers
+per sensor topic (controller, recorder, and this process's gate); once the recorder
+subscribes to every controller and sim topic, the gate opens and sample 0 goes out. At the
+end the sim, the controller and the recorder are stopped in that order (the recorder drains
+what is queued and closes the bag), and the report is written in this process
+(``bag_report``'s code, its imports loaded while the processes stop). Two lines give the
+times from the command on: ``demo: started in S s`` at sample 0, and ``demo: done in S s:
+start-up, running part, shutdown, report`` at the end. Exit status: 0 the bike stayed up, 1
+it fell (the bag and report are still written), 2 a set-up error (bad scenario, a process
+failed).
 
 The run is isolated: unless ``ROS_DOMAIN_ID`` is set, it picks a random domain in 100-200
 (printed, so ``ros2 topic echo`` or Foxglove can join it), and discovery is localhost-only
@@ -54,6 +59,22 @@ _CONTROLLER_TOPICS = ('moto/command', 'moto/reference', 'moto/controller_state',
                       'moto/reference_path')
 
 
+def _process_age() -> float:
+    """Return how long ago this process started [s] (Linux ``/proc``; 0 when unreadable)."""
+    try:
+        with open('/proc/self/stat') as f:
+            start_ticks = int(f.read().rpartition(')')[2].split()[19])
+        with open('/proc/uptime') as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf('SC_CLK_TCK'))
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+#: monotonic time of the command's start: the phase times the demo prints count from it
+_T_COMMAND = time.monotonic() - _process_age()
+
+
 def _have_tf2_msgs() -> bool:
     try:
         import tf2_msgs.msg  # noqa: F401
@@ -78,6 +99,9 @@ def _spawn(args, log: Path) -> subprocess.Popen:
 def _stop_all(procs: dict, interrupted: bool) -> None:
     """
     Stop sim, controller and recorder in that order; a Ctrl-C meanwhile kills what is left.
+
+    The controller outlives the sim by the sim's exit (its last diagnostics reach the bag),
+    and the recorder outlives both: it drains what is queued and closes the bag.
 
     :param interrupted: the run was stopped by Ctrl-C, which a terminal also sent to the
         children: the recorder gets a moment to close the bag on that one signal (a second
@@ -304,10 +328,13 @@ def _run(argv) -> int:
     procs = {}
     status = 0
     t_wall = time.monotonic()
-    t_run = t_end = None
+    t_run = t_end = t_stopped = None
     cpu_first = cpu_end = {}
+    preload = None
     try:
-        # a generous drain: at shutdown the recorder takes everything still queued
+        # the three start together; the gate below holds sample 0 back until the recorder
+        # subscribes to every topic (a generous drain: at shutdown the recorder takes
+        # everything still queued)
         procs['recorder'] = _spawn(['moto_sim_node.bag.recorder', '-o', str(bag),
                                     '--use-sim-time', '--ros-args', '-p',
                                     'drain_timeout:=60.0', '-p', f'event_loop:={a.event_loop}',
@@ -315,15 +342,12 @@ def _run(argv) -> int:
                                    out / 'bag_recorder.log')
         procs['controller'] = _spawn(_node_args('controller_node', controller_params),
                                      out / 'controller_node.log')
-        if not spin_until(loop, mon, lambda: mon.recorder_has(_CONTROLLER_TOPICS), a.start_timeout,
-                          procs.values()):
-            raise RuntimeError('bag_recorder did not subscribe to the controller topics; see '
-                               'the logs')
         procs['sim'] = _spawn(_node_args('sim_node', sim_params), out / 'sim_node.log')
-        sim_topics = _SIM_TOPICS + (_TF_TOPICS if _have_tf2_msgs() else ())
-        if not spin_until(loop, mon, lambda: mon.recorder_has(sim_topics), a.start_timeout,
+        topics = _CONTROLLER_TOPICS + _SIM_TOPICS + (_TF_TOPICS if _have_tf2_msgs() else ())
+        if not spin_until(loop, mon, lambda: mon.recorder_has(topics), a.start_timeout,
                           procs.values()):
-            raise RuntimeError('bag_recorder did not subscribe to the sim topics; see the logs')
+            raise RuntimeError('bag_recorder did not subscribe to the controller and sim '
+                               'topics; see the logs')
         mon.open_gate()
         tty = sys.stdout.isatty()
         last = 0.0
@@ -336,6 +360,8 @@ def _run(argv) -> int:
                 t_run, t_first = now, mon.t
                 cpu_first = _cpu_times(procs)
                 mon.close_gate()
+                print(f'demo: started in {t_run - _T_COMMAND:.1f} s (the three processes '
+                      'up, sample 0 out)', flush=True)
             if mon.n == 0 and now - t_wall > a.start_timeout:
                 raise RuntimeError(f'no sample within {a.start_timeout:g} s')
             dead = [k for k, p in procs.items() if p.poll() is not None]
@@ -350,6 +376,7 @@ def _run(argv) -> int:
                 print('\r' + line if tty else line, end='' if tty else '\n', flush=True)
         t_end = time.monotonic()
         cpu_end = _cpu_times(procs)
+        preload = _preload_report()     # while the processes stop
         if tty:
             print()
         if mon.fallen:
@@ -370,14 +397,16 @@ def _run(argv) -> int:
         loop.shutdown()
         mon.destroy_node()
         rclpy.try_shutdown()
-    wall = time.monotonic() - t_wall
+    t_stopped = time.monotonic()
+    wall = t_stopped - t_wall
     stopped = (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_BROKEN_PIPE)
     if status in stopped and not (bag / 'metadata.yaml').exists():
         return status
-    print('demo: report ...')
-    rep = subprocess.run([sys.executable, '-m', 'moto_sim_node.bag.report', str(bag), '--out',
-                          str(out), '--wall-time', f'{wall:.3f}'])
-    if rep.returncode != 0:
+    print('demo: report ...', flush=True)
+    if preload is not None:
+        preload.join()
+    from .bag import report
+    if report.run(['--out', str(out), '--wall-time', f'{wall:.3f}', str(bag)]) != 0:
         print('demo: bag_report failed', file=sys.stderr)
         return status or EXIT_BAD_INPUT
     summary_file = out / 'summary.json'
@@ -394,10 +423,48 @@ def _run(argv) -> int:
         _print_timing(summary)
         summary_file.write_text(json.dumps(summary, indent=2) + '\n')
         fell = bool(summary.get('fell', fell))
+        if t_run is not None and t_end is not None:
+            _print_phases(t_run, t_end, t_stopped, time.monotonic(), summary.get('sim_time_s'))
     if status:
         return status
     return 1 if fell else 0
 
 
+def _preload_report():
+    """Import bag_report and matplotlib in a thread (the demo only waits meanwhile)."""
+    import threading
+
+    def load():
+        try:
+            from .bag import report
+            report.preload()
+        except Exception:  # noqa: B902 - the report's own imports say it again, in the open
+            pass
+    thread = threading.Thread(target=load, name='report-imports', daemon=True)
+    thread.start()
+    return thread
+
+
+def _print_phases(t_run, t_end, t_stopped, t_done, sim_time) -> None:
+    """Print the whole command's phases, from the command to the report written."""
+    total = t_done - _T_COMMAND
+    rtf = f'; {sim_time / total:.1f}x real time' if sim_time and total > 0 else ''
+    print(f'demo: done in {total:.1f} s: start-up {t_run - _T_COMMAND:.1f} s, running part '
+          f'{t_end - t_run:.1f} s, shutdown {t_stopped - t_end:.1f} s, report '
+          f'{t_done - t_stopped:.1f} s{rtf}', flush=True)
+
+
+def _exit(code: int) -> None:
+    """
+    Exit with ``code``, the objects left frozen first.
+
+    The interpreter's last collections then skip them: ~0.4 s less at exit with numba, scipy
+    and rclpy loaded.
+    """
+    import gc
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    _exit(main())

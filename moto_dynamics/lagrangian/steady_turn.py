@@ -35,7 +35,6 @@ turn; elsewhere rolling freely upright (:func:`moto_dynamics.lagrangian.model.in
 import math
 
 import numpy as np
-from scipy.optimize import root
 
 from .model import evaluate, initial_state, OUTPUT_NAMES, S, STATE_NAMES
 from ..errors import SteadyTurnError
@@ -121,6 +120,7 @@ def steady_state(params: LagrangianParams, v: float, kappa: float, X: float = 0.
                               f'{abs(z0[1]):.4g} rad, beyond the lock {params.steer_max:.4g} rad')
     if dynamic:
         z0.append(z0[1])
+    from scipy.optimize import root     # here: the nodes that import this never solve one
     sol = root(residual, z0, method='hybr', tol=tol)
     z = sol.x
     err = float(np.max(np.abs(residual(z))))

@@ -1103,10 +1103,22 @@ def _parse_cli(argv):
     return parser.parse_args(argv)
 
 
-@quiet_broken_pipe
-def main(args=None):
-    """Write the report of a bag and print its summary; return the exit code."""
-    opts = _parse_cli(sys.argv[1:] if args is None else args)
+def preload():
+    """Import what a report needs (rosbags' type store, matplotlib) ahead of :func:`run`."""
+    typestore()
+    _pyplot()
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import PIL.PngImagePlugin  # noqa: F401
+
+
+def run(args):
+    """
+    Write the report of a bag and print its summary; return the exit code.
+
+    :func:`main` without its Ctrl-C handling: a ``KeyboardInterrupt`` reaches the caller
+    (``demo`` runs the report in its own process).
+    """
+    opts = _parse_cli(args)
     report_dir, summary = opts.report_dir, opts.summary
     if opts.out:
         report_dir = report_dir or str(Path(opts.out) / 'report')
@@ -1121,11 +1133,18 @@ def main(args=None):
         print(f'bag_report: error: {err.filename or ""}: {err.strerror or err}',
               file=sys.stderr)
         return 2
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+@quiet_broken_pipe
+def main(args=None):
+    """Write the report of a bag and print its summary; return the exit code."""
+    try:
+        return run(sys.argv[1:] if args is None else args)
     except KeyboardInterrupt:
         print('bag_report: interrupted', file=sys.stderr)
         return EXIT_INTERRUPTED
-    print(json.dumps(result, indent=2))
-    return 0
 
 
 if __name__ == '__main__':

@@ -6,17 +6,21 @@ v_max, phi_limit(v), a_lat_limit(v), R_min(v), wheelbase), its limits depending 
 speed so that the per-speed checks matter. Every generated case must be inside it with the
 80 % margin, checked here independently of the generator's own check; the suite must be a
 function of its seed; and a case run through a two-worker LocalCluster must give the same
-row as run locally (all but the wall times).
+row as run locally (all but the wall times); the suite drawn case by case on the workers
+(``run_suite``) must be the suite drawn here, and the pruned polyline projection must give
+the numbers of projecting onto every segment, bit for bit.
 """
 
 import json
 import math
 
 from moto_control.offline import cross_track, plant_params
-from moto_control.offline.sweep import run_case, run_sweep, scenario_for, WALL_FIELDS
+from moto_control.offline import metrics
+from moto_control.offline.sweep import case_cost, run_case, run_suite, run_sweep, scenario_for
+from moto_control.offline.sweep import WALL_FIELDS
 from moto_control.references import build_reference, Circle
 from moto_control.references.random_refs import (ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN,
-                                                 random_reference, random_suite)
+                                                 random_case, random_reference, random_suite)
 import numpy as np
 import pytest
 import yaml
@@ -274,3 +278,76 @@ def test_cli_refuses_a_missing_bike_file_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f'{tmp_path}/none.yaml: parameter file not found' in err[0]
     assert not out.exists()
+
+
+def test_random_case_is_the_suites_case():
+    """Case i drawn alone is case i of the suite, whatever the suite's length."""
+    suite = random_suite(ENV, 8, seed=5, duration=12.0, kinds=ALL_KINDS, margin=0.9)
+    for i in (0, 3, 7, 11):
+        case = random_case(ENV, i, 5, duration=12.0, kinds=ALL_KINDS, margin=0.9)
+        if i < len(suite):
+            assert json.dumps(case, sort_keys=True) == json.dumps(suite[i], sort_keys=True)
+        else:
+            assert case == random_suite(ENV, i + 1, 5, duration=12.0, kinds=ALL_KINDS,
+                                        margin=0.9)[i]
+    with pytest.raises(ValueError, match='margin'):
+        random_case(ENV, 0, 5, margin=0.0)
+
+
+def test_run_suite_draws_on_the_workers_the_suite_drawn_here():
+    """run_suite: the cases of random_suite, the rows of run_case on each (but wall times)."""
+    import pandas as pd
+
+    from moto_control.envelope import load_envelope
+    env = load_envelope('pocket_bike')
+    kw = {'duration': 1.5, 'bike': 'pocket_bike'}
+    cases, df = run_suite(env, 4, 2, n_workers=2, progress=False, **kw)
+    assert cases == random_suite(env, 4, 2, **kw)
+    assert list(df['index']) == [0, 1, 2, 3]
+    local = pd.DataFrame([run_case(c) for c in cases])
+    assert list(local.columns) == list(df.columns)
+    for k in local.columns:
+        if k not in WALL_FIELDS:
+            assert all(_same(a, b) for a, b in zip(local[k], df[k])), k
+
+
+def test_longest_cases_first():
+    """The cost order: open references and splines before circles; multibody far above."""
+    case = {'kind': 'circle', 'duration': 30.0}
+    assert case_cost(dict(case, kind='lane_change')) > case_cost(dict(case, kind='spline')) \
+        > case_cost(case)
+    assert case_cost(dict(case, duration=60.0)) == 2.0 * case_cost(case)
+    assert case_cost(dict(case, plant='multibody')) > case_cost(dict(case, kind='slalom'))
+
+
+def _bits(x):
+    return np.asarray(x, dtype=float).view(np.int64)
+
+
+def test_pruned_projection_is_the_projection_onto_every_segment():
+    """Bit for bit, ties (repeated and collinear vertices), far points, NaN and inf included."""
+    rng = np.random.default_rng(4)
+    for trial in range(12):
+        n = int(rng.integers(70, 3000))
+        th = np.linspace(0.0, 2.0 * np.pi, n)
+        poly = np.column_stack([(15.0 + 4.0 * np.sin(3.0 * th)) * np.cos(th),
+                                (9.0 + 2.0 * np.cos(5.0 * th)) * np.sin(2.0 * th)])
+        if trial % 3 == 0:
+            poly = np.round(poly, 1)          # repeated vertices and exact ties
+        m = int(rng.integers(50, 1500))
+        pts = poly[rng.integers(0, n, m)] + rng.normal(0.0, [0.05, 0.5, 5.0, 40.0][trial % 4],
+                                                       (m, 2))
+        pts[:5] = poly[:5]                    # on vertices: two segments equally near
+        if trial % 4 == 1:
+            pts[7], pts[8, 1] = np.nan, np.inf
+        got = metrics.polyline_errors(pts, poly)
+        a, d = poly[:-1], np.diff(poly, axis=0)
+        seg2 = np.einsum('ij,ij->i', d, d)
+        keep = seg2 > 0.0
+        a, d, seg2 = a[keep], d[keep], seg2[keep]
+        seg = np.sqrt(seg2)
+        s0 = np.concatenate(([0.0], np.cumsum(seg)[:-1]))
+        want = [np.empty(len(pts)) for _ in range(3)]
+        metrics._project_all(pts, a, d, seg2, seg, s0, *want)
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(_bits(g), _bits(w))

@@ -17,7 +17,7 @@ import math
 from typing import Any, Dict, Mapping, Optional
 
 from moto_dynamics.lagrangian.model import initial_state, S
-from moto_dynamics.params import load_params
+from moto_dynamics.params import load_params, resolve_config_file
 from moto_dynamics.sensors import NoiseConfig
 import numpy as np
 
@@ -45,8 +45,8 @@ def plant_params(case: Mapping[str, Any]):
 
     :param case: the case
     """
-    bike = load_params(case['bike'])
-    nominal = load_params(case['controller_bike']) if case.get('controller_bike') else bike
+    bike = _load_params(case['bike'])
+    nominal = _load_params(case['controller_bike']) if case.get('controller_bike') else bike
     factors = dict(case.get('perturb') or {})
     bad = set(factors) - set(PERTURBABLE)
     if bad:
@@ -54,6 +54,27 @@ def plant_params(case: Mapping[str, Any]):
     plant = dataclasses.replace(bike, **{k: getattr(bike, k) * float(f)
                                          for k, f in factors.items()})
     return plant, nominal
+
+
+#: parameter sets read so far, by (file, modification time, size): a sweep's worker reads
+#: its bike's file once, not once a case
+_PARAMS_READ: Dict[tuple, Any] = {}
+
+
+def _load_params(name_or_path):
+    """Return ``load_params(name_or_path)``, read once while the file is unchanged."""
+    path = resolve_config_file(name_or_path)
+    try:
+        st = path.stat()
+    except OSError:
+        return load_params(name_or_path)       # its error names the file
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    params = _PARAMS_READ.get(key)
+    if params is None:
+        if len(_PARAMS_READ) >= 64:
+            _PARAMS_READ.clear()
+        params = _PARAMS_READ[key] = load_params(name_or_path)
+    return params
 
 
 def controller_for(params, case: Mapping[str, Any]):

@@ -21,6 +21,7 @@ interface contract says).
 
 from collections import deque
 from dataclasses import dataclass
+from functools import lru_cache
 import math
 import operator
 import time
@@ -156,7 +157,19 @@ def _check_mode(reference, path) -> None:
 
 
 def _estimator_config(noise: NoiseConfig, dt: float) -> EstimatorConfig:
-    """Return the estimator's default configuration for sensors with ``noise`` at ``dt``."""
+    """
+    Return the estimator's default configuration for sensors with ``noise`` at ``dt``.
+
+    Kept per ``(noise, dt)`` (both frozen): its steady-state gains (three Riccati equations)
+    are worked out once, not once a run.
+    """
+    if type(noise) is NoiseConfig:
+        return _estimator_config_of(noise, float(dt))
+    return _estimator_config_of.__wrapped__(noise, dt)
+
+
+@lru_cache(maxsize=64)
+def _estimator_config_of(noise, dt):
     return EstimatorConfig(dt=dt, roll=max(noise.roll, 1e-4), yaw=max(noise.yaw, 1e-4),
                            velocity=max(noise.velocity, 1e-3))
 

@@ -48,6 +48,7 @@ ref_R_min, ref_v_at_R_min`` (the speed where it is tightest), ``ref_lean_max``.
 """
 
 import argparse
+from contextlib import contextmanager
 import json
 import math
 from pathlib import Path
@@ -66,8 +67,9 @@ from .metrics import cross_track, ERROR_WINDOW_START, finite_max_abs, rms
 from ..references.random_refs import G, MODES, path_samples
 from ..references.spec import build_reference, SaeReference
 
-__all__ = ['MULTIBODY_MODELS', 'PLANTS', 'WALL_FIELDS', 'bike_label', 'plot_sweep', 'run_case',
-           'run_sweep', 'scenario_for', 'summarise', 'main']
+__all__ = ['MULTIBODY_MODELS', 'PLANTS', 'WALL_FIELDS', 'bike_label', 'case_cost', 'connect',
+           'plot_sweep', 'run_case', 'run_suite', 'run_sweep', 'scenario_for', 'summarise',
+           'main']
 
 #: Plant models of a case (``plant``): the Lagrangian plant of the controller's own set
 #: (perturbed), or a multibody set through the simulator core (:mod:`moto_control.offline.loop`).
@@ -232,8 +234,10 @@ def run_sweep(cases: Sequence[Mapping[str, Any]], scheduler: Optional[str] = Non
     Run every case on dask.distributed; return the rows in case order.
 
     Without ``scheduler`` a ``LocalCluster(n_workers, threads_per_worker=1, processes=True)``
-    is started and closed again; with one, ``Client(scheduler)`` joins it. A case that raises
-    gives a row with its inputs and an ``error`` field instead of stopping the sweep.
+    is started and closed again; with one, ``Client(scheduler)`` joins it (its workers must
+    import this package, at the same version: :func:`connect`). A case that raises gives a
+    row with its inputs and an ``error`` field instead of stopping the sweep. The longest
+    cases are handed out first (:func:`case_cost`); the rows do not depend on the order.
 
     :param cases: the cases
     :param scheduler: address of a running scheduler (None: a local cluster)
@@ -241,8 +245,76 @@ def run_sweep(cases: Sequence[Mapping[str, Any]], scheduler: Optional[str] = Non
     :param progress: show a tqdm bar over the finished cases
     :param as_frame: return a ``pandas.DataFrame`` (else a list of dicts)
     """
-    from dask.distributed import as_completed, Client, LocalCluster
     cases = list(cases)
+    with connect(scheduler, n_workers) as client:
+        futures = _submit(client, _run_case_task, [(c,) for c in cases],
+                          [case_cost(c) for c in cases])
+        rows = _gather(futures, progress, lambda i, exc: _error_row(cases[i], exc))
+    return _as_frame(rows) if as_frame else rows
+
+
+def run_suite(env, n: int, seed: int, scheduler: Optional[str] = None, n_workers: int = 2,
+              progress: bool = True, as_frame: bool = True, **suite):
+    """
+    Draw :func:`~moto_control.references.random_refs.random_suite` on the workers and run it.
+
+    Each task draws one case (:func:`~moto_control.references.random_refs.random_case`
+    ``(env, i, seed, **suite)``, the case ``random_suite(env, n, seed, **suite)[i]``) and
+    runs it (:func:`run_case`): the draws, as costly as the runs for some envelopes, share
+    the workers too. Returns ``(cases, rows)``, both in case order, the rows those of
+    ``run_sweep(random_suite(env, n, seed, **suite))``; a draw that fails (no reference
+    inside the envelope) raises, as ``random_suite`` does.
+
+    :param env: the envelope (sent to the workers once)
+    :param n: number of cases [1]
+    :param seed: suite seed [1]
+    :param scheduler: address of a running scheduler (None: a local cluster)
+    :param n_workers: worker processes of the local cluster [1]
+    :param progress: show a tqdm bar over the finished cases
+    :param as_frame: return the rows as a ``pandas.DataFrame`` (else a list of dicts)
+    :param suite: ``modes, duration, bike, kinds, margin`` of ``random_suite``
+    """
+    from ..references.random_refs import KINDS, random_case
+    kinds = suite.get('kinds', KINDS)
+    duration = float(suite.get('duration', 30.0))
+    cases: List[Optional[Dict[str, Any]]] = [None] * int(n)
+
+    def failed(i, exc):
+        if isinstance(exc, _DrawError):
+            raise exc.args[0]
+        cases[i] = random_case(env, i, seed, **suite)  # drawn again here: the worker died
+        return _error_row(cases[i], exc)
+
+    if hasattr(env, 'kappa_max_array'):
+        env.kappa_max_array(np.array([env.v_min]))  # its speed table: made here, sent made
+    with connect(scheduler, n_workers) as client:
+        [env_f] = client.scatter([env], broadcast=True, hash=False)
+        costs = [_KIND_COST.get(kinds[i % len(kinds)], 1.0) * duration for i in range(n)]
+        futures = _submit(client, _draw_and_run_task, [(env_f, i, seed, suite) for i in range(n)],
+                          costs)
+        out = _gather(futures, progress, failed)
+    rows = []
+    for i, got in enumerate(out):
+        if isinstance(got, tuple):
+            cases[i], got = got
+        rows.append(got)
+    return cases, (_as_frame(rows) if as_frame else rows)
+
+
+@contextmanager
+def connect(scheduler: Optional[str] = None, n_workers: int = 2):
+    """
+    Yield a dask ``Client``: of a local cluster, or of the scheduler at ``scheduler``.
+
+    Without ``scheduler``: a ``LocalCluster(n_workers, threads_per_worker=1, processes=True)``
+    without a dashboard, closed again on exit. With one (``tcp://host:8786``), a client of
+    that scheduler, whose workers (``dask worker tcp://host:8786`` on each machine) must
+    import this package at the same version (docs/envelope.md); the cluster stays up.
+
+    :param scheduler: address of a running scheduler (None: a local cluster)
+    :param n_workers: worker processes of the local cluster [1]
+    """
+    from dask.distributed import Client, LocalCluster
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=int(n_workers), threads_per_worker=1, processes=True,
@@ -250,30 +322,87 @@ def run_sweep(cases: Sequence[Mapping[str, Any]], scheduler: Optional[str] = Non
         client = Client(cluster)
     else:
         client = Client(scheduler)
-    rows: List[Optional[Dict[str, Any]]] = [None] * len(cases)
     try:
-        futures = client.map(run_case, cases, pure=False)
-        where = {f.key: i for i, f in enumerate(futures)}
-        bar = None
-        if progress:
-            from tqdm import tqdm
-            bar = tqdm(total=len(cases), desc='cases', unit='case', file=sys.stderr)
-        for fut in as_completed(futures):
-            i = where[fut.key]
-            try:
-                rows[i] = fut.result()
-            except Exception as exc:   # noqa: B902 - one failed case must not end the sweep
-                rows[i] = _error_row(cases[i], exc)
-            if bar is not None:
-                bar.update(1)
-        if bar is not None:
-            bar.close()
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    if not as_frame:
-        return rows
+
+
+#: relative run time of a case of each kind (at one duration): the open references (lane
+#: changes, slaloms, courses) and the splines evaluate their curves slowest
+_KIND_COST = {'lane_change': 3.0, 'double_lane_change': 3.0, 'slalom': 3.0, 'course': 3.0,
+              'spline': 2.0, 'speed_profile': 2.0, 'lissajous_ratio': 1.5, 'lissajous': 1.2,
+              'circle': 1.0}
+
+
+def case_cost(case: Mapping[str, Any]) -> float:
+    """
+    Return a case's expected run time in arbitrary units (the sweeps start the longest first).
+
+    A multibody plant (1 kHz, its inner loops) costs about ten times a Lagrangian one.
+
+    :param case: the case
+    """
+    cost = _KIND_COST.get(case.get('kind'), 1.0) * float(case.get('duration', 30.0))
+    return cost * (10.0 if case.get('plant') == 'multibody' else 1.0)
+
+
+class _DrawError(Exception):
+    """A case's draw failed on a worker (the original exception is ``args[0]``)."""
+
+
+def _run_case_task(case):
+    """Run one case on a worker (a raise is the row's ``error``)."""
+    try:
+        return run_case(case)
+    except Exception as exc:    # noqa: B902 - one failed case must not end the sweep
+        return _error_row(case, exc)
+
+
+def _draw_and_run_task(env, index, seed, suite):
+    """Draw case ``index`` of the suite on a worker and run it; return ``(case, row)``."""
+    from ..references.random_refs import random_case
+    try:
+        case = random_case(env, index, seed, **suite)
+    except Exception as exc:    # noqa: B902 - re-raised by the client as it is
+        raise _DrawError(exc) from exc
+    return case, _run_case_task(case)
+
+
+def _submit(client, fn, args, costs):
+    """Submit ``fn(*args[i])`` for every i, the highest cost first; return the futures."""
+    order = sorted(range(len(args)), key=lambda i: -costs[i])
+    futures = [None] * len(args)
+    for rank, i in enumerate(order):
+        futures[i] = client.submit(fn, *args[i], pure=False, priority=len(order) - rank)
+    return futures
+
+
+def _gather(futures, progress, failed):
+    """Return the futures' results in order; a failed one's is ``failed(i, exception)``."""
+    from dask.distributed import as_completed
+    where = {f.key: i for i, f in enumerate(futures)}
+    out: List[Any] = [None] * len(futures)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(futures), desc='cases', unit='case', file=sys.stderr)
+    for fut in as_completed(futures):
+        i = where[fut.key]
+        try:
+            out[i] = fut.result()
+        except Exception as exc:   # noqa: B902 - one lost case must not end the sweep
+            out[i] = failed(i, exc)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return out
+
+
+def _as_frame(rows):
     import pandas as pd
     return pd.DataFrame(rows)
 
@@ -380,7 +509,7 @@ def main(argv=None) -> int:
     """Run the CLI (see the module docstring); return the exit status."""
     args = _parse(argv)
     import yaml
-    from ..references.random_refs import ALL_KINDS, KINDS, MARGIN, random_suite
+    from ..references.random_refs import ALL_KINDS, KINDS, MARGIN
     from moto_control.envelope import load_envelope
     from moto_control.errors import MotoControlError
     from moto_dynamics.errors import MotoDynamicsError
@@ -400,10 +529,14 @@ def main(argv=None) -> int:
     if not 0.0 < margin <= 1.0:
         print(f'sweep: --margin: must be in (0, 1], got {margin}', file=sys.stderr)
         return 2
-    cases = random_suite(env, args.n, args.seed, modes=args.modes, duration=args.duration,
-                         bike=bike, kinds=kinds, margin=margin)
     out = Path(args.out).expanduser()
     out.mkdir(parents=True, exist_ok=True)
+    # the cases are drawn on the workers, each where it runs (run_suite): the same cases as
+    # random_suite draws here
+    cases, df = run_suite(env, args.n, args.seed, scheduler=args.scheduler,
+                          n_workers=args.workers, progress=not args.no_progress,
+                          modes=tuple(args.modes), duration=args.duration, bike=bike,
+                          kinds=kinds, margin=margin)
     with open(out / 'cases.yaml', 'w') as fh:
         yaml.safe_dump(cases, fh, sort_keys=False)
     (out / 'scenarios').mkdir(exist_ok=True)
@@ -411,8 +544,6 @@ def main(argv=None) -> int:
         sc = scenario_for(case)
         with open(out / 'scenarios' / f"{sc['name']}.yaml", 'w') as fh:
             yaml.safe_dump(sc, fh, sort_keys=False)
-    df = run_sweep(cases, scheduler=args.scheduler, n_workers=args.workers,
-                   progress=not args.no_progress)
     df.to_csv(out / 'table.csv', index=False)
     summary = summarise(df)
     with open(out / 'summary.json', 'w') as fh:
@@ -425,4 +556,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    # the importable module's main: the tasks it submits are then this package's functions,
+    # which a worker imports (a function of __main__ would travel by value)
+    from moto_control.offline.sweep import main as _main
+    sys.exit(_main())

@@ -123,6 +123,7 @@
     # --- identification (docs/identification.md)
     excitation: 0.0               # [rad/s] RMS of the steering-rate multisine while riding; 0: off
     excitation_speed_step: 0.1    # [m/s] with excitation > 0: speed steps on the rear wheel
+    excitation_v_full: 3.0        # [m/s] full multisine from this speed on, (speed / this)^2 below
     excitation_f_min: 0.3         # [Hz] lowest multisine frequency
     excitation_f_max: 4.0         # [Hz] highest multisine frequency
     excitation_start: 3.0         # [s] fades in this long after the engagement

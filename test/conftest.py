@@ -10,6 +10,13 @@ same time never share a domain, and other runs on the machine rarely meet this o
 whose module-scoped fixtures start ROS processes that its tests talk to is marked
 ``pytestmark = pytest.mark.ros_domain('module')``: its tests share one domain.
 
+Priority: a test marked ``realtime`` (its processes run against the wall clock: the driver
+emulator, realtime sims, deadlines) runs at nice ``REALTIME_NICE``, and so does every process
+it starts, where the user may lower the nice value (root or ``CAP_SYS_NICE``); the other
+tests run at the nice value the suite started with. The other worker's CPU-bound tests then
+do not starve a realtime ride, as the other processes of a bike's computer do not starve its
+controller (docs/realtime.md).
+
 Shared helpers are the package ``test/helpers`` (:mod:`helpers.ros`, :mod:`helpers.bags`, ...),
 never another test module: this directory goes on ``sys.path`` here, whatever pytest's import
 mode, so a test module imports them as ``from helpers.ros import start_tool``.
@@ -27,6 +34,8 @@ if _TEST_DIR not in sys.path:
     sys.path.insert(0, _TEST_DIR)
 
 DOMAINS = range(1, 201)             #: the ROS domains tests use (manual runs: 201..232)
+REALTIME_NICE = -10                 #: nice value of a ``realtime`` test and its processes
+_BASE_NICE = os.getpriority(os.PRIO_PROCESS, 0)
 
 
 def _worker_domains():
@@ -62,13 +71,26 @@ def pytest_configure(config):
     """Register the markers of this suite."""
     config.addinivalue_line(
         'markers', "ros_domain(scope): 'module' makes a module's tests share one ROS domain")
+    config.addinivalue_line(
+        'markers', 'realtime: runs against the wall clock; runs at a raised priority')
+
+
+def _set_nice(value: int) -> None:
+    """Set this thread's nice value (inherited by the processes it starts) where allowed."""
+    try:
+        if os.getpriority(os.PRIO_PROCESS, 0) != value:
+            os.setpriority(os.PRIO_PROCESS, 0, value)
+    except PermissionError:         # not root, no CAP_SYS_NICE: as the suite started
+        pass
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
-    """Give the test its ROS domain before any of its fixtures is made."""
+    """Give the test its ROS domain and its priority before any of its fixtures is made."""
     marker = item.get_closest_marker('ros_domain')
     scope = marker.args[0] if marker is not None and marker.args else 'test'
     key = item.module.__name__ if scope == 'module' else item.nodeid
     os.environ['ROS_DOMAIN_ID'] = _POOL.take(key)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    realtime = item.get_closest_marker('realtime') is not None
+    _set_nice(min(REALTIME_NICE, _BASE_NICE) if realtime else _BASE_NICE)

@@ -476,7 +476,10 @@ def realtime_bags(tmp_path_factory):
 ])
 def test_cli_lockstep_refuses_a_realtime_bag_at_once(realtime_bags, kind, reason):
     start = time.monotonic()
-    result = run_tool('bag_player', realtime_bags[kind], '--lockstep')
+    # waits far longer than any start-up: a refusal after a wait could not pass, however
+    # loaded the machine is
+    result = run_tool('bag_player', realtime_bags[kind], '--lockstep', '--ros-args', '-p',
+                      'wait_timeout:=120.0', '-p', 'lockstep_timeout:=120.0', timeout=200)
     elapsed = time.monotonic() - start
     assert result.returncode == 2, result.stderr
     lines = [line for line in (result.stdout + result.stderr).splitlines() if line.strip()]
@@ -484,8 +487,8 @@ def test_cli_lockstep_refuses_a_realtime_bag_at_once(realtime_bags, kind, reason
     assert lines[0].startswith('bag_player: error: ') and 'cannot be replayed in lockstep' \
         in lines[0] and 'replay it timed' in lines[0], lines[0]
     assert reason in lines[0], lines[0]
-    # refused before any wait: no 5 s lockstep timeout, no 10 s wait for a controller
-    assert elapsed < 4.0, elapsed
+    # refused before any wait: neither the lockstep timeout nor the wait for a controller
+    assert elapsed < 60.0, elapsed
 
 
 def test_cli_lockstep_check_can_be_skipped(realtime_bags):

@@ -21,6 +21,9 @@ import pytest
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
+
 #: namespaces of this run (other test runs on the machine may share the ROS domain)
 NS = f'op{os.getpid()}'
 NS2 = f'op{os.getpid()}_late'

@@ -20,8 +20,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from helpers.ros import emulator_status, param_args, RosNode, start_tool, stop_group, wait_for
 from moto_sim_node.logic.scenario import load_scenario
 from nav_msgs.msg import Odometry
+import pytest
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
+
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
 
 TIMEOUT = 40.0
 LATENCY = 0.02

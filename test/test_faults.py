@@ -46,6 +46,9 @@ import pytest
 from rcl_interfaces.msg import Log
 from sensor_msgs.msg import Imu, JointState
 
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
+
 NS = 1_000_000_000
 EQ68_SIM = ('-p', 'mode:=lockstep', '-p', 'x0:=0.0', '-p', 'y0:=40.0', '-p', 'v0:=0.1',
             '-p', 'seed:=1', '-p', 'lockstep_min_subscribers:=2',

@@ -16,6 +16,10 @@ wall clock), armed through moto/arm as bike_operator does. Ground truth decides 
 import math
 
 from moto_sim_node.rehearsal import Case, FAULT_AT, ride
+import pytest
+
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
 
 
 def test_first_ride_holds_the_speed_cap_and_the_estop_stops_it(tmp_path):

@@ -16,9 +16,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from helpers.ros import emulator_status, param_args, RosNode, start_tool, stop_group, wait_for
 from moto_sim_node.lean_steer_node import LeanSteerNode
 from moto_sim_node.runtime.qos import COMMAND_QOS, SENSOR_QOS
+import pytest
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
+
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
 
 TIMEOUT = 40.0
 JOINTS = ['steering', 'front_wheel', 'rear_wheel']

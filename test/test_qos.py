@@ -135,6 +135,9 @@ import importlib, sys, time
 import rclpy
 from rclpy.node import Node
 from moto_sim_node.runtime import qos
+
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
 ready, topics = sys.argv[1], sys.argv[2:]
 rclpy.init()
 node = Node('stalled_reader')

@@ -41,7 +41,7 @@ from helpers.ros import REPO, ros_env, RosNode, start_tool, stop_group
 import pytest
 
 #: the module's fixtures start the ROS processes its tests talk to
-pytestmark = pytest.mark.ros_domain('module')
+pytestmark = [pytest.mark.ros_domain('module'), pytest.mark.realtime]
 
 POLICY = REPO / 'config' / 'sros2' / 'moto_bike.policy.xml'
 #: the qualifiers of each kind of grant list (sros2 policy.xsd); actions are not resolved here

@@ -32,6 +32,9 @@ PROBE = r"""
 import json, sys, time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
 rclpy.init()
 node = rclpy.create_node('two_host_probe')
 last = {}

@@ -39,9 +39,10 @@ import signal
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
 from .runtime.cli import (ArgumentParser, EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERRUPTED,
-                          EXIT_TERMINATED, quiet_broken_pipe, silence_stdout)
+                          EXIT_TERMINATED, quiet_broken_pipe, silence_stdout, wants_help)
 from .runtime.interrupts import interrupt_handler, sigint_handler
 
 __all__ = ['DEFAULT_SCENARIO', 'main']
@@ -75,6 +76,116 @@ def _process_age() -> float:
 _T_COMMAND = time.monotonic() - _process_age()
 
 
+# -- the checked scenarios, kept between runs ---------------------------------------------------
+
+#: what :func:`_load_scenario` keeps of a scenario (moto_sim_node.logic.scenario.Scenario)
+_SCENARIO_FIELDS = ('name', 'path', 'description', 'model', 'plant_params', 'mode', 'duration',
+                    'seed', 'sim_parameters', 'controller_parameters')
+#: checked scenarios kept, at most (the oldest go)
+_SCENARIO_CACHE_SIZE = 32
+_CACHE_VERSION = 2
+
+
+def _scenario_cache_file(name_or_path) -> Path:
+    """Return the cache file of ``--scenario name_or_path`` as given here (cwd, interpreter)."""
+    import hashlib
+    key = json.dumps([_CACHE_VERSION, str(name_or_path), os.getcwd(), sys.executable,
+                      sys.version, os.environ.get('MOTO_NO_JIT', '')])
+    return _cache_dir() / f'{hashlib.sha256(key.encode()).hexdigest()[:32]}.json'
+
+
+def _cache_dir() -> Path:
+    """Return the directory of the checked scenarios (beside the package's bytecode)."""
+    return Path(__file__).resolve().parent / '__pycache__' / 'demo_scenarios'
+
+
+def _cached_scenario(name_or_path):
+    """
+    Return the scenario :func:`_load_scenario` checked before, if nothing it read changed.
+
+    Checking a scenario (its envelope, the plant's steady turn) takes a second or two, and
+    the imports it needs as long again: with every file it read (the scenario, the parameter
+    sets, the code of every module then loaded) unchanged in size and time, its result is the
+    same. None: not kept, or something changed (then it is checked again).
+    """
+    try:
+        entry = json.loads(_scenario_cache_file(name_or_path).read_text())
+        for path, mtime_ns, size, digest in entry['files']:
+            st = os.stat(path)
+            if st.st_mtime_ns != mtime_ns or st.st_size != size or (
+                    digest and _digest(path) != digest):
+                return None
+        return SimpleNamespace(**entry['scenario'])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+#: files whose time and size are enough (code: as Python's own bytecode cache checks it);
+#: the others (the scenario, the parameter sets) are compared by content too
+_CODE = ('.py', '.pyc', '.so')
+
+
+def _digest(path: str) -> str:
+    import hashlib
+    with open(path, 'rb') as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+#: the files opened while a scenario is checked (an audit hook records them; None: not now)
+_opened = None
+_hooked = False
+
+
+def _on_audit(event, args):
+    if _opened is not None and event == 'open' and args and isinstance(args[0], (str, bytes)):
+        _opened.add(os.path.abspath(os.fsdecode(args[0])))
+
+
+def _load_scenario(name_or_path):
+    """
+    Check a scenario (moto_sim_node.logic.scenario.load_scenario) and keep its result.
+
+    :raises ScenarioError: as load_scenario (a refused scenario is not kept)
+    """
+    global _opened, _hooked
+    if not _hooked:
+        sys.addaudithook(_on_audit)
+        _hooked = True
+    _opened = set()
+    try:
+        from .logic.scenario import load_scenario
+        sc = load_scenario(name_or_path)
+        opened, _opened = _opened, None
+    finally:
+        _opened = None
+    fields = {k: getattr(sc, k) for k in _SCENARIO_FIELDS}
+    fields['path'] = str(fields['path'])
+    files = opened | {m.__file__ for m in list(sys.modules.values())
+                      if isinstance(getattr(m, '__file__', None), str)}
+    try:
+        stats = [(f, os.stat(f)) for f in sorted(files)
+                 if os.path.isfile(f) and not f.startswith(('/proc/', '/sys/', '/dev/'))]
+        _store_scenario(name_or_path, {
+            'scenario': fields,
+            'files': [(f, st.st_mtime_ns, st.st_size,
+                       '' if f.endswith(_CODE) or f not in opened else _digest(f))
+                      for f, st in stats]})
+    except (OSError, TypeError, ValueError):
+        pass        # not kept: the next run checks it again
+    return SimpleNamespace(**fields)
+
+
+def _store_scenario(name_or_path, entry: dict) -> None:
+    target = _scenario_cache_file(name_or_path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f'{target.name}.{os.getpid()}.tmp')
+    tmp.write_text(json.dumps(entry))
+    os.replace(tmp, target)
+    kept = sorted(target.parent.glob('*.json'), key=lambda f: f.stat().st_mtime)
+    for old in kept[:-_SCENARIO_CACHE_SIZE]:
+        old.unlink(missing_ok=True)
+
+
 def _have_tf2_msgs() -> bool:
     try:
         import tf2_msgs.msg  # noqa: F401
@@ -96,7 +207,7 @@ def _spawn(args, log: Path) -> subprocess.Popen:
                             stderr=subprocess.STDOUT, env=dict(os.environ, PYTHONUNBUFFERED='1'))
 
 
-def _stop_all(procs: dict, interrupted: bool) -> None:
+def _stop_all(procs: dict, interrupted: bool, closed=None) -> None:
     """
     Stop sim, controller and recorder in that order; a Ctrl-C meanwhile kills what is left.
 
@@ -106,6 +217,8 @@ def _stop_all(procs: dict, interrupted: bool) -> None:
     :param interrupted: the run was stopped by Ctrl-C, which a terminal also sent to the
         children: the recorder gets a moment to close the bag on that one signal (a second
         one would make it skip the drain)
+    :param closed: callable, True once the bag is closed: then the recorder may still be
+        exiting (:func:`_reap` waits for it); None waits for its exit
     """
     try:
         for key in ('sim', 'controller', 'recorder'):
@@ -116,7 +229,8 @@ def _stop_all(procs: dict, interrupted: bool) -> None:
                     procs[key].wait(timeout=3.0)
                 except subprocess.TimeoutExpired:
                     pass
-            _stop(procs[key], timeout=90.0 if key == 'recorder' else 10.0)
+            _stop(procs[key], timeout=90.0 if key == 'recorder' else 10.0,
+                  done=closed if key == 'recorder' else None)
     except KeyboardInterrupt:
         for p in procs.values():
             if p.poll() is None:
@@ -132,14 +246,41 @@ def _node_args(module: str, params: dict) -> list:
     return out
 
 
-def _stop(p: subprocess.Popen, timeout: float = 20.0) -> None:
+def _stop(p: subprocess.Popen, timeout: float = 20.0, done=None) -> None:
+    """
+    Send SIGINT to ``p``; wait until it exits (kill it after ``timeout`` [s]).
+
+    :param done: callable: stop waiting as soon as it returns True (``p`` may still run)
+    """
     if p.poll() is None:
         p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
     try:
-        p.wait(timeout=timeout)
+        while done is not None and p.poll() is None:
+            if done():
+                return
+            if time.monotonic() > deadline:
+                raise subprocess.TimeoutExpired(p.args, timeout)
+            time.sleep(0.01)
+        p.wait(timeout=max(0.0, deadline - time.monotonic()))
     except subprocess.TimeoutExpired:
         p.kill()
         p.wait()
+
+
+def _reap(procs: dict, timeout: float = 90.0) -> None:
+    """Wait for the processes still exiting (after :func:`_stop_all` with ``closed``)."""
+    for p in procs.values():
+        if p.poll() is None:
+            try:
+                p.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+            except KeyboardInterrupt:
+                p.kill()
+                p.wait()
+                raise
 
 
 def _cpu_s(pid) -> float:
@@ -259,11 +400,15 @@ def main(argv=None) -> int:
 
 def _run(argv) -> int:
     # the heavy imports (numpy, rclpy, the messages) come here, under main's Ctrl-C guard
-    from .logic.scenario import list_scenarios, load_scenario, ScenarioError
+    if wants_help(['demo'] + list(sys.argv[1:] if argv is None else argv)):
+        from .logic.scenario import list_scenarios
+        names = f' ({", ".join(list_scenarios())})'
+    else:
+        names = ''     # the list is only shown by --help (it imports the scenario checks)
     ap = ArgumentParser(prog='demo', description='Run a scenario: sim_node, '
                         'controller_node and bag_recorder, then bag_report.')
     ap.add_argument('--scenario', default=DEFAULT_SCENARIO,
-                    help=f'a name in config/scenarios ({", ".join(list_scenarios())}) or a path '
+                    help=f'a name in config/scenarios{names} or a path '
                          f'(default {DEFAULT_SCENARIO}: the pocket bike)')
     ap.add_argument('--out', type=Path, default=Path('runs/latest'), help='output directory')
     ap.add_argument('--duration', type=float, default=None,
@@ -283,11 +428,14 @@ def _run(argv) -> int:
                     help="the processes' event loop (moto_sim_node.runtime.event_loop): 'waitset' "
                          "(default) or rclpy's 'executor'")
     a = ap.parse_args(argv)
-    try:
-        sc = load_scenario(a.scenario)
-    except ScenarioError as exc:
-        print(f'demo: {exc}', file=sys.stderr)
-        return EXIT_BAD_INPUT
+    sc = _cached_scenario(a.scenario)
+    if sc is None:
+        from .logic.scenario import ScenarioError
+        try:
+            sc = _load_scenario(a.scenario)
+        except ScenarioError as exc:
+            print(f'demo: {exc}', file=sys.stderr)
+            return EXIT_BAD_INPUT
     duration = sc.duration if a.duration is None else a.duration
     if not (duration > 0.0 and math.isfinite(duration)):
         print('demo: --duration must be > 0', file=sys.stderr)
@@ -393,7 +541,10 @@ def _run(argv) -> int:
         silence_stdout()
         status = EXIT_BROKEN_PIPE
     finally:
-        _stop_all(procs, interrupted=status == EXIT_INTERRUPTED)
+        # a run that ended as it should goes on once the bag is closed (the recorder exits
+        # meanwhile; reaped after the report)
+        _stop_all(procs, interrupted=status == EXIT_INTERRUPTED,
+                  closed=(lambda: (bag / 'metadata.yaml').exists()) if status == 0 else None)
         loop.shutdown()
         mon.destroy_node()
         rclpy.try_shutdown()
@@ -401,12 +552,17 @@ def _run(argv) -> int:
     wall = t_stopped - t_wall
     stopped = (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_BROKEN_PIPE)
     if status in stopped and not (bag / 'metadata.yaml').exists():
+        _reap(procs)
         return status
     print('demo: report ...', flush=True)
-    if preload is not None:
-        preload.join()
-    from .bag import report
-    if report.run(['--out', str(out), '--wall-time', f'{wall:.3f}', str(bag)]) != 0:
+    try:
+        if preload is not None:
+            preload.join()
+        from .bag import report
+        code = report.run(['--out', str(out), '--wall-time', f'{wall:.3f}', str(bag)])
+    finally:
+        _reap(procs)
+    if code != 0:
         print('demo: bag_report failed', file=sys.stderr)
         return status or EXIT_BAD_INPUT
     summary_file = out / 'summary.json'

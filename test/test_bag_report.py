@@ -223,3 +223,94 @@ def test_report_undecodable_message(tmp_path):
 def test_open_reader_errors_name_the_problem(tmp_path):
     with pytest.raises(BagError, match='not found'):
         open_reader(tmp_path / 'missing')
+
+
+def _decoded(msgtype, msg):
+    """Return what a bag/cdr.py reader returns, from a message rosbags decoded."""
+    if msgtype == 'rosgraph_msgs/msg/Clock':
+        return msg.clock.sec * 10 ** 9 + msg.clock.nanosec, ()
+    stamp_ns = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+    if msgtype == 'sensor_msgs/msg/JointState':
+        return stamp_ns, (tuple(msg.name), list(msg.position), list(msg.velocity))
+    if msgtype == 'geometry_msgs/msg/PointStamped':
+        return stamp_ns, (msg.point.x, msg.point.y, msg.point.z)
+
+    def xyz(v):
+        return [v.x, v.y, v.z]
+    if msgtype == 'sensor_msgs/msg/Imu':
+        o = msg.orientation
+        return stamp_ns, (o.x, o.y, o.z, o.w, *msg.orientation_covariance,
+                          *xyz(msg.angular_velocity), *msg.angular_velocity_covariance,
+                          *xyz(msg.linear_acceleration), *msg.linear_acceleration_covariance)
+    p, t = msg.pose.pose, msg.twist.twist
+    o = p.orientation
+    return stamp_ns, (*xyz(p.position), o.x, o.y, o.z, o.w, *msg.pose.covariance,
+                      *xyz(t.linear), *xyz(t.angular), *msg.twist.covariance)
+
+
+def _read_fast(reader, raw):
+    stamp_ns, fields = reader(raw)
+    if isinstance(fields, tuple) and len(fields) == 3 and isinstance(fields[0], tuple):
+        fields = (fields[0], list(fields[1]), list(fields[2]))     # JointState
+    return stamp_ns, fields
+
+
+def test_cdr_readers_read_what_rosbags_decodes_and_refuse_what_it_refuses(circle_bag):
+    """bag/cdr.py: the same fields as rosbags; damaged data refused or read as rosbags reads."""
+    import random
+    import struct
+    from moto_sim_node.bag import cdr
+    from moto_sim_node.bag.reader import iter_raw
+    from moto_sim_node.bag.typesys import typestore
+    _, bag = circle_bag
+    store = typestore()
+    reader = open_reader(bag)
+    try:
+        samples = {}
+        for conn, _, raw in iter_raw(reader, [c for c in reader.connections
+                                              if c.msgtype in cdr.READERS]):
+            samples.setdefault(conn.msgtype, []).append(bytes(raw))
+    finally:
+        reader.close()
+    assert set(samples) == {'nav_msgs/msg/Odometry', 'sensor_msgs/msg/Imu',
+                            'sensor_msgs/msg/JointState', 'rosgraph_msgs/msg/Clock',
+                            'geometry_msgs/msg/PointStamped'}
+    rng = random.Random(1)
+    for msgtype, raws in samples.items():
+        read = cdr.make_reader(msgtype)
+        for raw in raws[:50]:
+            assert _read_fast(read, raw) == _decoded(msgtype, store.deserialize_cdr(raw, msgtype))
+        # big endian: left to rosbags
+        msg = store.deserialize_cdr(raws[0], msgtype)
+        with pytest.raises(ValueError):
+            read(store.serialize_cdr(msg, msgtype, little_endian=False))
+        damaged = [raws[0][:n] for n in range(len(raws[0]))] + [raws[0] + bytes(8)]
+        for _ in range(300):
+            raw = bytearray(rng.choice(raws))
+            at = rng.randrange(len(raw) - 3)
+            if rng.random() < 0.5:
+                raw[at] = rng.randrange(256)
+            else:
+                raw[at:at + 4] = struct.pack('<I', rng.choice([0, 1, 3, 7, 255, 2 ** 31]))
+            damaged.append(bytes(raw))
+        for raw in damaged:
+            try:
+                fast = _read_fast(read, raw)
+            except (ValueError, struct.error):
+                continue            # refused: rosbags decodes it, or names its problem
+            assert fast == _decoded(msgtype, store.deserialize_cdr(raw, msgtype))
+
+
+def test_report_reads_the_same_data_with_or_without_the_cdr_readers(circle_bag, monkeypatch):
+    _, bag = circle_bag
+    fast = bag_report.load_bag(bag)
+    monkeypatch.setattr(bag_report, '_FAST_READERS', False)
+    slow = bag_report.load_bag(bag)
+    assert fast.message_counts == slow.message_counts
+    assert fast.series.keys() == slow.series.keys()
+    for key, series in slow.series.items():
+        other = fast.series[key]
+        assert series.stamp == other.stamp and series.log == other.log, key
+        assert list(series.values) == list(other.values), key
+        for name in series.values:
+            np.testing.assert_array_equal(series.column(name), other.column(name))

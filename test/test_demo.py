@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -90,3 +91,35 @@ def test_bad_scenario_is_refused_with_the_field(tmp_path):
     proc, _ = _demo(tmp_path, '--scenario', str(sc))
     assert proc.returncode == 2
     assert 'duration' in proc.stderr and str(sc) in proc.stderr
+
+
+def test_a_checked_scenario_is_kept_until_a_file_it_read_changes(tmp_path, monkeypatch):
+    """The demo keeps a checked scenario: the same fields, checked again after an edit."""
+    from moto_sim_node import demo
+    from moto_sim_node.logic.scenario import load_scenario, ScenarioError
+    monkeypatch.setattr(demo, '_cache_dir', lambda: tmp_path / 'cache')
+    sc = tmp_path / 'short.yaml'
+    sc.write_text((Path(__file__).parents[1] / 'config' / 'scenarios'
+                   / 'pocket_figure8.yaml').read_text())
+    assert demo._cached_scenario(sc) is None
+    checked = demo._load_scenario(sc)
+    kept = demo._cached_scenario(sc)
+    fresh = load_scenario(sc)
+    for name in demo._SCENARIO_FIELDS:
+        value = getattr(fresh, name)
+        assert getattr(kept, name) == getattr(checked, name) == (
+            str(value) if name == 'path' else value), name
+    assert list(kept.sim_parameters) == list(fresh.sim_parameters)   # the order of the -p
+    # an edit of the same size within the file system's time resolution: its content differs
+    stat = sc.stat()
+    sc.write_text(sc.read_text().replace('duration: 60.0', 'duration: 42.0'))
+    os.utime(sc, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    assert sc.stat().st_size == stat.st_size
+    assert demo._cached_scenario(sc) is None
+    assert demo._load_scenario(sc).duration == 42.0 == demo._cached_scenario(sc).duration
+    # a refused scenario is not kept: it is refused again, with its field
+    sc.write_text('reference: {type: eq68}\nduration: fast\n')
+    assert demo._cached_scenario(sc) is None
+    with pytest.raises(ScenarioError, match='duration'):
+        demo._load_scenario(sc)
+    assert demo._cached_scenario(sc) is None

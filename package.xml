@@ -32,6 +32,8 @@
   <exec_depend>ros2launch</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- bag_report writes its PNGs through Pillow (a matplotlib dependency) -->
+  <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -40,7 +42,7 @@
   <exec_depend>python3-numba</exec_depend>
   <!-- rosbag2 reader/writer with MCAP storage (bag_recorder, bag_player, bag_report) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <!-- metadata.yaml of the bags the recorder writes (moto_sim_node/bag/storage.py) -->
+  <!-- metadata.yaml of the bags the recorder writes (moto_sim_node/bag/metadata.py) -->
   <exec_depend>python3-ruamel.yaml</exec_depend>
   <!-- independent MCAP reader (bagio's chunk check, tests); pulls in the mcap package -->
   <exec_depend>mcap-ros2-support</exec_depend>
@@ -59,6 +61,7 @@
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-sympy</test_depend>
   <test_depend>python3-flake8-builtins</test_depend>
   <test_depend>python3-flake8-comprehensions</test_depend>

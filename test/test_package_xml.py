@@ -20,6 +20,7 @@ KEYS = {
     'sensor_msgs': 'sensor_msgs', 'std_msgs': 'std_msgs', 'std_srvs': 'std_srvs',
     'tf2_msgs': 'tf2_msgs',
     'ament_index_python': 'ament_index_python', 'matplotlib': 'python3-matplotlib',
+    'PIL': 'python3-pil',
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
     'numba': 'python3-numba', 'rosbags': 'python3-rosbags-pip',
     'ruamel': 'python3-ruamel.yaml', 'mcap': 'mcap-ros2-support', 'pandas': 'python3-pandas',

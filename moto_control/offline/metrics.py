@@ -128,7 +128,8 @@ def rms(values):
     return float(np.sqrt(np.mean(values ** 2))) if len(values) else None
 
 
-def reference_polyline(traj, spacing: float = 0.2, max_vertices: int = 40000) -> np.ndarray:
+def reference_polyline(traj, spacing: float = 0.2, max_vertices: int = 40000,
+                       first=None) -> np.ndarray:
     """
     Return an (M, 2) polyline of a reference over its span (closed again when periodic).
 
@@ -139,10 +140,15 @@ def reference_polyline(traj, spacing: float = 0.2, max_vertices: int = 40000) ->
     :param traj: a :class:`~moto_control.references.Trajectory`
     :param spacing: target vertex spacing along the path [m]
     :param max_vertices: cap on the number of vertices [1]
+    :param first: the positions at ``numpy.linspace(0, traj.span, 1001)`` when the caller
+        has them (the first 1000-segment pass, not evaluated again)
     """
     T = traj.span
     n = 1000
-    pts = traj.evaluate_many(np.linspace(0.0, T, n + 1))[:, 0, :]
+    if first is None:
+        pts = traj.evaluate_many(np.linspace(0.0, T, n + 1))[:, 0, :]
+    else:
+        pts = np.array(first, dtype=float).reshape(n + 1, 2)
     length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
     if length > n * spacing:
         n = int(min(max_vertices, math.ceil(length / spacing)))
@@ -152,7 +158,7 @@ def reference_polyline(traj, spacing: float = 0.2, max_vertices: int = 40000) ->
     return pts
 
 
-def cross_track(traj, xy, spacing: float = 0.2) -> np.ndarray:
+def cross_track(traj, xy, spacing: float = 0.2, first=None) -> np.ndarray:
     """
     Return the signed cross-track error [m] of positions to a reference's path.
 
@@ -161,8 +167,9 @@ def cross_track(traj, xy, spacing: float = 0.2) -> np.ndarray:
     :param traj: the reference
     :param xy: (N, 2) positions [m]
     :param spacing: vertex spacing of the path polyline [m]
+    :param first: :func:`reference_polyline`'s ``first``
     """
-    return polyline_errors(xy, reference_polyline(traj, spacing))[1]
+    return polyline_errors(xy, reference_polyline(traj, spacing, first=first))[1]
 
 
 def closest_distances(traj, points) -> np.ndarray:

@@ -53,6 +53,7 @@ import json
 import math
 from pathlib import Path
 import sys
+import threading
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence
 
@@ -81,7 +82,8 @@ MULTIBODY_MODELS = {'nehaoua_2013': 'nehaoua_2013_eic', 'pocket_bike_multibody':
 WALL_FIELDS = ('wall_time', 'loop_wall_time')
 
 
-def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[str, Any]:
+def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None,
+                 reference=None) -> Dict[str, Any]:
     """
     Return a scenario mapping (``moto_sim_node.logic.scenario``) that runs the case in the demo.
 
@@ -94,12 +96,15 @@ def scenario_for(case: Mapping[str, Any], entry: Optional[str] = None) -> Dict[s
 
     :param case: the case
     :param entry: the entry to write (default the case's; e.g. the row's ``entry_used``)
+    :param reference: the case's reference, ``build_reference(case['spec'])``, when built
     """
     from moto_dynamics.lagrangian.steady_turn import KAPPA_MIN   # the scenario's own test
     entry = entry or case.get('entry', 'straight')
     start: Any = 'from_reference'
     if entry == 'straight':
-        D = build_reference(case['spec']).evaluate(0.0)
+        if reference is None:
+            reference = build_reference(case['spec'])
+        D = reference.evaluate(0.0)
         v = float(math.hypot(D[1, 0], D[1, 1]))
         kappa = float((D[1, 0] * D[2, 1] - D[1, 1] * D[2, 0]) / v ** 3)
         if abs(kappa) > KAPPA_MIN:      # from_reference would start in the steady turn
@@ -152,6 +157,24 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     :param case: the case (``bike, kind, mode, entry, seed, duration, spec``, optional
         ``perturb``, ``transient``, ``design``)
     """
+    return _run_case(case)[0]
+
+
+class _Samples:
+    """A reference whose last ``evaluate_many`` is kept (its samples serve twice)."""
+
+    def __init__(self, traj):
+        self.traj = traj
+        self.span = traj.span
+        self.ts = self.values = None
+
+    def evaluate_many(self, ts):
+        self.ts, self.values = ts, self.traj.evaluate_many(ts)
+        return self.values
+
+
+def _run_case(case):
+    """Return ``(row, reference)`` of :func:`run_case` (the ENU reference it built)."""
     wall0 = time.perf_counter()
     row = _flat_inputs(case)
     mode = case['mode']
@@ -162,7 +185,14 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     # controller does (moto_dynamics.frames): the same curve, start and noise draws
     enu = build_reference(case['spec'])
     traj = SaeReference(enu)
-    _, v, kappa = path_samples(enu, 1000)
+    samples = _Samples(enu)
+    _, v, kappa = path_samples(samples, _POLYLINE_FIRST)
+    # the same parameters as the first pass of the cross-track polyline
+    # (metrics.reference_polyline): its positions, in SAE axes, are these, Y mirrored
+    first = None
+    if np.array_equal(samples.ts, np.linspace(0.0, traj.span, _POLYLINE_FIRST + 1)):
+        first = np.array(samples.values[:, 0, :], dtype=float)
+        first[:, 1] *= -1.0
     row.update(ref_v_min=float(v.min()), ref_v_max=float(v.max()),
                ref_R_min=float(1.0 / kappa.max()) if kappa.max() > 0.0 else math.inf,
                ref_v_at_R_min=float(v[np.argmax(kappa)]),
@@ -192,7 +222,7 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
     xy = np.column_stack([log.col('X'), log.col('Y')])
     transient = float(case.get('transient', ERROR_WINDOW_START))
     win = t >= t[0] + transient
-    cross = cross_track(traj, xy[win]) if win.any() else np.zeros(0)
+    cross = cross_track(traj, xy[win], first=first) if win.any() else np.zeros(0)
     pos = np.hypot(*(xy[win] - np.column_stack([log.col('ref_X'), log.col('ref_Y')])[win]).T)
 
     def nan_if_none(x):
@@ -206,7 +236,12 @@ def run_case(case: Mapping[str, Any]) -> Dict[str, Any]:
         max_abs_roll=nan_if_none(finite_max_abs(log.col('phi'))),
         max_abs_steer=nan_if_none(finite_max_abs(log.col('steer'))),
         loop_wall_time=float(log.wall), wall_time=time.perf_counter() - wall0)
-    return row
+    return row, enu
+
+
+#: samples of a reference's path for its ref_* figures (random_refs.path_samples), the
+#: same as the first pass of its cross-track polyline (metrics.reference_polyline)
+_POLYLINE_FIRST = 1000
 
 
 def _multibody_loop(case, kw, T):
@@ -274,6 +309,12 @@ def run_suite(env, n: int, seed: int, scheduler: Optional[str] = None, n_workers
     :param as_frame: return the rows as a ``pandas.DataFrame`` (else a list of dicts)
     :param suite: ``modes, duration, bike, kinds, margin`` of ``random_suite``
     """
+    cases, rows, _ = _run_suite(env, n, seed, scheduler, n_workers, progress, suite)
+    return cases, (_as_frame(rows) if as_frame else rows)
+
+
+def _run_suite(env, n, seed, scheduler, n_workers, progress, suite):
+    """Return ``(cases, rows, scenarios)`` of :func:`run_suite` (:func:`scenario_for` each)."""
     from ..references.random_refs import KINDS, random_case
     kinds = suite.get('kinds', KINDS)
     duration = float(suite.get('duration', 30.0))
@@ -283,22 +324,32 @@ def run_suite(env, n: int, seed: int, scheduler: Optional[str] = None, n_workers
         if isinstance(exc, _DrawError):
             raise exc.args[0]
         cases[i] = random_case(env, i, seed, **suite)  # drawn again here: the worker died
-        return _error_row(cases[i], exc)
+        return _error_row(cases[i], exc), None
 
+    # the envelope's speed table, made here while the cluster starts, is sent made
+    table = None
     if hasattr(env, 'kappa_max_array'):
-        env.kappa_max_array(np.array([env.v_min]))  # its speed table: made here, sent made
-    with connect(scheduler, n_workers) as client:
-        [env_f] = client.scatter([env], broadcast=True, hash=False)
-        costs = [_KIND_COST.get(kinds[i % len(kinds)], 1.0) * duration for i in range(n)]
-        futures = _submit(client, _draw_and_run_task, [(env_f, i, seed, suite) for i in range(n)],
-                          costs)
-        out = _gather(futures, progress, failed)
-    rows = []
+        table = threading.Thread(target=env.kappa_max_array, args=(np.array([env.v_min]),))
+        table.start()
+    try:
+        with connect(scheduler, n_workers) as client:
+            if table is not None:
+                table.join()
+            [env_f] = client.scatter([env], broadcast=True, hash=False)
+            costs = [_KIND_COST.get(kinds[i % len(kinds)], 1.0) * duration for i in range(n)]
+            futures = _submit(client, _draw_and_run_task,
+                              [(env_f, i, seed, suite) for i in range(n)], costs)
+            out = _gather(futures, progress, failed)
+    finally:
+        if table is not None:
+            table.join()
+    rows, scenarios = [], []
     for i, got in enumerate(out):
-        if isinstance(got, tuple):
-            cases[i], got = got
-        rows.append(got)
-    return cases, (_as_frame(rows) if as_frame else rows)
+        if len(got) == 3:
+            cases[i], *got = got
+        rows.append(got[0])
+        scenarios.append(got[1])
+    return cases, rows, scenarios
 
 
 @contextmanager
@@ -362,13 +413,27 @@ def _run_case_task(case):
 
 
 def _draw_and_run_task(env, index, seed, suite):
-    """Draw case ``index`` of the suite on a worker and run it; return ``(case, row)``."""
+    """
+    Draw case ``index`` of the suite on a worker and run it.
+
+    Return ``(case, row, scenario)``: the scenario of :func:`scenario_for`, made from the
+    reference the run built (None if it raised: the client makes it, or raises, as before).
+    """
     from ..references.random_refs import random_case
     try:
         case = random_case(env, index, seed, **suite)
     except Exception as exc:    # noqa: B902 - re-raised by the client as it is
         raise _DrawError(exc) from exc
-    return case, _run_case_task(case)
+    enu = None
+    try:
+        row, enu = _run_case(case)
+    except Exception as exc:    # noqa: B902 - one failed case must not end the sweep
+        row = _error_row(case, exc)
+    try:
+        scenario = scenario_for(case, reference=enu)
+    except Exception:           # noqa: B902 - the client makes it again
+        scenario = None
+    return case, row, scenario
 
 
 def _submit(client, fn, args, costs):
@@ -533,15 +598,16 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     # the cases are drawn on the workers, each where it runs (run_suite): the same cases as
     # random_suite draws here
-    cases, df = run_suite(env, args.n, args.seed, scheduler=args.scheduler,
-                          n_workers=args.workers, progress=not args.no_progress,
-                          modes=tuple(args.modes), duration=args.duration, bike=bike,
-                          kinds=kinds, margin=margin)
+    cases, rows, scenarios = _run_suite(
+        env, args.n, args.seed, args.scheduler, args.workers, not args.no_progress,
+        {'modes': tuple(args.modes), 'duration': args.duration, 'bike': bike, 'kinds': kinds,
+         'margin': margin})
+    df = _as_frame(rows)
     with open(out / 'cases.yaml', 'w') as fh:
         yaml.safe_dump(cases, fh, sort_keys=False)
     (out / 'scenarios').mkdir(exist_ok=True)
-    for case in cases:
-        sc = scenario_for(case)
+    for case, sc in zip(cases, scenarios):
+        sc = sc or scenario_for(case)          # made on the worker, from the run's reference
         with open(out / 'scenarios' / f"{sc['name']}.yaml", 'w') as fh:
             yaml.safe_dump(sc, fh, sort_keys=False)
     df.to_csv(out / 'table.csv', index=False)

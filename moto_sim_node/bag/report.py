@@ -307,7 +307,7 @@ def _state(names, position, velocity):
 
 
 def _add_message(series, key, msgtype, msg, log):
-    """Add a message rosbags decoded to the series of ``key`` (see :func:`_add_fast`)."""
+    """Add a message rosbags decoded to the series of ``key`` (see :data:`_FAST_ADD`)."""
     if key == 'clock':
         series.add_row(int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec), log, (), ())
         return
@@ -336,27 +336,41 @@ def _add_message(series, key, msgtype, msg, log):
         series.add_row(stamp, log, _POINT_NAMES, (p.x, p.y))
 
 
-def _add_fast(series, key, stamp, fields, log):
-    """Add what a :mod:`.cdr` reader read, as :func:`_add_message` adds the decoded message."""
-    if key == 'clock':
-        series.add_row(stamp, log, (), ())
-    elif key in ('gt_odom', 'odom', 'reference') and len(fields) == 85:    # Odometry
-        if key == 'reference':
-            series.add_row(stamp, log, _POINT_NAMES, fields[:2])
-        else:
-            series.add_row(stamp, log, _ODOMETRY_NAMES, _odometry_row(
-                fields[0], fields[1], fields[3:7], fields[43], fields[44], fields[48]))
-    elif key == 'imu':
-        roll, yaw = _roll_yaw(fields[:4])
-        series.add_row(stamp, log, _IMU_NAMES, (roll, yaw, fields[13]))
-    elif key == 'joints':
-        series.add_row(stamp, log, *_joint_rates(*fields))
-    elif key == 'command':
-        series.add_row(stamp, log, *_joints(fields[0], fields[2]))
-    elif key in ('gt_state', 'controller_state'):
-        series.add_row(stamp, log, *_state(*fields))
-    elif key == 'reference':                                                # PointStamped
-        series.add_row(stamp, log, _POINT_NAMES, fields[:2])
+def _fast_clock(series, stamp, fields, log):
+    series.add_row(stamp, log, (), ())
+
+
+def _fast_odometry(series, stamp, f, log):
+    series.add_row(stamp, log, _ODOMETRY_NAMES,
+                   _odometry_row(f[0], f[1], f[3:7], f[43], f[44], f[48]))
+
+
+def _fast_point(series, stamp, f, log):
+    series.add_row(stamp, log, _POINT_NAMES, f[:2])   # PointStamped's point, Odometry's pose
+
+
+def _fast_imu(series, stamp, f, log):
+    roll, yaw = _roll_yaw(f[:4])
+    series.add_row(stamp, log, _IMU_NAMES, (roll, yaw, f[13]))
+
+
+def _fast_joints(series, stamp, f, log):
+    series.add_row(stamp, log, *_joint_rates(*f))
+
+
+def _fast_command(series, stamp, f, log):
+    series.add_row(stamp, log, *_joints(f[0], f[2]))
+
+
+def _fast_state(series, stamp, f, log):
+    series.add_row(stamp, log, *_state(*f))
+
+
+#: how what a :mod:`.cdr` reader read is added, by series key (as :func:`_add_message` adds
+#: the message rosbags decoded)
+_FAST_ADD = {'clock': _fast_clock, 'gt_odom': _fast_odometry, 'odom': _fast_odometry,
+             'reference': _fast_point, 'imu': _fast_imu, 'joints': _fast_joints,
+             'command': _fast_command, 'gt_state': _fast_state, 'controller_state': _fast_state}
 
 
 def _diag_key(key):
@@ -497,12 +511,17 @@ def _read(reader, path, namespace=None):
     # the bulk topics are read by .cdr's readers; rosbags decodes the rest, and whatever
     # those readers refuse (it then decodes the message or names its problem)
     fast = {c.id: make_reader(wanted[c.id][1]) if _FAST_READERS else None for c in conns}
+    adders = {c.id: _FAST_ADD.get(wanted[c.id][0]) for c in conns}
     paths = []
     counts = data.message_counts
+    all_series = data.series
     for conn, log, raw in iter_raw(reader, conns):
         key, msgtype = wanted[conn.id]
-        counts[conn.topic] = counts.get(conn.topic, 0) + 1
-        series = data.series.setdefault(key, _Series()) if key != 'diagnostics' else None
+        topic = conn.topic
+        counts[topic] = counts.get(topic, 0) + 1
+        series = all_series.get(key)
+        if series is None and key != 'diagnostics':
+            series = all_series[key] = _Series()
         read = fast[conn.id]
         if read is not None:
             try:
@@ -510,12 +529,12 @@ def _read(reader, path, namespace=None):
             except (ValueError, struct.error):
                 pass
             else:
-                _add_fast(series, key, stamp, fields, log)
+                adders[conn.id](series, stamp, fields, log)
                 continue
         try:
             msg = store.deserialize_cdr(raw, msgtype)
         except Exception as err:  # noqa: B902 - any decoder failure means corrupt data
-            raise BagError(f'a message on {conn.topic} (log time {log} ns) in {path} does '
+            raise BagError(f'a message on {topic} (log time {log} ns) in {path} does '
                            f'not decode as {msgtype}: corrupt ({err})') from None
         if key == 'diagnostics':
             _add_diagnostics(data, msg, log)
@@ -1109,6 +1128,7 @@ def preload():
     _pyplot()
     import matplotlib.backends.backend_agg  # noqa: F401
     import PIL.PngImagePlugin  # noqa: F401
+    import scipy.spatial  # noqa: F401 - polyline_errors' k-d tree
 
 
 def run(args):

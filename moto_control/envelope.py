@@ -47,6 +47,7 @@ import math
 import sys
 from typing import Optional
 
+from moto_dynamics._jit import njit
 import numpy as np
 
 from .eic import capsize_rate, ROLL_RATE_CAPSIZE_FRACTION
@@ -111,10 +112,16 @@ def steady_roll(params, v: float, kappa: float) -> float:
 
     The root of ``g tan(phi) + h v^2 kappa^2 s_phi - (v^2 - k_t l) kappa = 0`` (eq. 55 with
     ``sigma = l kappa``, ``psi' = v kappa``, ``a_ry = 0``); same sign as ``kappa`` above v*
-    (SAE: a right turn, kappa > 0, leans right, phi > 0). Safeguarded Newton on (-pi/2, pi/2).
+    (SAE: a right turn, kappa > 0, leans right, phi > 0). Safeguarded Newton on (-pi/2, pi/2),
+    compiled (:func:`_steady_roll`).
     """
-    g, h = params.g, params.h
-    c0 = (v * v - _k_t(params) * params.l) * kappa
+    return _steady_roll(params.g, params.h, _k_t(params) * params.l, float(v), float(kappa))
+
+
+@njit
+def _steady_roll(g, h, k_t_l, v, kappa):
+    """Return :func:`steady_roll` of ``g, h`` and ``k_t l`` (scalar floats: numba-compiled)."""
+    c0 = (v * v - k_t_l) * kappa
     k2 = h * v * v * kappa * kappa
     lo, hi = -0.5 * math.pi + 1e-9, 0.5 * math.pi - 1e-9
     phi = math.atan(c0 / (g + k2))
@@ -133,6 +140,36 @@ def steady_roll(params, v: float, kappa: float) -> float:
             return phi_n
         phi = phi_n
     return phi
+
+
+@njit
+def _kappa_max(g, h, k_t_l, wheelbase, xi, steer_cap, phi_cap, v):
+    """Return :meth:`Envelope.kappa_max` at ``v`` (scalar floats: numba-compiled)."""
+    # the steer of the steady turn grows with kappa; so does the roll above v*
+    hi = math.tan(steer_cap) * math.cos(xi) / wheelbase     # steer cap at c_phi = 1
+    lo = 0.0
+    if _turn_inside(g, h, k_t_l, wheelbase, xi, steer_cap, phi_cap, v, hi):
+        # c_phi < 1 lowers the steer: look further
+        k = hi
+        while _turn_inside(g, h, k_t_l, wheelbase, xi, steer_cap, phi_cap, v, k * 1.05) \
+                and k < 1e3:
+            k *= 1.05
+        lo, hi = k, k * 1.05
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if _turn_inside(g, h, k_t_l, wheelbase, xi, steer_cap, phi_cap, v, mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit
+def _turn_inside(g, h, k_t_l, wheelbase, xi, steer_cap, phi_cap, v, k):
+    """Return whether the steady turn of curvature ``k`` at ``v`` is within both caps."""
+    phi = _steady_roll(g, h, k_t_l, v, k)
+    steer = math.atan(wheelbase * k * math.cos(phi) / math.cos(xi))
+    return steer <= steer_cap and abs(phi) <= phi_cap
 
 
 def steady_roll_array(params, v: np.ndarray, kappa: np.ndarray) -> np.ndarray:
@@ -225,28 +262,8 @@ class Envelope:
 
     def _kappa_max(self, v: float) -> float:
         p = self.params
-        steer_cap = self._steer_cap()
-        # the steer of the steady turn grows with kappa; so does the roll above v*
-        hi = math.tan(steer_cap) * math.cos(p.xi) / p.l     # steer cap at c_phi = 1
-        lo = 0.0
-
-        def ok(k):
-            phi = steady_roll(p, v, k)
-            steer = math.atan(p.l * k * math.cos(phi) / math.cos(p.xi))
-            return steer <= steer_cap and abs(phi) <= self.phi_cap
-        if ok(hi):
-            # c_phi < 1 lowers the steer: look further
-            k = hi
-            while ok(k * 1.05) and k < 1e3:
-                k *= 1.05
-            lo, hi = k, k * 1.05
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if ok(mid):
-                lo = mid
-            else:
-                hi = mid
-        return lo
+        return _kappa_max(p.g, p.h, _k_t(p) * p.l, p.l, p.xi, self._steer_cap(), self.phi_cap,
+                          float(v))
 
     def R_min(self, v: float) -> float:
         """Return the smallest turn radius [m] at ``v`` [m/s]."""

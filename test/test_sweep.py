@@ -312,12 +312,14 @@ def test_run_suite_draws_on_the_workers_the_suite_drawn_here():
 
 
 def test_longest_cases_first():
-    """The cost order: open references and splines before circles; multibody far above."""
+    """The cost order: splines and open references before circles; Lissajous draws longest."""
     case = {'kind': 'circle', 'duration': 30.0}
-    assert case_cost(dict(case, kind='lane_change')) > case_cost(dict(case, kind='spline')) \
+    assert case_cost(dict(case, kind='spline')) > case_cost(dict(case, kind='lane_change')) \
         > case_cost(case)
     assert case_cost(dict(case, duration=60.0)) == 2.0 * case_cost(case)
     assert case_cost(dict(case, plant='multibody')) > case_cost(dict(case, kind='slalom'))
+    assert case_cost(dict(case, kind='lissajous'), drawn_there=True) \
+        > case_cost(dict(case, kind='spline'), drawn_there=True) > case_cost(case, True)
 
 
 def _bits(x):
@@ -351,3 +353,37 @@ def test_pruned_projection_is_the_projection_onto_every_segment():
         metrics._project_all(pts, a, d, seg2, seg, s0, *want)
         for g, w in zip(got, want):
             np.testing.assert_array_equal(_bits(g), _bits(w))
+
+
+_ENVELOPE_FLOATS = r"""
+import json, sys
+import numpy as np
+from moto_control.envelope import load_envelope, steady_roll
+out = {}
+for bike in ('pocket_bike', 'table1_racing'):
+    env = load_envelope(bike)
+    rng = np.random.default_rng(11)
+    vs = rng.uniform(0.2, 1.2 * env.v_max, 300)
+    ks = rng.uniform(-1.0, 1.0, 300) * rng.choice([1.0, 1e-3, 0.0], 300)
+    out[bike] = [[float(steady_roll(env.params, v, k)).hex() for v, k in zip(vs, ks)],
+                 [float(env.kappa_max(v)).hex() for v in vs[:60]]]
+json.dump(out, sys.stdout)
+"""
+
+
+def test_compiled_envelope_gives_the_python_floats():
+    """steady_roll and kappa_max compiled (the draws' cost) and as Python: the same bits."""
+    import os
+    import subprocess
+    import sys
+
+    from pathlib import Path
+    repo = str(Path(__file__).resolve().parents[1])
+
+    def floats(no_jit):
+        env = dict(os.environ, MOTO_NO_JIT='1' if no_jit else '0',
+                   PYTHONPATH=os.pathsep.join([repo, os.environ.get('PYTHONPATH', '')]))
+        run = subprocess.run([sys.executable, '-c', _ENVELOPE_FLOATS], env=env, check=True,
+                             capture_output=True, text=True, timeout=120)
+        return json.loads(run.stdout)
+    assert floats(False) == floats(True)

@@ -336,7 +336,8 @@ def _run_suite(env, n, seed, scheduler, n_workers, progress, suite):
             if table is not None:
                 table.join()
             [env_f] = client.scatter([env], broadcast=True, hash=False)
-            costs = [_KIND_COST.get(kinds[i % len(kinds)], 1.0) * duration for i in range(n)]
+            costs = [case_cost({'kind': kinds[i % len(kinds)], 'duration': duration}, True)
+                     for i in range(n)]
             futures = _submit(client, _draw_and_run_task,
                               [(env_f, i, seed, suite) for i in range(n)], costs)
             out = _gather(futures, progress, failed)
@@ -381,23 +382,32 @@ def connect(scheduler: Optional[str] = None, n_workers: int = 2):
             cluster.close()
 
 
-#: relative run time of a case of each kind (at one duration): the open references (lane
-#: changes, slaloms, courses) and the splines evaluate their curves slowest
-_KIND_COST = {'lane_change': 3.0, 'double_lane_change': 3.0, 'slalom': 3.0, 'course': 3.0,
-              'spline': 2.0, 'speed_profile': 2.0, 'lissajous_ratio': 1.5, 'lissajous': 1.2,
-              'circle': 1.0}
+#: CPU seconds of a 30 s case of each kind on the Lagrangian plant (pocket bike and Table 1,
+#: 2.6 GHz): its run (the open references and the splines evaluate their curves slowest) and
+#: its draw (the Lissajous 8 sizes itself at each of 2000 speeds of its own)
+_RUN_COST = {'circle': 0.4, 'lissajous': 0.4, 'lissajous_ratio': 0.5, 'lane_change': 0.6,
+             'double_lane_change': 0.6, 'slalom': 0.6, 'course': 0.6, 'spline': 0.7,
+             'speed_profile': 0.7}
+_DRAW_COST = {'circle': 0.0, 'lissajous': 2.0, 'lissajous_ratio': 2.0, 'lane_change': 0.2,
+              'double_lane_change': 0.2, 'slalom': 0.15, 'course': 0.2, 'spline': 0.3,
+              'speed_profile': 0.3}
 
 
-def case_cost(case: Mapping[str, Any]) -> float:
+def case_cost(case: Mapping[str, Any], drawn_there: bool = False) -> float:
     """
-    Return a case's expected run time in arbitrary units (the sweeps start the longest first).
+    Return a case's expected CPU time [s] (the sweeps hand out the longest first).
 
-    A multibody plant (1 kHz, its inner loops) costs about ten times a Lagrangian one.
+    Its run's, proportional to its duration, ten times as much on the multibody plant (1 kHz,
+    its inner loops); plus its draw's with ``drawn_there`` (:func:`run_suite`). Rough figures
+    of this machine: only their order matters.
 
-    :param case: the case
+    :param case: the case (``kind``, ``duration``, ``plant``)
+    :param drawn_there: the worker draws the case too
     """
-    cost = _KIND_COST.get(case.get('kind'), 1.0) * float(case.get('duration', 30.0))
-    return cost * (10.0 if case.get('plant') == 'multibody' else 1.0)
+    kind = case.get('kind')
+    cost = _RUN_COST.get(kind, 0.6) * float(case.get('duration', 30.0)) / 30.0
+    cost *= 10.0 if case.get('plant') == 'multibody' else 1.0
+    return cost + (_DRAW_COST.get(kind, 0.3) if drawn_there else 0.0)
 
 
 class _DrawError(Exception):

@@ -312,14 +312,15 @@ def test_run_suite_draws_on_the_workers_the_suite_drawn_here():
 
 
 def test_longest_cases_first():
-    """The cost order: splines and open references before circles; Lissajous draws longest."""
+    """The cost order: splines and open references before circles; a draw adds to a run."""
     case = {'kind': 'circle', 'duration': 30.0}
     assert case_cost(dict(case, kind='spline')) > case_cost(dict(case, kind='lane_change')) \
         > case_cost(case)
     assert case_cost(dict(case, duration=60.0)) == 2.0 * case_cost(case)
     assert case_cost(dict(case, plant='multibody')) > case_cost(dict(case, kind='slalom'))
-    assert case_cost(dict(case, kind='lissajous'), drawn_there=True) \
-        > case_cost(dict(case, kind='spline'), drawn_there=True) > case_cost(case, True)
+    assert case_cost(dict(case, kind='spline'), drawn_there=True) \
+        > case_cost(dict(case, kind='spline'))
+    assert case_cost(dict(case, kind='spline'), True) > case_cost(dict(case, kind='circle'), True)
 
 
 def _bits(x):

@@ -384,13 +384,13 @@ def connect(scheduler: Optional[str] = None, n_workers: int = 2):
 
 #: CPU seconds of a 30 s case of each kind on the Lagrangian plant (pocket bike and Table 1,
 #: 2.6 GHz): its run (the open references and the splines evaluate their curves slowest) and
-#: its draw (the Lissajous 8 sizes itself at each of 2000 speeds of its own)
-_RUN_COST = {'circle': 0.4, 'lissajous': 0.4, 'lissajous_ratio': 0.5, 'lane_change': 0.6,
+#: its draw (sizing the reference in the envelope, checking it on samples)
+_RUN_COST = {'circle': 0.35, 'lissajous': 0.35, 'lissajous_ratio': 0.4, 'lane_change': 0.55,
              'double_lane_change': 0.6, 'slalom': 0.6, 'course': 0.6, 'spline': 0.7,
              'speed_profile': 0.7}
-_DRAW_COST = {'circle': 0.0, 'lissajous': 2.0, 'lissajous_ratio': 2.0, 'lane_change': 0.2,
-              'double_lane_change': 0.2, 'slalom': 0.15, 'course': 0.2, 'spline': 0.3,
-              'speed_profile': 0.3}
+_DRAW_COST = {'circle': 0.0, 'lissajous': 0.15, 'lissajous_ratio': 0.15, 'lane_change': 0.15,
+              'double_lane_change': 0.2, 'slalom': 0.15, 'course': 0.2, 'spline': 0.25,
+              'speed_profile': 0.25}
 
 
 def case_cost(case: Mapping[str, Any], drawn_there: bool = False) -> float:
@@ -407,7 +407,7 @@ def case_cost(case: Mapping[str, Any], drawn_there: bool = False) -> float:
     kind = case.get('kind')
     cost = _RUN_COST.get(kind, 0.6) * float(case.get('duration', 30.0)) / 30.0
     cost *= 10.0 if case.get('plant') == 'multibody' else 1.0
-    return cost + (_DRAW_COST.get(kind, 0.3) if drawn_there else 0.0)
+    return cost + (_DRAW_COST.get(kind, 0.2) if drawn_there else 0.0)
 
 
 class _DrawError(Exception):

@@ -5,7 +5,8 @@ Closed-loop sweeps of random references on dask.distributed (no ROS).
 :func:`~moto_control.references.random_refs.random_suite` makes) offline,
 :func:`run_closed_loop` with the paper's sensor noise and the case's seed, and returns one
 flat row; :func:`run_sweep` runs many on a ``LocalCluster`` (or a given scheduler) and keeps
-the rows in case order. Usage::
+the rows in case order; :func:`run_suite` (the CLI) draws each case of a random suite on the
+worker that runs it. Usage::
 
     python -m moto_control.offline.sweep --bike pocket_bike --n 50 --seed 0 --out runs/sweep
         [--scheduler ADDR] [--workers 2] [--duration 30] [--modes tracking path_following]
@@ -567,8 +568,11 @@ def _parse(argv):
     ap.add_argument('--n', type=int, default=50, help='number of cases')
     ap.add_argument('--seed', type=int, default=0, help='suite seed')
     ap.add_argument('--out', default='runs/sweep', help='output directory')
-    ap.add_argument('--scheduler', default=None, help='dask scheduler address')
-    ap.add_argument('--workers', type=int, default=2, help='local cluster workers')
+    ap.add_argument('--scheduler', default=None, metavar='ADDR',
+                    help='a running dask scheduler (tcp://HOST:8786) instead of a local cluster; '
+                    'its workers need this package at the same version (docs/envelope.md)')
+    ap.add_argument('--workers', type=int, default=2,
+                    help='worker processes of the local cluster (not with --scheduler)')
     ap.add_argument('--duration', type=float, default=30.0, help='run length per case [s]')
     ap.add_argument('--modes', nargs='+', default=list(MODES), choices=MODES)
     ap.add_argument('--kinds', nargs='+', default=None, metavar='KIND',

@@ -5,7 +5,8 @@ For ``table1_racing`` and ``pocket_bike``: 50 random references each
 (moto_control.references.random_refs, suite seed 0; circles, lane changes, ISO double lane
 changes, slaloms, Lissajous 8s and closed splines, half tracking and half path following,
 drawn inside 80 % of the envelope's limits), 30 s each, with the paper's sensor noise,
-through moto_control.offline.sweep.run_sweep on a local dask cluster of 2 worker processes.
+drawn and run through moto_control.offline.sweep.run_suite on a local dask cluster of 2
+worker processes (the multibody sets: drawn here, run through run_sweep).
 
 Prints per bike: cases, fraction still up at the end, the 95th percentile and the largest
 "max cross-track error" (after the 5 s entry transient, over the cases that stayed up), then
@@ -53,8 +54,8 @@ import sys
 import time
 
 from moto_control.envelope import load_envelope
-from moto_control.offline.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_sweep
-from moto_control.offline.sweep import summarise
+from moto_control.offline.sweep import MULTIBODY_MODELS, plot_sweep, run_case, run_suite
+from moto_control.offline.sweep import run_sweep, summarise
 from moto_control.references.random_refs import ALL_KINDS, EXTRA_KINDS, KINDS, MARGIN
 from moto_control.references.random_refs import random_suite
 import numpy as np
@@ -124,17 +125,22 @@ def main(argv):
               f'{math.degrees(env.phi_limit(env.v_min)):.1f}-'
               f'{math.degrees(env.phi_limit(env.v_max)):.1f} deg', flush=True)
         t0 = time.perf_counter()
-        cases = random_suite(env, n, seed=a.suite_seed, duration=duration, bike=bike,
-                             margin=a.margin, **kinds)
-        if multibody:
-            cases = [dict(c, plant='multibody', plant_params=multibody) for c in cases]
-        t_draw = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        if a.serial:
-            df = pd.DataFrame([run_case(c) for c in cases])
+        suite = dict(duration=duration, bike=bike, margin=a.margin, **kinds)
+        if a.serial or multibody:
+            cases = random_suite(env, n, seed=a.suite_seed, **suite)
+            if multibody:
+                cases = [dict(c, plant='multibody', plant_params=multibody) for c in cases]
+            t_draw = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            if a.serial:
+                df = pd.DataFrame([run_case(c) for c in cases])
+            else:
+                df = run_sweep(cases, n_workers=2, progress=False)
+            drawn = f'drawn in {t_draw:.1f} s, run in {time.perf_counter() - t0:.1f} s'
         else:
-            df = run_sweep(cases, n_workers=2, progress=False)
-        t_run = time.perf_counter() - t0
+            # drawn on the workers too, each case where it runs (the sweep CLI's way)
+            cases, df = run_suite(env, n, a.suite_seed, n_workers=2, progress=False, **suite)
+            drawn = f'drawn and run in {time.perf_counter() - t0:.1f} s'
         tag = ''.join([f'_seed{a.suite_seed}' if a.suite_seed else '',
                        f'_vmax{v_max_factor:g}vstar' if v_max_factor is not None else '',
                        f'_margin{a.margin:g}' if a.margin != MARGIN else '',
@@ -149,8 +155,8 @@ def main(argv):
         s = summarise(df)[bike]
         results[label] = s
         where = 'serially' if a.serial else 'on 2 workers'
-        print(f'{label}: {s["cases"]} cases of {duration:g} s (drawn in {t_draw:.1f} s, run in '
-              f'{t_run:.1f} s {where}; median case {np.median(df["wall_time"]):.1f} s)')
+        print(f'{label}: {s["cases"]} cases of {duration:g} s ({drawn} {where}; median case '
+              f'{np.median(df["wall_time"]):.1f} s)')
         print(f'  fraction up {s["fraction_up"]:.2f}, errors {s["errors"]}; max cross-track '
               f'error of the cases up: p95 {s["cross_track_p95"]:.3f} m, max '
               f'{s["cross_track_max"]:.3f} m')

@@ -982,8 +982,9 @@ PLOTS = (
     ('normal_loads.png', _plot_normal_loads, False),
     ('commands.png', _plot_commands, False),
 )
-#: the plots a second process draws while this one computes the tracking errors
-_FORKED = ('roll_steer.png', 'speed_tau_dot.png', 'slip.png', 'normal_loads.png')
+#: the plots a second process draws while this one computes the tracking errors and draws
+#: the others (about half of the drawing each)
+_FORKED = ('roll_steer.png', 'speed_tau_dot.png', 'slip.png')
 
 
 def _draw(names, data, d, report_dir):

@@ -12,7 +12,9 @@ names its problem; a big-endian message is left to rosbags as well.
 
 Positions count from the start of the CDR payload, after the 4-byte encapsulation header
 (CDR aligns to those); ``raw[4 + pos]`` is the byte at ``pos``. A reader is made per topic
-(:func:`make_reader`): it remembers the strings it has already checked.
+(:func:`make_reader`): it remembers the strings it has already checked. (The nodes' own
+readers, :mod:`moto_sim_node.msgs.cdr`, serve rclpy's raw subscriptions; these serve a bag and
+refuse exactly what rosbags refuses.)
 """
 
 import struct

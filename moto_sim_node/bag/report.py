@@ -11,7 +11,9 @@ Layout (docs/interface.md): for a run directory ``DIR`` holding ``bag/``, the pl
 ``DIR/report/*.png`` and the summary to ``DIR/summary.json``. ``DIR`` is the bag's parent
 directory unless ``--out`` names another one. No rclpy is needed: the bag is read with
 rosbags, the messages decoded with its Jazzy type store (plus the definitions embedded in the
-bag).
+bag); the per-step topics with :mod:`moto_sim_node.bag.cdr`'s readers, which read the same
+fields with the same checks several times faster. The bag is read once; on a machine of two
+cores or more a forked process draws half of the plots meanwhile.
 
 Topics read, each optional ("plot what exists"):
 

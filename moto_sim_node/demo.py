@@ -463,26 +463,18 @@ def _run(argv) -> int:
                              evaluation_rate_hz=a.evaluation_rate)
     rate_hz = float(sim_params.get('rate_hz', 100.0))
 
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-    from .runtime.demo_monitor import Monitor, spin_until
-    from .runtime.event_loop import EventLoop
-    # Python's own SIGINT handler, not rclpy's: Ctrl-C is a KeyboardInterrupt wherever it
-    # lands, not a context shut down under a node being built
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    mon = Monitor(poll=a.monitor == 'poll')
-    loop = EventLoop() if a.event_loop == 'waitset' else _GlobalSpin(mon)
-    loop.add_node(mon)
     procs = {}
     status = 0
+    mon = loop = None
     t_wall = time.monotonic()
     t_run = t_end = t_stopped = None
     cpu_first = cpu_end = {}
     preload = None
     try:
-        # the three start together; the gate below holds sample 0 back until the recorder
-        # subscribes to every topic (a generous drain: at shutdown the recorder takes
-        # everything still queued)
+        # the three start together, first: this process's own imports (rclpy, the messages,
+        # the event loop) overlap their start-up; the gate below holds sample 0 back until
+        # the recorder subscribes to every topic (a generous drain: at shutdown the recorder
+        # takes everything still queued)
         procs['recorder'] = _spawn(['moto_sim_node.bag.recorder', '-o', str(bag),
                                     '--use-sim-time', '--ros-args', '-p',
                                     'drain_timeout:=60.0', '-p', f'event_loop:={a.event_loop}',
@@ -491,6 +483,16 @@ def _run(argv) -> int:
         procs['controller'] = _spawn(_node_args('controller_node', controller_params),
                                      out / 'controller_node.log')
         procs['sim'] = _spawn(_node_args('sim_node', sim_params), out / 'sim_node.log')
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+        from .runtime.demo_monitor import Monitor, spin_until
+        from .runtime.event_loop import EventLoop
+        # Python's own SIGINT handler, not rclpy's: Ctrl-C is a KeyboardInterrupt wherever it
+        # lands, not a context shut down under a node being built
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        mon = Monitor(poll=a.monitor == 'poll')
+        loop = EventLoop() if a.event_loop == 'waitset' else _GlobalSpin(mon)
+        loop.add_node(mon)
         topics = _CONTROLLER_TOPICS + _SIM_TOPICS + (_TF_TOPICS if _have_tf2_msgs() else ())
         if not spin_until(loop, mon, lambda: mon.recorder_has(topics), a.start_timeout,
                           procs.values()):
@@ -545,9 +547,12 @@ def _run(argv) -> int:
         # meanwhile; reaped after the report)
         _stop_all(procs, interrupted=status == EXIT_INTERRUPTED,
                   closed=(lambda: (bag / 'metadata.yaml').exists()) if status == 0 else None)
-        loop.shutdown()
-        mon.destroy_node()
-        rclpy.try_shutdown()
+        if loop is not None:
+            loop.shutdown()
+        if mon is not None:
+            mon.destroy_node()
+        if 'rclpy' in sys.modules:
+            sys.modules['rclpy'].try_shutdown()
     t_stopped = time.monotonic()
     wall = t_stopped - t_wall
     stopped = (EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_BROKEN_PIPE)
@@ -566,7 +571,7 @@ def _run(argv) -> int:
         print('demo: bag_report failed', file=sys.stderr)
         return status or EXIT_BAD_INPUT
     summary_file = out / 'summary.json'
-    fell = mon.fallen
+    fell = mon.fallen if mon is not None else False
     if summary_file.exists():
         summary = json.loads(summary_file.read_text())
         summary.setdefault('scenario', sc.name)

@@ -296,10 +296,9 @@ def run_suite(env, n: int, seed: int, scheduler: Optional[str] = None, n_workers
 
     Each task draws one case (:func:`~moto_control.references.random_refs.random_case`
     ``(env, i, seed, **suite)``, the case ``random_suite(env, n, seed, **suite)[i]``) and
-    runs it (:func:`run_case`): the draws, as costly as the runs for some envelopes, share
-    the workers too. Returns ``(cases, rows)``, both in case order, the rows those of
-    ``run_sweep(random_suite(env, n, seed, **suite))``; a draw that fails (no reference
-    inside the envelope) raises, as ``random_suite`` does.
+    runs it (:func:`run_case`): the draws share the workers too. Returns ``(cases, rows)``,
+    both in case order, the rows those of ``run_sweep(random_suite(env, n, seed, **suite))``;
+    a draw that fails (no reference inside the envelope) raises, as ``random_suite`` does.
 
     :param env: the envelope (sent to the workers once)
     :param n: number of cases [1]
@@ -608,8 +607,6 @@ def main(argv=None) -> int:
     if not 0.0 < margin <= 1.0:
         print(f'sweep: --margin: must be in (0, 1], got {margin}', file=sys.stderr)
         return 2
-    out = Path(args.out).expanduser()
-    out.mkdir(parents=True, exist_ok=True)
     # the cases are drawn on the workers, each where it runs (run_suite): the same cases as
     # random_suite draws here
     cases, rows, scenarios = _run_suite(
@@ -617,6 +614,8 @@ def main(argv=None) -> int:
         {'modes': tuple(args.modes), 'duration': args.duration, 'bike': bike, 'kinds': kinds,
          'margin': margin})
     df = _as_frame(rows)
+    out = Path(args.out).expanduser()
+    out.mkdir(parents=True, exist_ok=True)
     with open(out / 'cases.yaml', 'w') as fh:
         yaml.safe_dump(cases, fh, sort_keys=False)
     (out / 'scenarios').mkdir(exist_ok=True)

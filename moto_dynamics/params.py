@@ -32,10 +32,14 @@ import numpy as np
 from .errors import ParameterError
 from .units import deg_to_rad, G_STANDARD
 
-__all__ = ['LagrangianParams', 'load_params', 'params_from_mapping', 'params_from_file_data',
+__all__ = ['LagrangianParams', 'MODELS', 'load_params', 'params_from_mapping',
+           'params_from_file_data',
            'config_dir', 'P', 'NumericParams', 'param_field', 'flag_field', 'read_param_file',
            'resolve_config_file', 'is_set_name', 'static_wheel_loads', 'stiffness_at_load',
            'shipped_names', 'COMPLETION_SET', 'MEASURED_KEYS', 'PER_LOAD_KEYS']
+
+#: The plant models a parameter set drives (:func:`moto_dynamics.simulator.make_plant`).
+MODELS = ('lagrangian', 'multibody')
 
 _log = logging.getLogger(__name__)
 

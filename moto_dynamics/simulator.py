@@ -50,7 +50,7 @@ from . import frames
 from . import sensors
 from .lagrangian.model import initial_state, LagrangianPlant, OUT, S
 from .lagrangian.steady_turn import steady_command, steady_state
-from .params import LagrangianParams
+from .params import LagrangianParams, MODELS  # noqa: F401 - MODELS: make_plant's models
 
 __all__ = ['COMMAND_NAMES', 'ACTUATED_NAMES', 'InitialState', 'FailsafeConfig', 'CommandResult',
            'check_command', 'steps_per_period', 'SimSample', 'Simulator', 'TRUTH_NAMES',
@@ -67,8 +67,6 @@ COMMAND_TRUTH_NAMES = ('applied_steer_rate_cmd [rad/s]', 'applied_front_wheel_cm
 #: Names of :attr:`SimSample.truth` with the Lagrangian plant (:attr:`Simulator.truth_names`
 #: gives them for any plant).
 TRUTH_NAMES = sensors.GROUND_TRUTH_NAMES + COMMAND_TRUTH_NAMES
-#: Plant models of :func:`make_plant`.
-MODELS = ('lagrangian', 'multibody')
 
 _NS = 1_000_000_000
 

@@ -18,8 +18,8 @@ default is a string array (``[]``: empty). The description names the unit in bra
 from dataclasses import fields
 import math
 
-from moto_dynamics.sensors import NoiseConfig
-from moto_dynamics.simulator import MODELS
+from moto_dynamics.noise import NoiseConfig
+from moto_dynamics.params import MODELS
 
 __all__ = ['BRIDGE_PARAMETERS', 'CONTROLLER_LIVE_PARAMETERS', 'CONTROLLER_MODES',
            'CONTROLLER_PARAMETERS', 'CONTROLLER_READ_ONLY_NOTE', 'DEFAULT_BIKE',

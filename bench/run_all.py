@@ -9,7 +9,8 @@ contains it (``run_all.py bench_plant``); without one every script runs.
 Each script's stdout is echoed live and captured; its stderr is echoed live, and its last
 lines are kept when the script fails. After each script, ``docs/benchmarks.md`` (or
 ``--output``) gets one section for it: the script, the date (UTC), the git commit (short hash,
-``+dirty`` when tracked files other than the output differ from it), the machine (CPU model,
+``+dirty`` when tracked files other than the output differ from it), the options it ran with
+(``--script-args NAME OPTIONS``; none by default), the machine (CPU model,
 cores, RAM, OS, Python), the load average before and after, the wall time, the exit status
 and the output in a code block. Sections of scripts that did not run are kept as they were
 (a script that never ran gets a stub saying so, so that links to its section resolve);
@@ -25,6 +26,7 @@ import os
 from pathlib import Path
 import platform
 import re
+import shlex
 import subprocess
 import sys
 import threading
@@ -128,14 +130,14 @@ def _pump(stream, sink, keep, tail=None):
     stream.close()
 
 
-def run_script(script):
-    """Run one script, echoing its output live; return its section's fields."""
+def run_script(script, extra=()):
+    """Run one script (with the options ``extra``), echoing its output; return its fields."""
     start_utc = datetime.datetime.now(datetime.timezone.utc)
     load_before = _load()
     out, err = [], []
     start = time.monotonic()
     interrupted = False
-    proc = subprocess.Popen([sys.executable, str(script)], cwd=REPO, env=_env(),
+    proc = subprocess.Popen([sys.executable, str(script), *extra], cwd=REPO, env=_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             errors='replace', bufsize=1)
     pumps = [threading.Thread(target=_pump, args=(proc.stdout, sys.stdout, out), daemon=True),
@@ -156,6 +158,7 @@ def run_script(script):
         pump.join(timeout=5)
     return {
         'name': script.name,
+        'args': ' '.join(extra),
         'date': start_utc.strftime('%Y-%m-%d %H:%M:%S UTC'),
         'load_before': load_before,
         'load_after': _load(),
@@ -183,7 +186,8 @@ def render_section(result, commit, host):
         f'<!-- bench: {result["name"]} -->',
         f'## {result["name"]}',
         '',
-        f'- script: `bench/{result["name"]}` (run without arguments)',
+        (f'- script: `bench/{result["name"]} {result["args"]}`' if result.get('args')
+         else f'- script: `bench/{result["name"]}` (run without arguments)'),
         f'- date: {result["date"]}',
         f'- commit: `{commit}`',
         f'- machine: {host}',
@@ -260,6 +264,11 @@ def main(argv=None):
                         help='run only the scripts whose file name contains one of these')
     parser.add_argument('--output', '-o', default=str(DEFAULT_OUTPUT),
                         help='the generated Markdown file (default: docs/benchmarks.md)')
+    parser.add_argument('--script-args', nargs=2, action='append', default=[],
+                        metavar=('NAME', 'OPTIONS'),
+                        help='options for the scripts whose name contains NAME, e.g. '
+                             "--script-args bench_identification '--draws 10' (the section "
+                             'says so)')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     all_scripts = sorted(BENCH_DIR.glob('bench_*.py'))
     scripts = [s for s in all_scripts if not args.filters
@@ -274,7 +283,9 @@ def main(argv=None):
     failed, interrupted = [], False
     for script in scripts:
         print(f'=== {script.name} ===', flush=True)
-        result = run_script(script)
+        extra = [o for name, opts in args.script_args if name in script.name
+                 for o in shlex.split(opts)]
+        result = run_script(script, extra)
         status = 'ok' if result['returncode'] == 0 else f'FAILED (exit {result["returncode"]})'
         print(f'=== {script.name}: {status} in {result["wall"]:.1f} s ===\n', flush=True)
         if result['returncode'] != 0:

@@ -43,6 +43,9 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
+
 REPO = Path(__file__).resolve().parent.parent
 NS = 1_000_000_000
 PERIOD_NS = 10_000_000
@@ -136,8 +139,6 @@ import rclpy
 from rclpy.node import Node
 from moto_sim_node.runtime import qos
 
-#: the processes it starts run against the wall clock (conftest: realtime)
-pytestmark = pytest.mark.realtime
 ready, topics = sys.argv[1], sys.argv[2:]
 rclpy.init()
 node = Node('stalled_reader')

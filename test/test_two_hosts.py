@@ -27,14 +27,15 @@ from helpers.ros import executable_module, param_args, REPO, ros_env
 from moto_sim_node.logic.scenario import load_scenario
 import pytest
 
+#: the processes it starts run against the wall clock (conftest: realtime)
+pytestmark = pytest.mark.realtime
+
 TIMEOUT = 45.0
 PROBE = r"""
 import json, sys, time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 
-#: the processes it starts run against the wall clock (conftest: realtime)
-pytestmark = pytest.mark.realtime
 rclpy.init()
 node = rclpy.create_node('two_host_probe')
 last = {}

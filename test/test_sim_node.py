@@ -165,7 +165,9 @@ def test_left_steer_signs_on_odom_and_joint_states():
     with running({'mode': 'lockstep', 'v0': 5.0, 'noise_velocity': 0.0, 'noise_yaw': 0.0,
                   'noise_roll': 0.0, 'noise_acceleration': 0.0},
                  respond=_left_pulse) as (node, probe):
-        wait_until(lambda: probe.count('/joint_states') >= 60, what='60 samples')
+        topics = ('/joint_states', '/odom', '/imu/data', '/ground_truth/state')
+        wait_until(lambda: all(probe.count(t) >= 60 for t in topics),
+                   what='60 samples of each topic')
         joints = probe.get('/joint_states')[:60]
         odom = probe.get('/odom')[:60]
         imu = probe.get('/imu/data')[:60]
@@ -212,7 +214,8 @@ def _lockstep_run(seed, n=250):
     with running({'mode': 'lockstep', 'v0': 6.0, 'seed': seed, 'roll0': 0.01},
                  respond=_scripted) as (node, probe):
         w0 = time.monotonic()
-        wait_until(lambda: probe.count('/joint_states') >= n, 30.0, f'{n} lockstep samples')
+        wait_until(lambda: all(probe.count(t) >= n for t in topics), 30.0,
+                   f'{n} lockstep samples of each topic')
         wall = time.monotonic() - w0
         out = {t: [_canonical(m) for m in probe.get(t)[:n]] for t in topics}
     return out, wall

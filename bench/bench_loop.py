@@ -90,11 +90,13 @@ def realtime_latency(loop: str, seconds: float) -> dict:
                           str(tmp / 'bag'), '--use-sim-time', '--ros-args'] + ev, env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO),
         subprocess.Popen([sys.executable, '-m', 'moto_sim_node.sim_node', '--ros-args', '-p',
-                          'mode:=realtime', '-p', 'x0:=0.0', '-p', 'y0:=40.0', '-p', 'v0:=0.1']
+                          'mode:=realtime', '-p', 'params_file:=table1_racing', '-p', 'x0:=0.0',
+                          '-p', 'y0:=40.0', '-p', 'v0:=0.1']
                          + ev, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                          cwd=REPO),
         subprocess.Popen([sys.executable, '-m', 'moto_sim_node.controller_node', '--ros-args',
-                          '-p', 'use_sim_time:=true', '-p', 'reference:=eq68'] + ev, env=env,
+                          '-p', 'use_sim_time:=true', '-p', 'params_file:=table1_racing',
+                          '-p', 'reference:=eq68'] + ev, env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO),
     ]
     rclpy.init()

@@ -96,7 +96,8 @@ def realtime_latency(loop: str, seconds: float) -> dict:
                          cwd=REPO),
         subprocess.Popen([sys.executable, '-m', 'moto_sim_node.controller_node', '--ros-args',
                           '-p', 'use_sim_time:=true', '-p', 'params_file:=table1_racing',
-                          '-p', 'reference:=eq68'] + ev, env=env,
+                          '-p', 'reference:=eq68', '-p', 'auto_arm:=true',
+                          '-p', 'engage_speed:=0.0'] + ev, env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO),
     ]
     rclpy.init()

@@ -22,7 +22,11 @@ Controller side (:class:`PlantStreams`):
   :data:`MIX_REGRESSIONS` regressions within :data:`MIX_WINDOW` wall seconds while the graph
   lists two or more publishers is two plants, and stays so while the graph lists two. One
   regression is a restarted plant (its new writer starts at 1; a killed one stays listed in
-  the graph until its lease ends).
+  the graph until its lease ends). Two lockstep plants whose times differ interleave slowly:
+  each waits for the answer to its own stamp, so the controller sees the plant time jump back
+  again and again, a sample every re-publish timeout. :data:`MIX_EPOCHS` epochs of one topic
+  within :data:`MIX_EPOCH_WINDOW` while the graph lists two publishers is two plants as well
+  (a restarted plant makes one).
 
 Plant side:
 
@@ -35,8 +39,8 @@ Plant side:
 
 import collections
 
-__all__ = ['command_age_problem', 'EPOCH_JUMP', 'extra_publishers', 'MIX_REGRESSIONS',
-           'MIX_WINDOW', 'PlantStreams']
+__all__ = ['command_age_problem', 'EPOCH_JUMP', 'extra_publishers', 'MIX_EPOCH_WINDOW',
+           'MIX_EPOCHS', 'MIX_REGRESSIONS', 'MIX_WINDOW', 'PlantStreams']
 
 _NS = 1_000_000_000
 #: a sample this much older than the newest of its topic starts a new epoch [s]
@@ -45,6 +49,10 @@ EPOCH_JUMP = 0.5
 MIX_REGRESSIONS = 3
 #: the window of the regression count [s wall]
 MIX_WINDOW = 1.0
+#: new epochs of one topic in :data:`MIX_EPOCH_WINDOW` that mean two live writers [1]
+MIX_EPOCHS = 2
+#: the window of the epoch count [s wall] (longer than two re-publish timeouts of a sim)
+MIX_EPOCH_WINDOW = 10.0
 
 
 class PlantStreams:
@@ -64,6 +72,7 @@ class PlantStreams:
         self.newest = [None] * n                    # newest stamp of each topic [ns]
         self.last_seq = [None] * n                  # last publication sequence number
         self.regressions = [collections.deque() for _ in range(n)]   # steady times [ns]
+        self.jumps = [collections.deque() for _ in range(n)]         # epochs: steady [ns]
         self.epochs = 0
         self.silent = False                         # the watchdog has reported a silence
         self.mixed_topics = set()                   # topics found mixed, still 2 writers
@@ -90,6 +99,7 @@ class PlantStreams:
             self.newest = [None] * len(self.topics)
             self.newest[i] = stamp_ns
             self.epochs += 1
+            self.jumps[i].append(wall_ns)
             return (newest - stamp_ns) * 1e-9
         if newest is None or stamp_ns > newest:
             self.newest[i] = stamp_ns
@@ -110,10 +120,13 @@ class PlantStreams:
         :param count_publishers: ``topic -> number of publishers`` (the node's graph query)
         """
         out = []
-        for topic, reg in zip(self.topics, self.regressions):
+        for topic, reg, jumps in zip(self.topics, self.regressions, self.jumps):
             while reg and reg[0] < wall_ns - MIX_WINDOW * _NS:
                 reg.popleft()
-            if len(reg) >= MIX_REGRESSIONS or topic in self.mixed_topics:
+            while jumps and jumps[0] < wall_ns - MIX_EPOCH_WINDOW * _NS:
+                jumps.popleft()
+            if len(reg) >= MIX_REGRESSIONS or len(jumps) >= MIX_EPOCHS \
+                    or topic in self.mixed_topics:
                 n = count_publishers(topic)
                 if n >= 2:
                     out.append((topic, n))

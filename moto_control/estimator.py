@@ -39,6 +39,33 @@ __all__ = ['EstimatorConfig', 'SensorReading', 'EstimatorState', 'kf2_gain',
            'estimator_init', 'estimator_update', 'reading_from_samples', 'euler_rates']
 
 
+def _dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """
+    Return the stabilising ``X`` of ``a'Xa - X - a'Xb (r + b'Xb)^-1 b'Xa + q = 0``.
+
+    The structured doubling algorithm (Chu, Fan and Lin 2005): ``A <- A (I + G H)^-1 A``,
+    ``G <- G + A (I + G H)^-1 G A'``, ``H <- H + A' H (I + G H)^-1 A`` from ``a``,
+    ``b r^-1 b'``, ``q``; ``H`` converges quadratically to ``X``. The same equation and
+    arguments as ``scipy.linalg.solve_discrete_are`` (which imports in ~0.3 s: this is
+    numpy only, for the controller's start-up); test_estimator checks the two agree.
+    """
+    n = a.shape[0]
+    A, G, H = a.copy(), b @ np.linalg.solve(r, b.T), q.copy()
+    eye = np.eye(n)
+    for _ in range(100):
+        W = np.linalg.inv(eye + G @ H)
+        H_next = H + A.T @ H @ W @ A
+        G = G + A @ W @ G @ A.T
+        A = A @ W @ A
+        G = 0.5 * (G + G.T)
+        H_next = 0.5 * (H_next + H_next.T)
+        done = np.max(np.abs(H_next - H)) <= 1e-15 * np.max(np.abs(H_next))
+        H = H_next
+        if done:
+            return H
+    raise ControllerError('estimator: the Riccati equation did not converge')
+
+
 def kf2_gain(dt: float, q: float, r_angle: float, r_rate: float = math.inf) -> np.ndarray:
     """
     Return the steady-state Kalman gain (2 x m) of ``[theta, theta']`` with white accel.
@@ -52,7 +79,6 @@ def kf2_gain(dt: float, q: float, r_angle: float, r_rate: float = math.inf) -> n
     :param r_angle: variance of the angle measurement [unit^2]
     :param r_rate: variance of the rate measurement [unit^2/s^2]
     """
-    from scipy.linalg import solve_discrete_are
     F = np.array([[1.0, dt], [0.0, 1.0]])
     Q = q * np.array([[dt ** 3 / 3.0, dt ** 2 / 2.0], [dt ** 2 / 2.0, dt]])
     if math.isfinite(r_rate):
@@ -61,7 +87,7 @@ def kf2_gain(dt: float, q: float, r_angle: float, r_rate: float = math.inf) -> n
     else:
         H = np.array([[1.0, 0.0]])
         R = np.array([[r_angle]])
-    P = solve_discrete_are(F.T, H.T, Q, R)          # a priori covariance
+    P = _dare(F.T, H.T, Q, R)                       # a priori covariance
     S = H @ P @ H.T + R
     return P @ H.T @ np.linalg.inv(S)
 

@@ -581,6 +581,9 @@ def _run(argv) -> int:
                                        summary.get('sim_time_s')))
             summary['cpu_ms_per_step'] = _cpu_per_step(
                 cpu_first, cpu_end, int(round((mon.t - t_first) * rate_hz)))
+            # each process's CPU time from its start to sample 0: what start-up costs
+            summary['startup_cpu_s'] = {k: round(v, 3) for k, v in cpu_first.items()
+                                        if math.isfinite(v)}
         _print_timing(summary)
         summary_file.write_text(json.dumps(summary, indent=2) + '\n')
         fell = bool(summary.get('fell', fell))

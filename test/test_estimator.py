@@ -76,6 +76,39 @@ def test_kf2_gain_is_the_steady_state_kalman_gain():
     assert K1.shape == (2, 1) and 0 < K1[0, 0] < 1
 
 
+@pytest.mark.parametrize('dt, q, r_angle, r_rate', [
+    (0.01, 20.0, math.radians(0.3) ** 2, 0.002 ** 2),          # the roll filter's defaults
+    (0.01, 5.0, 0.5 * math.radians(0.6) ** 2, 0.5 * 0.002 ** 2),
+    (0.01, 20.0, 0.02 ** 2, math.inf),                           # velocity: angle only
+    (0.002, 1e-3, 1e-2, math.inf),
+    (0.05, 1e4, 1e-8, 1e-6),
+])
+def test_kf2_gain_from_its_riccati_equation(dt, q, r_angle, r_rate):
+    """
+    The gain's covariance is the fixed point of the filter's Riccati recursion.
+
+    P (a priori) -> update with K = P H' S^-1 -> predict with F, Q gives P again; and it is
+    the covariance scipy.linalg.solve_discrete_are finds (an independent solver).
+    """
+    from scipy.linalg import solve_discrete_are
+    from moto_control.estimator import _dare
+    F = np.array([[1.0, dt], [0.0, 1.0]])
+    Q = q * np.array([[dt ** 3 / 3.0, dt ** 2 / 2.0], [dt ** 2 / 2.0, dt]])
+    if math.isfinite(r_rate):
+        H, R = np.eye(2), np.diag([r_angle, r_rate])
+    else:
+        H, R = np.array([[1.0, 0.0]]), np.array([[r_angle]])
+    P = _dare(F.T, H.T, Q, R)
+    K = kf2_gain(dt, q, r_angle, r_rate)
+    np.testing.assert_allclose(K, P @ H.T @ np.linalg.inv(H @ P @ H.T + R), rtol=1e-12)
+    P_next = F @ ((np.eye(2) - K @ H) @ P) @ F.T + Q
+    np.testing.assert_allclose(P_next, P, rtol=1e-9, atol=1e-12 * np.abs(P).max())
+    np.testing.assert_allclose(P, solve_discrete_are(F.T, H.T, Q, R), rtol=1e-8)
+    assert np.all(np.linalg.eigvals(P) > 0.0)
+    # the filter is stable: the error dynamics' eigenvalues inside the unit circle
+    assert np.max(np.abs(np.linalg.eigvals(F @ (np.eye(2) - K @ H)))) < 1.0
+
+
 def _run_multirate(aware, n=600, seed=4):
     """Odometry at 20 Hz and encoders at 50 Hz held between samples, the IMU at 100 Hz."""
     p = load_params('table1_racing')

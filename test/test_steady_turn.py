@@ -173,3 +173,38 @@ def test_tracking_from_the_steady_turn_starts_without_a_transient():
     assert err.max() < 0.05
     phi = log.col('phi')
     assert np.max(np.abs(phi - phi[0])) < math.radians(0.5) and phi[0] < -0.1
+
+
+@pytest.mark.parametrize('name', sorted(SETS))
+def test_newton_finds_the_turn_minpack_finds(name, monkeypatch):
+    """
+    The damped Newton solve (no scipy import at a node's start) and MINPACK's hybrid method.
+
+    On random speeds and curvatures of each bike (a perturbed plant too): both accept the
+    same turns and agree on every state to 1e-9; where Newton gives up, the fallback is
+    MINPACK's answer, so steady_state's result is the same turn either way.
+    """
+    import moto_dynamics.lagrangian.steady_turn as st
+    rng = np.random.default_rng(20)
+    base = SETS[name]
+    newton = st._newton
+    agree = 0
+    for _ in range(40):
+        p = dataclasses.replace(base, h=base.h * rng.uniform(0.8, 1.2),
+                                m=base.m * rng.uniform(0.8, 1.2))
+        v = rng.uniform(0.5, 20.0)
+        kappa = rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-3.0, -0.5)
+        results = []
+        for solver in (newton, lambda f, z0, max_iter=30: None):
+            monkeypatch.setattr(st, '_newton', solver)
+            try:
+                results.append(st.steady_state(p, v, kappa))
+            except SteadyTurnError:
+                results.append(None)
+        monkeypatch.setattr(st, '_newton', newton)
+        a, b = results
+        assert (a is None) == (b is None), (v, kappa)
+        if a is not None:
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
+            agree += 1
+    assert agree >= 10

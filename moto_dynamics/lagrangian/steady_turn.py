@@ -71,6 +71,52 @@ def _state(z, params: LagrangianParams, X: float, Y: float, psi: float) -> np.nd
     return x
 
 
+#: Newton's acceptance: the largest scaled residual [1]
+NEWTON_TOL = 1e-12
+
+
+def _newton(residual, z0, max_iter: int = 30):
+    """
+    Return the root of ``residual`` near ``z0`` by damped Newton steps, or None.
+
+    The Jacobian is central differences (steps ``1e-6 max(1, |z_j|)``); a step is halved
+    until the largest residual shrinks. None when it does not reach :data:`NEWTON_TOL`
+    within ``max_iter`` steps (the caller then falls back to MINPACK's hybrid method).
+    """
+    z = np.array(z0, dtype=float)
+    r = np.asarray(residual(z), dtype=float)
+    err = np.max(np.abs(r))
+    n = len(z)
+    J = np.empty((n, n))
+    for _ in range(max_iter):
+        if err <= NEWTON_TOL:
+            return z
+        for j in range(n):
+            h = 1e-6 * max(1.0, abs(z[j]))
+            zp, zm = z.copy(), z.copy()
+            zp[j] += h
+            zm[j] -= h
+            J[:, j] = (np.asarray(residual(zp)) - np.asarray(residual(zm))) / (2.0 * h)
+        try:
+            dz = np.linalg.solve(J, -r)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(dz)):
+            return None
+        step = 1.0
+        for _ in range(20):
+            z_new = z + step * dz
+            r_new = np.asarray(residual(z_new), dtype=float)
+            err_new = np.max(np.abs(r_new))
+            if np.isfinite(err_new) and err_new < err:
+                break
+            step *= 0.5
+        else:
+            return None
+        z, r, err = z_new, r_new, err_new
+    return z if err <= NEWTON_TOL else None
+
+
 def steady_state(params: LagrangianParams, v: float, kappa: float, X: float = 0.0,
                  Y: float = 0.0, psi: float = 0.0, tol: float = 1e-12) -> np.ndarray:
     """
@@ -120,13 +166,17 @@ def steady_state(params: LagrangianParams, v: float, kappa: float, X: float = 0.
                               f'{abs(z0[1]):.4g} rad, beyond the lock {params.steer_max:.4g} rad')
     if dynamic:
         z0.append(z0[1])
-    from scipy.optimize import root     # here: the nodes that import this never solve one
-    sol = root(residual, z0, method='hybr', tol=tol)
-    z = sol.x
-    err = float(np.max(np.abs(residual(z))))
-    if not sol.success and err > 1e-9:
-        raise SteadyTurnError(f'no steady turn at v = {v} m/s, kappa = {kappa} 1/m: '
-                              f'{sol.message} (residual {err:.3g})')
+    z = _newton(residual, z0)
+    if z is None:
+        # Newton's steps did not settle from the guess: MINPACK's hybrid method (its import
+        # costs ~0.7 s, which a node's start-up does not pay when Newton converges)
+        from scipy.optimize import root
+        sol = root(residual, z0, method='hybr', tol=tol)
+        z = sol.x
+        err = float(np.max(np.abs(residual(z))))
+        if not sol.success and err > 1e-9:
+            raise SteadyTurnError(f'no steady turn at v = {v} m/s, kappa = {kappa} 1/m: '
+                                  f'{sol.message} (residual {err:.3g})')
     x = _state(z, params, X, Y, psi)
     evaluate(x, steady_command(params, x), p, dx, out)
     if abs(x[S.steer]) >= params.steer_max:

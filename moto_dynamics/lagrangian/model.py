@@ -92,13 +92,12 @@ _TAU_FREE = 0.005
 
 
 @njit
-def eom_matrices(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, p):
+def _eom_terms(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, p):
     """
-    Return ``(M, K_m, B_m)`` of ``M q_ddot = K_m + B_m [omega_sigma, F_fx, F_fy, F_rx, F_ry]``.
+    Return the entries of :func:`eom_matrices` as floats (no arrays: the plant's inner loop).
 
-    ``q_dot = [phi_dot, v_rx, v_ry]``; eqs. (18)-(22), corrected (docs/errata.md). Forces are on
-    the bike along +axes (SAE): ``F_fx, F_fy`` in the front-wheel frame rotated by
-    ``phi_g = atan(sigma)``, ``F_rx, F_ry`` in the wheel-base frame. Drag is in ``K_m``.
+    ``(M_00, M_01, M_02, M_11, M_12, K_0, K_1, K_2, B_00, B_10, B_11, B_13, B_20, B_21, B_22,
+    B_24)``: ``M`` is symmetric with ``M_22 = 1``; the other entries of ``B`` are 0.
     """
     m = p[P.m]
     b = p[P.b]
@@ -110,42 +109,76 @@ def eom_matrices(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, p):
     cxi = math.cos(p[P.xi])
     e = 1.0 - h * sigma * s / l          # (1 - h sigma s_phi / l)
     rt = math.sqrt(1.0 + sigma * sigma)  # sqrt(1 + sigma^2)
+    M_00 = h * h + p[P.I_x] / m
+    M_01 = b * h * sigma * c / l
+    M_02 = h * c
+    M_11 = e * e + b * b * sigma * sigma / (l * l)
+    M_12 = b * sigma / l
+    K_0 = (g * (h * s + b * p[P.l_t] * cxi * sigma * c / l)
+           - e * h * sigma * c * v_rx * v_rx / l
+           - p[P.J_s] * c * s * omega_sigma * omega_sigma / (m * cxi * cxi))
+    K_1 = (2.0 * e * h * sigma * c * phi_dot * v_rx / l
+           + b * h * sigma * s * phi_dot * phi_dot / l
+           + e * sigma * v_rx * v_ry / l
+           - p[P.C_d] * v_rx * abs(v_rx) / m)
+    K_2 = h * s * phi_dot * phi_dot - e * sigma * v_rx * v_rx / l
+    B_00 = -b * h * c * v_rx / l
+    B_10 = (e * h * s / l - b * b * sigma / (l * l)) * v_rx
+    B_11 = rt / m
+    B_13 = 1.0 / m
+    B_20 = -b * v_rx / l
+    B_21 = sigma / (m * rt)
+    B_22 = 1.0 / (m * rt)
+    B_24 = 1.0 / m
+    return (M_00, M_01, M_02, M_11, M_12, K_0, K_1, K_2, B_00, B_10, B_11, B_13, B_20, B_21,
+            B_22, B_24)
+
+
+@njit
+def eom_matrices(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, p):
+    """
+    Return ``(M, K_m, B_m)`` of ``M q_ddot = K_m + B_m [omega_sigma, F_fx, F_fy, F_rx, F_ry]``.
+
+    ``q_dot = [phi_dot, v_rx, v_ry]``; eqs. (18)-(22), corrected (docs/errata.md). Forces are on
+    the bike along +axes (SAE): ``F_fx, F_fy`` in the front-wheel frame rotated by
+    ``phi_g = atan(sigma)``, ``F_rx, F_ry`` in the wheel-base frame. Drag is in ``K_m``. The
+    entries are :func:`_eom_terms`'.
+    """
+    (M_00, M_01, M_02, M_11, M_12, K_0, K_1, K_2, B_00, B_10, B_11, B_13, B_20, B_21, B_22,
+     B_24) = _eom_terms(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, p)
     M = np.empty((3, 3))
-    M[0, 0] = h * h + p[P.I_x] / m
-    M[0, 1] = b * h * sigma * c / l
-    M[0, 2] = h * c
-    M[1, 0] = M[0, 1]
-    M[1, 1] = e * e + b * b * sigma * sigma / (l * l)
-    M[1, 2] = b * sigma / l
-    M[2, 0] = M[0, 2]
-    M[2, 1] = M[1, 2]
+    M[0, 0] = M_00
+    M[0, 1] = M_01
+    M[0, 2] = M_02
+    M[1, 0] = M_01
+    M[1, 1] = M_11
+    M[1, 2] = M_12
+    M[2, 0] = M_02
+    M[2, 1] = M_12
     M[2, 2] = 1.0
     K = np.empty(3)
-    K[0] = (g * (h * s + b * p[P.l_t] * cxi * sigma * c / l)
-            - e * h * sigma * c * v_rx * v_rx / l
-            - p[P.J_s] * c * s * omega_sigma * omega_sigma / (m * cxi * cxi))
-    K[1] = (2.0 * e * h * sigma * c * phi_dot * v_rx / l
-            + b * h * sigma * s * phi_dot * phi_dot / l
-            + e * sigma * v_rx * v_ry / l
-            - p[P.C_d] * v_rx * abs(v_rx) / m)
-    K[2] = h * s * phi_dot * phi_dot - e * sigma * v_rx * v_rx / l
+    K[0] = K_0
+    K[1] = K_1
+    K[2] = K_2
     B = np.zeros((3, 5))
-    B[0, 0] = -b * h * c * v_rx / l
-    B[1, 0] = (e * h * s / l - b * b * sigma / (l * l)) * v_rx
-    B[1, 1] = rt / m
-    B[1, 3] = 1.0 / m
-    B[2, 0] = -b * v_rx / l
-    B[2, 1] = sigma / (m * rt)
-    B[2, 2] = 1.0 / (m * rt)
-    B[2, 4] = 1.0 / m
+    B[0, 0] = B_00
+    B[1, 0] = B_10
+    B[1, 1] = B_11
+    B[1, 3] = B_13
+    B[2, 0] = B_20
+    B[2, 1] = B_21
+    B[2, 2] = B_22
+    B[2, 4] = B_24
     return M, K, B
 
 
 @njit
-def _solve3(M, f):
-    """Solve the 3x3 symmetric system ``M a = f`` by Cramer's rule."""
-    a, b_, c_ = M[0, 0], M[0, 1], M[0, 2]
-    d, e, f_ = M[1, 1], M[1, 2], M[2, 2]
+def _solve3(a, b_, c_, d, e, f_, f0, f1, f2):
+    """
+    Solve the 3x3 symmetric system ``M q = f`` by Cramer's rule; return ``q`` (3 floats).
+
+    ``M``'s upper triangle is ``a, b_, c_`` (row 0), ``d, e`` (row 1), ``f_`` (row 2).
+    """
     c00 = d * f_ - e * e
     c01 = c_ * e - b_ * f_
     c02 = b_ * e - c_ * d
@@ -153,11 +186,9 @@ def _solve3(M, f):
     c11 = a * f_ - c_ * c_
     c12 = b_ * c_ - a * e
     c22 = a * d - b_ * b_
-    out = np.empty(3)
-    out[0] = (c00 * f[0] + c01 * f[1] + c02 * f[2]) / det
-    out[1] = (c01 * f[0] + c11 * f[1] + c12 * f[2]) / det
-    out[2] = (c02 * f[0] + c12 * f[1] + c22 * f[2]) / det
-    return out
+    return ((c00 * f0 + c01 * f1 + c02 * f2) / det,
+            (c01 * f0 + c11 * f1 + c12 * f2) / det,
+            (c02 * f0 + c12 * f1 + c22 * f2) / det)
 
 
 @njit
@@ -250,13 +281,15 @@ def evaluate(x, u, p, dx, out):
     F_rx, F_ry, sat_r = tyre_forces(lam_s_r, x[S.lam_g_r], phi, F_rz, p)
 
     # --- equations of motion (18)-(21) ---
-    M, K, B = eom_matrices(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, p)
-    f = K + B[:, 0] * omega_sigma + B[:, 1] * F_fx + B[:, 2] * F_fy + B[:, 3] * F_rx \
-        + B[:, 4] * F_ry
-    qdd = _solve3(M, f)
-    phi_ddot = qdd[0]
-    v_rx_dot = qdd[1]
-    v_ry_dot = qdd[2]
+    # M q_ddot = f = K + B [omega_sigma, F_fx, F_fy, F_rx, F_ry] in floats (no arrays in
+    # the inner loop); the products with B's zero entries are kept: the same sums, bit for
+    # bit, as the matrix form of eom_matrices
+    (M_00, M_01, M_02, M_11, M_12, K_0, K_1, K_2, B_00, B_10, B_11, B_13, B_20, B_21, B_22,
+     B_24) = _eom_terms(phi, sigma, phi_dot, v_rx, v_ry, omega_sigma, p)
+    f0 = K_0 + B_00 * omega_sigma + 0.0 * F_fx + 0.0 * F_fy + 0.0 * F_rx + 0.0 * F_ry
+    f1 = K_1 + B_10 * omega_sigma + B_11 * F_fx + 0.0 * F_fy + B_13 * F_rx + 0.0 * F_ry
+    f2 = K_2 + B_20 * omega_sigma + B_21 * F_fx + B_22 * F_fy + 0.0 * F_rx + B_24 * F_ry
+    phi_ddot, v_rx_dot, v_ry_dot = _solve3(M_00, M_01, M_02, M_11, M_12, 1.0, f0, f1, f2)
     psi_ddot = (omega_sigma * v_rx + sigma * v_rx_dot) / l
     # acceleration of G along x (Appendix B, x component)
     a_Gx = (v_rx_dot - v_ry * psi_dot - h * psi_ddot * s - b * psi_dot * psi_dot

@@ -77,6 +77,19 @@ def _quasi(psi_dot, psi_ddot):
     return vel, acc
 
 
+def _pythagoras(expr, *angles):
+    """
+    Return ``expr`` expanded, with ``sin(a)**2`` replaced by ``1 - cos(a)**2`` for each angle.
+
+    An exact rewriting, far cheaper than ``simplify``: an angle that cancels (psi from the
+    projected rows) then no longer appears at all.
+    """
+    expr = sp.expand(expr)
+    for angle in angles:
+        expr = sp.expand(expr.subs(sp.sin(angle)**2, 1 - sp.cos(angle)**2))
+    return expr
+
+
 @functools.lru_cache(maxsize=None)
 def derivation():
     """Derive M, K_m, B_m (and helpers) once per test run; return a namespace."""
@@ -89,8 +102,8 @@ def derivation():
     rot_dot = sp.zeros(3, 3)
     for a, ad in zip(Q, QD):
         rot_dot += rot.diff(a) * ad
-    w_body = sp.simplify(rot.T * rot_dot)             # skew matrix of the body angular rate
-    w_bx = w_body[2, 1]                               # roll rate about the body x axis
+    w_body = rot.T * rot_dot                          # skew matrix of the body angular rate
+    w_bx = _pythagoras(w_body[2, 1], psi, phi)        # roll rate about the body x axis
     T = (m * (v_g.T * v_g)[0] / 2 + I_x * w_bx**2 / 2
          + J_s * c_ph**2 * sigd**2 / (2 * c_xi**2))   # steering term of (12)
     height = -r_g[2] - b * l_t * c_xi * sig * s_ph / l  # h c_phi - Delta h_G, eqs. (7), (10)
@@ -116,18 +129,19 @@ def derivation():
         for point, force in applied:
             res -= (force.T * (point.jacobian(Q) * dv))[0]
         res = res.subs(acc).subs(vel) / m
-        rows.append(sp.simplify(res))
+        rows.append(_pythagoras(res, psi))
 
     M = sp.Matrix([[sp.simplify(sp.diff(rw, a)) for a in ACC] for rw in rows])
     K, B = [], []
     for rw in rows:
         r0 = sp.expand(rw - sum(sp.diff(rw, a) * a for a in ACC))
         b_f = [sp.simplify(-sp.diff(r0, f)) for f in FORCES]
-        r00 = sp.expand(r0 + sum(bi * f for bi, f in zip(b_f, FORCES)))
+        # the force-free part: r0 is affine in the forces (no b_f holds a force, test below)
+        r00 = r0.subs(dict.fromkeys(FORCES, 0))
         c1 = r00.coeff(om, 1)
         c2 = r00.coeff(om, 2)
         c0 = r00.subs(om, 0)
-        K.append(sp.simplify(-(c0 + c2 * om**2)))
+        K.append(sp.expand(-(c0 + c2 * om**2)))     # a sum of monomials: nothing to simplify
         B.append([sp.simplify(-c1)] + b_f)
     K = sp.Matrix(K)
     B = sp.Matrix(B)
@@ -153,8 +167,9 @@ def forward(expr):
 
 
 def is_zero(expr):
-    """Return True when ``expr`` simplifies to zero."""
-    return sp.simplify(sp.expand(expr)) == 0
+    """Return True when ``expr`` simplifies to zero (expands to it, or else simplifies to it)."""
+    expanded = sp.expand(expr)
+    return expanded == 0 or sp.simplify(expanded) == 0
 
 
 # --------------------------------------------------------------------------------------------

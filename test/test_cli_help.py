@@ -17,6 +17,7 @@ import re
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
 from helpers.ros import REPO, ros_env
 from moto_sim_node.runtime import parameters as P
@@ -67,6 +68,25 @@ def _run(tmp_path, name, *args):
     return proc, time.monotonic() - started
 
 
+@pytest.fixture(scope='module')
+def helps(tmp_path_factory):
+    """
+    Return ``help(name, flag)``: the run of ``name flag``, made once per module.
+
+    Each run has a directory of its own (``.dir``: its ``ros_log`` must stay absent), and the
+    usage test and the parameter-listing test read the same ``--help`` run.
+    """
+    made = {}
+
+    def help_(name, flag):
+        if (name, flag) not in made:
+            where = tmp_path_factory.mktemp('help')
+            proc, took = _run(where, name, flag)
+            made[name, flag] = SimpleNamespace(proc=proc, took=took, dir=where)
+        return made[name, flag]
+    return help_
+
+
 def _shown(value) -> str:
     """Return a default as the help should show it (as -p NAME:=VALUE or YAML writes it)."""
     if isinstance(value, bool):
@@ -83,24 +103,25 @@ def test_every_program_is_covered():
 
 
 @pytest.mark.parametrize('name', sorted(PROGRAMS))
-def test_help_prints_the_usage_and_starts_no_node(tmp_path, name):
+def test_help_prints_the_usage_and_starts_no_node(helps, name):
     """--help: exit 0, a usage, no ROS log line, rclpy never initialised; nodes: -h too."""
     flags = ('--help', '-h') if name in NODE_TABLES else ('--help',)
     for flag in flags:
-        proc, took = _run(tmp_path, name, flag)
+        run = helps(name, flag)
+        proc = run.proc
         out = proc.stdout + proc.stderr
         assert proc.returncode == 0, (flag, out)
         assert 'usage' in proc.stdout.lower(), out
         assert 'Traceback' not in out, out
         assert not _ROS_LOG_LINE.search(out), out
-        assert not (tmp_path / 'ros_log').exists(), f'{name} {flag} called rclpy.init'
-        print(f'{name} {flag}: {took:.1f} s')
+        assert not (run.dir / 'ros_log').exists(), f'{name} {flag} called rclpy.init'
+        print(f'{name} {flag}: {run.took:.1f} s')
 
 
 @pytest.mark.parametrize('name', sorted(NODE_TABLES))
-def test_node_help_lists_every_parameter_with_type_default_and_range(tmp_path, name):
+def test_node_help_lists_every_parameter_with_type_default_and_range(helps, name):
     """A node's --help: each parameter of its table (and event_loop), type, default, range."""
-    proc, _ = _run(tmp_path, name, '--help')
+    proc = helps(name, '--help').proc
     assert proc.returncode == 0, proc.stdout + proc.stderr
     text = ' '.join(proc.stdout.split())    # wrapped lines joined
     assert '--ros-args -p NAME:=VALUE' in text and '--params-file FILE' in text
@@ -141,7 +162,8 @@ def test_recorder_chunk_range_is_the_writers():
 
 
 #: programs that print more than a pipe holds (its size set to one page below), and how
-PIPED = {'envelope': ['pocket_bike', 'table1_racing'] * 6,
+#: (envelope: about 5.2 kB, each table takes a second of dlc_speed_limit)
+PIPED = {'envelope': ['pocket_bike', 'table1_racing'] * 2,
          'controller_node': ['--help'], 'sim_node': ['--help'], 'driver_emulator': ['--help']}
 
 

@@ -175,7 +175,7 @@ def special_trajectory(X: float, Y: float, V_x: float, V_y: float, A_x: float = 
         kw = turning * w
         J3 = (-kw * A_y, kw * A_x)
         J4 = (-kw * w * A_x, -kw * w * A_y)
-    return np.array([[X, Y], [V_x, V_y], [A_x, A_y], J3, J4])
+    return np.array((X, Y, V_x, V_y, A_x, A_y, J3[0], J3[1], J4[0], J4[1])).reshape(5, 2)
 
 
 def _a_n(D) -> float:

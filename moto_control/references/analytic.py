@@ -8,6 +8,7 @@ References in closed form: :class:`Lissajous` (eqs. 68, 69) and :class:`Circle`.
 
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import cached_property
 import math
 
 import numpy as np
@@ -49,18 +50,27 @@ class Lissajous(Trajectory):
         """Return the common period of both axes [s] (inf if incommensurate)."""
         return _commensurate_period(self.omega_x, self.omega_y)
 
+    @cached_property
+    def _factors(self) -> tuple:
+        """Return the constant factors of :meth:`evaluate` (each as its expression computes it)."""
+        ax, wx, ay, wy = self.A_x, self.omega_x, self.A_y, self.omega_y
+        return (wx, self.phi_x, wy, self.phi_y, self.X_0, ax, self.Y_0, ay,
+                ax * wx, -ay * wy, -ax * wx ** 2, -ay * wy ** 2, -ax * wx ** 3, ay * wy ** 3,
+                ax * wx ** 4, ay * wy ** 4)
+
     def evaluate(self, t: float) -> np.ndarray:
         """Return ``[pos, vel, acc, jerk, snap]`` (5, 2) at ``t`` [s]."""
-        ax, wx, ay, wy = self.A_x, self.omega_x, self.A_y, self.omega_y
-        sx = math.sin(wx * t + self.phi_x)
-        cx = math.cos(wx * t + self.phi_x)
-        sy = math.sin(wy * t + self.phi_y)
-        cy = math.cos(wy * t + self.phi_y)
-        return np.array([[self.X_0 + ax * sx, self.Y_0 + ay * cy],
-                         [ax * wx * cx, -ay * wy * sy],
-                         [-ax * wx ** 2 * sx, -ay * wy ** 2 * cy],
-                         [-ax * wx ** 3 * cx, ay * wy ** 3 * sy],
-                         [ax * wx ** 4 * sx, ay * wy ** 4 * cy]])
+        # X = X_0 + A_x sin(w_x t + p_x), Y = Y_0 + A_y cos(w_y t + p_y) and their
+        # derivatives, the factors A w^k worked out once (the same numbers)
+        wx, px, wy, py, X_0, ax, Y_0, ay, vx, vy, acx, acy, jx, jy, snx, sny = self._factors
+        arg_x = wx * t + px
+        arg_y = wy * t + py
+        sx = math.sin(arg_x)
+        cx = math.cos(arg_x)
+        sy = math.sin(arg_y)
+        cy = math.cos(arg_y)
+        return np.array((X_0 + ax * sx, Y_0 + ay * cy, vx * cx, vy * sy, acx * sx, acy * cy,
+                         jx * cx, jy * sy, snx * sx, sny * cy)).reshape(5, 2)
 
     def evaluate_many(self, ts) -> np.ndarray:
         """Return (n, 5, 2) derivatives at every ``t`` in ``ts`` (vectorised)."""

@@ -67,7 +67,8 @@ def demo_run(out: Path, options: list) -> dict:
     return {'load': load, 'whole': whole, 'startup': startup, 'loop': loop,
             'shutdown': float(done.group(4)), 'report_only': float(done.group(5)),
             'report': whole - startup - loop, 'sim': s.get('sim_time_s') or 0.0,
-            'run_sim': s.get('run_sim_time_s') or 0.0, 'fell': s.get('fell')}
+            'run_sim': s.get('run_sim_time_s') or 0.0, 'fell': s.get('fell'),
+            'startup_cpu': s.get('startup_cpu_s') or {}}
 
 
 def _rtf(sim, wall):
@@ -84,6 +85,10 @@ def _print_run(label: str, r: dict) -> None:
           f'({_fmt(_rtf(r["run_sim"], r["loop"]), ".2f")}x), report + shutdown '
           f'{r["report"]:.1f} s (shutdown {r["shutdown"]:.1f}, report {r["report_only"]:.1f}); '
           f'{"FELL; " if r["fell"] else ""}load {r["load"]}', flush=True)
+    if r['startup_cpu']:
+        cpu = r['startup_cpu']
+        print('    CPU to sample 0 [s]: ' + ', '.join(f'{k} {v:.2f}' for k, v in cpu.items())
+              + f'; sum {sum(cpu.values()):.2f} on {os.cpu_count()} cores', flush=True)
 
 
 def main(argv=None) -> int:
@@ -138,8 +143,11 @@ def _print_table(runs: list, n: int) -> None:
         ('whole command [s]', whole, f'<= {sim / GOALS["whole_rtf"]:.1f} s'),
         ('  its real-time factor [x]', _rtf(sim, whole), f'>= {GOALS["whole_rtf"]:g}x'),
     ]
+    for key in sorted({k for r in runs for k in r['startup_cpu']}):
+        values = [r['startup_cpu'][key] for r in runs if key in r['startup_cpu']]
+        rows.insert(1, (f'  CPU to sample 0, {key} [s]', statistics.median(values), ''))
     for name, value, goal in rows:
-        spec = '.2f' if name.endswith('[x]') else '.1f'
+        spec = '.2f' if name.endswith('[x]') or 'CPU' in name else '.1f'
         print(f'| {name:36s} | {_fmt(value, spec):>8s} | {goal:>16s} |')
     print(f'end load {_load()}')
 

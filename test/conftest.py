@@ -8,7 +8,8 @@ The domains come from 1..200, split into one disjoint range per pytest-xdist wor
 (``make test`` runs ``-n 2``), taken in turn from a random start: two tests that run at the
 same time never share a domain, and other runs on the machine rarely meet this one. A module
 whose module-scoped fixtures start ROS processes that its tests talk to is marked
-``pytestmark = pytest.mark.ros_domain('module')``: its tests share one domain.
+``pytestmark = pytest.mark.ros_domain('module')``: its tests share one domain; such a fixture
+that runs two graphs at once puts the second on ``spare_ros_domain``.
 
 Priority: a test marked ``realtime`` (its processes run against the wall clock: the driver
 emulator, realtime sims, deadlines) runs at nice ``REALTIME_NICE``, and so does every process
@@ -61,6 +62,10 @@ class _DomainPool:
             self.next = (self.next + 1) % len(self.domains)
         return str(self.domains[self.next])
 
+    def spare(self) -> str:
+        """Return the domain handed out next: unused by this worker until the next test."""
+        return str(self.domains[(self.next + 1) % len(self.domains)])
+
 
 _POOL = _DomainPool()
 os.environ['ROS_DOMAIN_ID'] = _POOL.take(None)     # for anything made at collection time
@@ -82,6 +87,17 @@ def _set_nice(value: int) -> None:
             os.setpriority(os.PRIO_PROCESS, 0, value)
     except PermissionError:         # not root, no CAP_SYS_NICE: as the suite started
         pass
+
+
+@pytest.fixture(scope='module')
+def spare_ros_domain():
+    """
+    Return a second domain for a module fixture that runs two graphs at the same time.
+
+    It is the domain this worker hands out next, so the fixture must have stopped every
+    process on it before it returns (before the next test starts).
+    """
+    return _POOL.spare()
 
 
 @pytest.hookimpl(tryfirst=True)

@@ -7,9 +7,10 @@ so the policy is checked against the ROS graph instead. The policy is read with 
 them: an absolute name as it stands, ``~/x`` as ``<ns>/<node>/x``, any other as ``<ns>/x``. A
 grant matches a name as DDS matches the topics of a permissions file (fnmatch patterns).
 
-Two runs, each node started in its enclave (``--ros-args --enclave``), while a probe node
-samples the graph (publishers, subscriptions, services and clients of each node) until it
-settles:
+Two runs at the same time, each on a ROS domain of its own (the recorders record every topic
+they discover), each node started in its enclave (``--ros-args --enclave``), while a probe
+node samples the graph (publishers, subscriptions, services and clients of each node) until
+it settles:
 
 - ``sim``: the root namespace and the shipped policy. sim_node (lockstep, held before sample
   0: ``lockstep_min_subscribers`` is never reached), controller_node, bag_recorder (recording
@@ -30,15 +31,20 @@ install), its loader validates the policy and its stylesheet turns each enclave 
 permissions that must validate too; the pip install skips that.
 """
 
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 import fnmatch
+import os
 import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
 
-from helpers.ros import REPO, ros_env, RosNode, start_tool, stop_group
+from helpers.ros import REPO, ros_env, start_tool, stop_group
 import pytest
+import rclpy
+from rclpy.context import Context
 
 #: the module's fixtures start the ROS processes its tests talk to
 pytestmark = [pytest.mark.ros_domain('module'), pytest.mark.realtime]
@@ -232,6 +238,7 @@ class Run:
     namespace: str
     grants: list
     nodes: tuple                                        #: node names started
+    domain: str                                         #: its ROS_DOMAIN_ID
     endpoints: dict = field(default_factory=dict)       #: node -> {kind: set of names}
     enclaves: dict = field(default_factory=dict)        #: node -> set of reported enclaves
     logs: dict = field(default_factory=dict)            #: node -> log file
@@ -309,12 +316,28 @@ def _operator_exists():
     return (REPO / 'moto_sim_node' / 'bike_operator.py').is_file()
 
 
-def _start_operator(args, log):
+def _start_operator(args, log, domain):
     """Start bike_operator in a process group of its own (as ``python -m`` its module)."""
     with open(log, 'w') as out:
         return subprocess.Popen([sys.executable, '-m', 'moto_sim_node.bike_operator', *args],
-                                env=ros_env(), stdout=out, stderr=subprocess.STDOUT, cwd=REPO,
-                                start_new_session=True)
+                                env=dict(ros_env(), ROS_DOMAIN_ID=domain), stdout=out,
+                                stderr=subprocess.STDOUT, cwd=REPO, start_new_session=True)
+
+
+@contextmanager
+def _probe(domain):
+    """Yield a node on ``domain`` that only reads the graph (no executor needed for that)."""
+    context = Context()
+    rclpy.init(context=context, domain_id=int(domain))
+    node = None
+    try:
+        node = rclpy.create_node('sros2_policy_probe', context=context, enable_rosout=False,
+                                 start_parameter_services=False)
+        yield node
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 def _run_graph(run, tmp):
@@ -325,33 +348,38 @@ def _run_graph(run, tmp):
               'controller_node': _controller_params(), 'driver_emulator': [],
               'bag_recorder': []}
     procs = {}
-    probe = RosNode('sros2_policy_probe', enable_rosout=False, start_parameter_services=False)
-    try:
-        for node in run.nodes:
-            run.logs[node] = tmp / f'{node}.log'
-            procs[node] = start_tool(node, *own[node], *_ros_args(run, node), *params[node],
-                                     log=run.logs[node], new_session=True)
-
-        def up(seen):
-            # every node listed, with its own subscriptions and publications (the
-            # controller creates its subscriptions last, after compiling its step)
-            return all(seen.get(n, {}).get('subscribe') and seen[n].get('publish')
-                       for n in run.nodes)
-
-        _sample(run, probe.node, run.nodes, up, STARTUP_TIMEOUT)
-        if _operator_exists():
-            run.logs[OPERATOR] = tmp / 'bike_operator.log'
-            for command in OPERATOR_COMMANDS:
-                _run_operator(run, probe.node, command, False)
-            # the recorder subscribes a topic at its next discovery poll
-            _sample(run, probe.node, run.nodes, lambda seen: True, 1.0)
-            stop_group(procs['controller_node'])
-            _run_operator(run, probe.node, OPERATOR_WAITING, True)
-    finally:
-        probe.close()
-        for proc in procs.values():
-            stop_group(proc)
+    with _probe(run.domain) as probe:
+        try:
+            _run_nodes(run, tmp, probe, procs, own, params)
+        finally:
+            for proc in procs.values():
+                stop_group(proc)
     return run
+
+
+def _run_nodes(run, tmp, probe, procs, own, params):
+    """Start the nodes of ``run`` into ``procs``; sample; run the operator's commands."""
+    for node in run.nodes:
+        run.logs[node] = tmp / f'{node}.log'
+        procs[node] = start_tool(node, *own[node], *_ros_args(run, node), *params[node],
+                                 log=run.logs[node], new_session=True,
+                                 env={'ROS_DOMAIN_ID': run.domain})
+
+    def up(seen):
+        # every node listed, with its own subscriptions and publications (the
+        # controller creates its subscriptions last, after compiling its step)
+        return all(seen.get(n, {}).get('subscribe') and seen[n].get('publish')
+                   for n in run.nodes)
+
+    _sample(run, probe, run.nodes, up, STARTUP_TIMEOUT)
+    if _operator_exists():
+        run.logs[OPERATOR] = tmp / 'bike_operator.log'
+        for command in OPERATOR_COMMANDS:
+            _run_operator(run, probe, command, False)
+        # the recorder subscribes a topic at its next discovery poll
+        _sample(run, probe, run.nodes, lambda seen: True, 1.0)
+        stop_group(procs['controller_node'])
+        _run_operator(run, probe, OPERATOR_WAITING, True)
 
 
 def _run_operator(run, probe, command, until_exit):
@@ -361,7 +389,7 @@ def _run_operator(run, probe, command, until_exit):
     :param until_exit: sample until it exits; otherwise until its node has settled
     """
     log = run.logs[OPERATOR].with_name(f'bike_operator_{"_".join(command)}.log')
-    op = _start_operator([*command, *_ros_args(run, OPERATOR)], log)
+    op = _start_operator([*command, *_ros_args(run, OPERATOR)], log, run.domain)
     try:
         _sample(run, probe, (OPERATOR, *run.nodes),
                 lambda seen: op.poll() is not None or (not until_exit and OPERATOR in seen),
@@ -378,15 +406,20 @@ RUN_NODES = {'sim': ('/', ('sim_node', 'controller_node', 'bag_recorder')),
 
 
 @pytest.fixture(scope='module')
-def runs(tmp_path_factory):
-    """Start the two runs of :data:`RUN_NODES` one after the other; return them by name."""
+def runs(tmp_path_factory, spare_ros_domain):
+    """Make the two runs of :data:`RUN_NODES` at the same time, on two domains; by name."""
     text = POLICY.read_text()
-    out = {}
-    for name, (namespace, nodes) in RUN_NODES.items():
-        policy = text if namespace == '/' else bike_policy(text, namespace)
-        out[name] = _run_graph(Run(name, namespace, parse_policy(policy), nodes),
-                               tmp_path_factory.mktemp(f'sros2_{name}'))
-    return out
+    domains = dict(zip(RUN_NODES, (os.environ['ROS_DOMAIN_ID'], spare_ros_domain)))
+    assert len(set(domains.values())) == 2, domains
+    with ThreadPoolExecutor(len(RUN_NODES)) as pool:
+        futures = {}
+        for name, (namespace, nodes) in RUN_NODES.items():
+            policy = text if namespace == '/' else bike_policy(text, namespace)
+            futures[name] = pool.submit(
+                _run_graph, Run(name, namespace, parse_policy(policy), nodes, domains[name]),
+                tmp_path_factory.mktemp(f'sros2_{name}'))
+        # every process of both runs is stopped when each future is done
+        return {name: future.result() for name, future in futures.items()}
 
 
 def _tail(path, lines=15):

@@ -182,7 +182,7 @@ def paper_path_following(T: float, vf_gains: Optional[VelocityFieldGains] = None
     :param loop: further :func:`run_closed_loop` arguments (``noise``, ``seed``,
         ``record_every``, ...; default noise the paper's, seed 0)
     """
-    model = load_params(PAPER_BIKE)
+    model = _load_params(PAPER_BIKE)         # read once while the file is unchanged
     plant = model if plant is None else plant
     kw = {'plant_params': plant, 'cfg': EICConfig.preset(preset, params=model),
           'x0': initial_state(model, **(PAPER_START if start is None else start)), 'T': T,

@@ -99,7 +99,8 @@ def true_bike_state(x) -> BikeState:
                      x[_STEER], x[_STEER_RATE], x[_OMEGA_F], x[_OMEGA_R])
 
 
-def sensor_reading(sensors: SensorModel, x: np.ndarray, out: np.ndarray) -> SensorReading:
+def sensor_reading(sensors: SensorModel, x: np.ndarray, out: np.ndarray,
+                   e: Optional[list] = None) -> SensorReading:
     """
     Return the estimator's SAE reading of one noisy IMU, odometry and encoder sample set.
 
@@ -111,12 +112,15 @@ def sensor_reading(sensors: SensorModel, x: np.ndarray, out: np.ndarray) -> Sens
     specific force (not fused by the estimator) is not computed, its noise still drawn.
     test/test_offline_fast.py checks the identity.
 
-    :param sensors: the sensor model (its generator advances by one sample set)
+    :param sensors: the sensor model (its generator advances by one sample set without ``e``)
     :param x: plant state (SAE)
     :param out: plant outputs at ``x``
+    :param e: the sample set's standard normals, if already drawn from ``sensors.rng``
+        (:func:`_noise_draws`; the generator is then not advanced here)
     """
     n = sensors.noise
-    e = sensors.rng.standard_normal(_N_SAMPLES).tolist()
+    if e is None:
+        e = sensors.rng.standard_normal(_N_SAMPLES).tolist()
     x = x.tolist()
     phi = x[_PHI]
     yaw_rate = -out[_PSI_DOT].item()                 # ROS yaw rate
@@ -133,6 +137,20 @@ def sensor_reading(sensors: SensorModel, x: np.ndarray, out: np.ndarray) -> Sens
         phi + n.roll * e[0], -(-x[_PSI] + n.yaw * e[1]), w_x, w_y, w_z,
         -(-x[_STEER] + n.steer * e[14]), -(-x[_STEER_RATE] + n.steer_rate * e[15]),
         x[_OMEGA_F] + n.wheel_speed * e[16], x[_OMEGA_R] + n.wheel_speed * e[17])
+
+
+def _noise_draws(rng: np.random.Generator, count: int, chunk: int = 256):
+    """
+    Yield ``count`` sample sets of standard normals (lists of :data:`_N_SAMPLES`).
+
+    Drawn ``chunk`` sets at a time: the generator fills an array in order, so these are the
+    numbers of one ``standard_normal(_N_SAMPLES)`` call per set, and after all ``count``
+    sets the generator is where those calls would have left it.
+    """
+    while count > 0:
+        m = min(chunk, count)
+        yield from rng.standard_normal((m, _N_SAMPLES)).tolist()
+        count -= m
 
 
 class _LastEvaluation:
@@ -241,12 +259,15 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     dx = np.empty(len(S))
     if path is not None:
         path = _LastEvaluation(path)
+    n = int(round(T / dt))
+    # one noise sample set per period (the first measurement and n - 1 in the loop)
+    draws = _noise_draws(sensors.rng, max(n, 1)) if sensors is not None else None
 
     def measure():
         evaluate(plant.x, plant.u, plant.p, dx, o)     # outputs at the sample instant
         if sensors is None:
             return None, true_bike_state(plant.x)
-        return sensor_reading(sensors, plant.x, o), None
+        return sensor_reading(sensors, plant.x, o, next(draws)), None
 
     z, xb = measure()
     est = None
@@ -257,7 +278,6 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     pending = deque([(0.0, float(plant.x[S.omega_f]), float(plant.x[S.omega_r]))]
                     * int(command_delay))
     tau = 0.0
-    n = int(round(T / dt))
     rows, xs, outs, step_us = [], [], [], np.empty(n)
     omega_max = plant_params.omega_max
     isfinite, perf_counter = math.isfinite, time.perf_counter
@@ -279,8 +299,8 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
             mask = _FLAG_MASKS.get(fl)
             if mask is None:
                 mask = _FLAG_MASKS[fl] = float(sum(map(operator.mul, fl, _FLAG_BITS)))
-            xs.append(plant.x.copy())
-            outs.append(o[_LOG_OUT])
+            xs.append(plant.x)      # not copied: each plant step makes a new array
+            outs.append(o.copy())   # the logged outputs picked in _log_table
             rows.append((t, out.phi_e, tau, tau_dot,
                          float(fl.front_saturated or fl.rear_saturated), refp[0], refp[1],
                          mask))
@@ -377,6 +397,6 @@ def _log_table(rows, xs, outs) -> np.ndarray:
     """Return the (n, len(_COLS)) log from the per-sample scalars, states and outputs."""
     if not rows:
         return np.array([])
-    r, x, o = np.array(rows), np.array(xs)[:, _LOG_STATE], np.array(outs)
+    r, x, o = np.array(rows), np.array(xs)[:, _LOG_STATE], np.array(outs)[:, _LOG_OUT]
     # _COLS: t, 8 states, phi_e, tau, tau_dot, 4 outputs, sat_flags, ref_X, ref_Y, flags
     return np.column_stack([r[:, :1], x, r[:, 1:4], o, r[:, 4:]])

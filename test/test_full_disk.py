@@ -150,7 +150,9 @@ def test_recorder_on_a_full_disk_stops_in_one_line_and_closes_the_bag(small_disk
                 break
             msg.header.stamp.sec = i
             pub.publish(msg)
-            pub.wait_for_all_acked(Duration(seconds=2.0))
+            # paced by the acknowledgements, briefly: a message whose ack waits for the
+            # writer's next heartbeat (about every 3 s) is repaired meanwhile, in order
+            pub.wait_for_all_acked(Duration(seconds=0.05))
         code = proc.wait(timeout=60)
     finally:
         ros.close()

@@ -143,6 +143,9 @@ def pack_config(cfg: EICConfig):
 
 
 _PACKED = {}
+_FLOAT64 = np.dtype(np.float64)
+#: the named tuples of the step's results from its tuples (``_make``: their lengths checked)
+_make_state, _make_output, _make_flags = EICState._make, EICOutput._make, EICFlags._make
 
 
 def _packed(cfg: EICConfig):
@@ -169,8 +172,9 @@ def eic_step_jit(cfg: EICConfig, st: EICState, x: BikeState, ref, dt: float):
     """
     if not math.isfinite(sum(x[:9])):
         raise ControllerError(f'non-finite bike state {x}')
-    c, g, p = _packed(cfg)
-    if type(ref) is not np.ndarray or ref.dtype != np.float64:
+    hit = _PACKED.get(id(cfg))
+    c, g, p = hit[1] if hit is not None and hit[0] is cfg else _packed(cfg)
+    if type(ref) is not np.ndarray or ref.dtype is not _FLOAT64:
         ref = np.asarray(ref, dtype=np.float64)
     state, out, flags = _step_packed(c, g, p, ref, float(dt), *map(float, st), *map(float, x))
-    return EICState(*state), EICOutput(*out, EICFlags(*flags))
+    return _make_state(state), _make_output((*out, _make_flags(flags)))

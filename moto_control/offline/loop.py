@@ -263,8 +263,9 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     # one noise sample set per period (the first measurement and n - 1 in the loop)
     draws = _noise_draws(sensors.rng, max(n, 1)) if sensors is not None else None
 
-    def measure():
-        evaluate(plant.x, plant.u, plant.p, dx, o)     # outputs at the sample instant
+    def measure(evaluated=False):
+        if not evaluated:          # outputs at the sample instant (else: the step's)
+            evaluate(plant.x, plant.u, plant.p, dx, o)
         if sensors is None:
             return None, true_bike_state(plant.x)
         return sensor_reading(sensors, plant.x, o, next(draws)), None
@@ -286,7 +287,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
     for k in range(n):
         t = k * dt
         if k > 0:
-            z, xb = measure()
+            z, xb = measure(True)
         t0 = perf_counter()
         if k > 0 and z is not None:
             est, xb = estimator_update(est_cfg, est, z)
@@ -307,7 +308,7 @@ def run_closed_loop(plant_params: LagrangianParams, cfg: EICConfig, x0: np.ndarr
         # a passive front (nan command: none): the brake released, the wheel rolls freely
         om_f = out.omega_f if isfinite(out.omega_f) else omega_max
         pending.append((out.steer_rate, om_f, out.omega_r))
-        plant.step(pending.popleft(), dt)
+        plant.step(pending.popleft(), dt, (dx, o))      # and the next sample's outputs
         tau = tau_n
         if plant.fallen:
             break

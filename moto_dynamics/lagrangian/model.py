@@ -433,6 +433,14 @@ def rk4_integrate(x, u, p, dt, n):
 
 
 @njit
+def rk4_integrate_evaluate(x, u, p, dt, n, dx, out):
+    """Return :func:`rk4_integrate`'s result; fill ``dx``, ``out`` at the state reached."""
+    x_new, done, status = rk4_integrate(x, u, p, dt, n)
+    evaluate(x_new, u, p, dx, out)
+    return x_new, done, status
+
+
+@njit
 def point_acceleration(x, out, px, pz):
     """
     Acceleration [m/s^2] of a rear-frame point in the wheel-base frame (SAE x, y, z).
@@ -499,13 +507,25 @@ class LagrangianPlant:
         self.fallen = abs(self.x[S.phi]) > self.params.roll_limit
         self.status = 1 if self.fallen else 0
 
-    def step(self, u, duration: float) -> int:
-        """Hold ``u`` for ``duration`` [s] (rounded to whole steps); return steps done."""
+    def step(self, u, duration: float, evaluated=None) -> int:
+        """
+        Hold ``u`` for ``duration`` [s] (rounded to whole steps); return steps done.
+
+        :param evaluated: ``(dx, out)``: arrays that :func:`evaluate` fills at the state
+            reached, with ``u`` (in the same compiled call as the steps: a sampled loop's
+            next outputs)
+        """
         self.u = np.asarray(u, dtype=np.float64).reshape(3)
         n = int(round(duration / self.dt))
         if self.fallen or n <= 0:
+            if evaluated is not None:
+                evaluate(self.x, self.u, self.p, evaluated[0], evaluated[1])
             return 0
-        x, done, status = rk4_integrate(self.x, self.u, self.p, self.dt, n)
+        if evaluated is None:
+            x, done, status = rk4_integrate(self.x, self.u, self.p, self.dt, n)
+        else:
+            x, done, status = rk4_integrate_evaluate(self.x, self.u, self.p, self.dt, n,
+                                                     evaluated[0], evaluated[1])
         self.x = x
         self.steps += done
         if status:

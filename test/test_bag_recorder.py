@@ -12,6 +12,7 @@ bag_recorder as a user runs it (a subprocess), against publishers on real DDS.
   ``--recover`` rewrites them into a closed bag.
 """
 
+import re
 import signal
 import time
 
@@ -26,7 +27,6 @@ from moto_sim_node.bag.typesys import typestore
 from moto_sim_node.runtime.qos import CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, SENSOR_QOS
 from nav_msgs.msg import Odometry, Path as PathMsg
 import pytest
-from rclpy.duration import Duration
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -48,6 +48,30 @@ def _stop(proc, sig, timeout=20.0):
 def _wait_subscribed(pubs, count=1, timeout=20.0):
     ok = wait_for(lambda: all(p.get_subscription_count() >= count for p in pubs), timeout)
     assert ok, 'the recorder did not subscribe in time'
+
+
+def _wait_written(log, counts=None, held=None, timeout=20.0):
+    """
+    Wait until the recorder's latest status line shows ``counts`` written, or ``held``.
+
+    The recorder's own count (``--status-period``): every message is in the bag writer, which
+    is more than acknowledged by DDS (an acknowledgement waits for the writer's next
+    heartbeat, about every 3 s).
+
+    :param counts: ``{topic: messages}``
+    :param held: messages held waiting for the first /clock
+    """
+    def shown():
+        text = log.read_text()
+        lines = [ln for ln in text[:text.rfind('\n') + 1].splitlines() if ' msgs (' in ln]
+        if not lines:
+            return False
+        last = lines[-1]
+        if held is not None and f', {held} held waiting for /clock' not in last:
+            return False
+        return all(re.search(rf'[:,] {re.escape(t)} {n}(,|$)', last)
+                   for t, n in (counts or {}).items())
+    assert wait_for(shown, timeout, period=0.02), log.read_text()[-2000:]
 
 
 def _message(cls, i, k):
@@ -87,8 +111,8 @@ def recording(tmp_path_factory):
                 diag.status = [DiagnosticStatus(name='test', message=f'sample {i}')]
                 diag_pub.publish(diag)
         publish_time = time.perf_counter() - start
-        for pub in [*pubs.values(), diag_pub]:
-            assert pub.wait_for_all_acked(Duration(seconds=30.0))
+        _wait_written(root / 'recorder.log', {**dict.fromkeys(SENSORS, N),
+                                              '/diagnostics': (N + 99) // 100}, timeout=30.0)
         endpoint_hashes = {t: str(node.get_publishers_info_by_topic(t)[0].topic_type_hash)
                            for t in [*SENSORS, '/moto/reference_path', '/diagnostics']}
         returncode = _stop(proc, signal.SIGINT)
@@ -204,7 +228,7 @@ def test_roundtrip_mcap_ros2_from_embedded_schemas(recording):
 
 def test_sigterm_topic_selection_and_late_topic(tmp_path):
     bag = tmp_path / 'bag'
-    proc = start_tool('bag_recorder', '/imu/data', 'late', '-o', bag, '--status-period', '0',
+    proc = start_tool('bag_recorder', '/imu/data', 'late', '-o', bag, '--status-period', '0.05',
                       '--discovery-period', '0.1', log=tmp_path / 'recorder.log')
     ros = RosNode('selection_publisher')
     try:
@@ -219,8 +243,7 @@ def test_sigterm_topic_selection_and_late_topic(tmp_path):
         _wait_subscribed([late])
         for i in range(100):
             late.publish(_message(JointState, i, 0))
-        for pub in (imu, late):
-            assert pub.wait_for_all_acked(Duration(seconds=10.0))
+        _wait_written(tmp_path / 'recorder.log', {'/imu/data': 200, '/late': 100})
         assert odom.get_subscription_count() == 0
         returncode = _stop(proc, signal.SIGTERM)
     finally:
@@ -241,7 +264,7 @@ def test_sim_time_nothing_stamped_zero(tmp_path):
     t_clock = 100 * 10 ** 9
     bag = tmp_path / 'bag'
     proc = start_tool('bag_recorder', '/imu/data', '-o', bag, '--use-sim-time',
-                      '--status-period', '0', log=tmp_path / 'recorder.log')
+                      '--status-period', '0.05', log=tmp_path / 'recorder.log')
     ros = RosNode('sim_time_publisher')
     try:
         node = ros.node
@@ -250,14 +273,12 @@ def test_sim_time_nothing_stamped_zero(tmp_path):
         _wait_subscribed([imu, clock])
         for i in range(50):
             imu.publish(_message(Imu, i, 0))
-        assert imu.wait_for_all_acked(Duration(seconds=10.0))
-        time.sleep(0.3)  # the recorder holds them: no clock yet
+        _wait_written(tmp_path / 'recorder.log', held=50)   # no clock yet: all 50 held
         for i in range(100):
             clock.publish(Clock(clock=stamp(t_clock + i * 10_000_000)))
             time.sleep(0.002)
             imu.publish(_message(Imu, 50 + i, 0))
-        assert imu.wait_for_all_acked(Duration(seconds=10.0))
-        time.sleep(0.2)
+        _wait_written(tmp_path / 'recorder.log', {'/imu/data': 150})
         returncode = _stop(proc, signal.SIGINT)
     finally:
         ros.close()
@@ -282,7 +303,7 @@ def test_sim_time_clock_at_zero(tmp_path):
     """A /clock of 0 s (a sim starting at t = 0, waiting for its first command) is a clock."""
     bag = tmp_path / 'bag'
     proc = start_tool('bag_recorder', '/imu/data', '-o', bag, '--use-sim-time',
-                      '--status-period', '0', log=tmp_path / 'recorder.log')
+                      '--status-period', '0.05', log=tmp_path / 'recorder.log')
     ros = RosNode('clock_zero_publisher')
     try:
         imu = ros.node.create_publisher(Imu, '/imu/data', SENSOR_QOS)
@@ -293,8 +314,7 @@ def test_sim_time_clock_at_zero(tmp_path):
             clock.publish(Clock(clock=stamp(0)))
             time.sleep(0.005)
             imu.publish(_message(Imu, i, 0))
-        assert imu.wait_for_all_acked(Duration(seconds=10.0))
-        time.sleep(0.2)
+        _wait_written(tmp_path / 'recorder.log', {'/imu/data': 30})
         returncode = _stop(proc, signal.SIGINT)
     finally:
         ros.close()
@@ -410,7 +430,7 @@ def test_sim_time_recorded_clock_sets_the_log_time(tmp_path):
     t_clock = 50 * 10 ** 9
     bag = tmp_path / 'bag'
     proc = start_tool('bag_recorder', '/imu/data', '/clock', '-o', bag, '--use-sim-time',
-                      '--status-period', '0', log=tmp_path / 'recorder.log')
+                      '--status-period', '0.05', log=tmp_path / 'recorder.log')
     ros = RosNode('clock_recorded_publisher')
     try:
         imu = ros.node.create_publisher(Imu, '/imu/data', SENSOR_QOS)
@@ -426,9 +446,7 @@ def test_sim_time_recorded_clock_sets_the_log_time(tmp_path):
             clock.publish(Clock(clock=stamp(t_clock + i * 10_000_000)))
             time.sleep(0.01)
             imu.publish(_message(Imu, i, 0))
-        assert imu.wait_for_all_acked(Duration(seconds=10.0))
-        assert clock.wait_for_all_acked(Duration(seconds=10.0))
-        time.sleep(0.2)
+        _wait_written(log, {'/imu/data': 40, '/clock': 40})
         returncode = _stop(proc, signal.SIGINT)
     finally:
         ros.close()

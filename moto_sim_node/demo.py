@@ -401,10 +401,12 @@ def main(argv=None) -> int:
 def _run(argv) -> int:
     # the heavy imports (numpy, rclpy, the messages) come here, under main's Ctrl-C guard
     if wants_help(['demo'] + list(sys.argv[1:] if argv is None else argv)):
-        from .logic.scenario import list_scenarios
-        names = f' ({", ".join(list_scenarios())})'
+        # the shipped names only (logic.scenario.list_scenarios), not the scenario checks'
+        # imports (numba, the controller): --help stays quick
+        from moto_dynamics.params import shipped_names
+        names = f' ({", ".join(shipped_names("scenarios"))})'
     else:
-        names = ''     # the list is only shown by --help (it imports the scenario checks)
+        names = ''     # the list is only shown by --help
     ap = ArgumentParser(prog='demo', description='Run a scenario: sim_node, '
                         'controller_node and bag_recorder, then bag_report.')
     ap.add_argument('--scenario', default=DEFAULT_SCENARIO,

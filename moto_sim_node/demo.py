@@ -26,7 +26,8 @@ failed).
 
 The run is isolated: unless ``ROS_DOMAIN_ID`` is set, it picks a random domain in 100-200
 (printed, so ``ros2 topic echo`` or Foxglove can join it), and discovery is localhost-only
-unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise.
+unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise. Fast DDS participants re-announce
+themselves every 0.25 s (:mod:`moto_sim_node.runtime.dds`, unless the user set a profile file).
 """
 
 import json
@@ -446,6 +447,8 @@ def _run(argv) -> int:
     if 'ROS_DOMAIN_ID' not in os.environ:
         os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(100, 200))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from .runtime.dds import local_discovery_env
+    local_discovery_env()     # the processes see each other's topics within 0.25 s
     out = a.out
     out.mkdir(parents=True, exist_ok=True)
     bag = out / 'bag'

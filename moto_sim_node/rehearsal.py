@@ -38,6 +38,7 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from .runtime.cli import quiet_broken_pipe
+from .runtime.dds import local_discovery_env
 
 __all__ = ['CASES', 'Case', 'FIRST_RIDE_FILE', 'main', 'ride', 'RideResult']
 
@@ -190,6 +191,7 @@ def ride(case: Case, out_dir: Optional[Path] = None, controller_overrides=None) 
     out_dir = Path(out_dir or tempfile.mkdtemp(prefix='rehearsal_'))
     out_dir.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
+    local_discovery_env(env)
     env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + [
         p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
     res = RideResult(case.name, log_dir=str(out_dir))

@@ -3,7 +3,9 @@ Pytest set-up shared by every test module.
 
 DDS isolation: each test runs on its own ``ROS_DOMAIN_ID``, set in the environment before
 its fixtures are made, with discovery kept on this host
-(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``); subprocesses started by a test inherit both.
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and Fast DDS's participants re-announcing
+themselves every 0.25 s (:mod:`moto_sim_node.runtime.dds`, as the demo's); subprocesses
+started by a test inherit all three.
 The domains come from 1..200, split into one disjoint range per pytest-xdist worker
 (``make test`` runs ``-n 2``), taken in turn from a random start: two tests that run at the
 same time never share a domain, and other runs on the machine rarely meet this one. A module
@@ -28,6 +30,7 @@ from pathlib import Path
 import random
 import sys
 
+from moto_sim_node.runtime.dds import local_discovery_env
 import pytest
 
 _TEST_DIR = str(Path(__file__).resolve().parent)
@@ -70,6 +73,7 @@ class _DomainPool:
 _POOL = _DomainPool()
 os.environ['ROS_DOMAIN_ID'] = _POOL.take(None)     # for anything made at collection time
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+local_discovery_env()           # Fast DDS re-announcing every 0.25 s, not 3 s
 
 
 def pytest_configure(config):

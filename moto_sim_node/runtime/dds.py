@@ -6,8 +6,9 @@ The middleware settings of the runs this package starts on one computer.
 instead of every 3 s, so processes started together see each other's topics within a
 fraction of a second (with Fast DDS's default, 1 start in 4 waited 2.2-2.5 s for one
 process's publishers), and reliable writers ask for acknowledgements every 0.1 s instead of
-3 s (a bag player waiting for its readers at the end of a bag). The demo, ``rehearse`` and the test suite use it; the nodes
-themselves never change the middleware's settings, so ``ros2 run`` keeps the user's.
+3 s (a bag player waiting for its readers at the end of a bag). The demo, ``rehearse`` and
+the test suite use it; the nodes themselves never change the middleware's settings, so
+``ros2 run`` keeps the user's.
 
 Nothing changes when the user has set a profile file of their own
 (``FASTRTPS_DEFAULT_PROFILES_FILE`` or ``FASTDDS_DEFAULT_PROFILES_FILE``) or another

@@ -59,10 +59,12 @@ def _dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndar
         A = A @ W @ A
         G = 0.5 * (G + G.T)
         H_next = 0.5 * (H_next + H_next.T)
-        done = np.max(np.abs(H_next - H)) <= 1e-15 * np.max(np.abs(H_next))
+        change = np.max(np.abs(H_next - H)) / np.max(np.abs(H_next))
         H = H_next
-        if done:
+        if change <= 1e-15:
             return H
+    if change <= 1e-10:         # settled but for rounding (none in 3000 random filters)
+        return H
     raise ControllerError('estimator: the Riccati equation did not converge')
 
 

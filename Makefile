@@ -27,10 +27,14 @@ LINT_PATHS := $(wildcard moto_dynamics moto_control moto_sim_node test bench too
 
 .PHONY: venv test demo bench lint constraints clean
 
+# The package's bytecode is compiled here (only what changed): every node, test process and
+# demo child then loads it instead of compiling the sources again, also where
+# PYTHONDONTWRITEBYTECODE=1 keeps Python from writing it (~0.1-0.2 s CPU a process start).
 venv: $(STAMP)
 	@$(VENV_PY) -c 'import sysconfig, sys; \
 	    open(sysconfig.get_paths()["purelib"] + "/moto_sim_node_repo.pth", "w").write(sys.argv[1] + "\n")' \
 	    "$(CURDIR)"
+	@$(VENV_PY) -m compileall -q -j 0 moto_dynamics moto_control moto_sim_node
 
 # Reinstalls only when the pins change. Installing on top of an existing venv keeps others'
 # running processes alive; `make clean venv` gives a from-scratch one.

@@ -240,7 +240,8 @@ class Run:
     nodes: tuple                                        #: node names started
     domain: str                                         #: its ROS_DOMAIN_ID
     endpoints: dict = field(default_factory=dict)       #: node -> {kind: set of names}
-    enclaves: dict = field(default_factory=dict)        #: node -> set of reported enclaves
+    #: node -> {the graph's node name (bike_operator_<pid>: one per command) -> enclaves}
+    enclaves: dict = field(default_factory=dict)
     logs: dict = field(default_factory=dict)            #: node -> log file
 
 
@@ -249,7 +250,7 @@ def _snapshot(probe, namespace, profiles):
     Return the endpoints and enclaves of the graph's nodes, by the profile they match now.
 
     :param profiles: profile node names (fnmatch patterns: ``bike_operator_*``)
-    :returns: ``{profile: {kind: names}}`` and ``{profile: set of enclaves}``
+    :returns: ``{profile: {kind: names}}`` and ``{profile: {node name: set of enclaves}}``
     """
     endpoints, enclaves = {}, {}
     for name, ns, enclave in probe.get_node_names_and_namespaces_with_enclaves():
@@ -266,7 +267,7 @@ def _snapshot(probe, namespace, profiles):
         mine = endpoints.setdefault(profile, {k: set() for k in KINDS})
         for kind, names_types in found.items():
             mine[kind] |= {t for t, _types in names_types}
-        enclaves.setdefault(profile, set()).add(enclave)
+        enclaves.setdefault(profile, {}).setdefault(name, set()).add(enclave)
     return endpoints, enclaves
 
 
@@ -287,7 +288,8 @@ def _sample(run, probe, names, done, timeout):
                 if not topics <= mine[kind]:
                     mine[kind] |= topics
                     last_change = time.monotonic()
-            run.enclaves.setdefault(name, set()).update(enclaves[name])
+            for node_name, seen_in in enclaves[name].items():
+                run.enclaves.setdefault(name, {}).setdefault(node_name, set()).update(seen_in)
         if done(seen) and time.monotonic() - last_change >= SETTLE:
             break
         time.sleep(SAMPLE_PERIOD)
@@ -504,7 +506,13 @@ def test_endpoints_granted(runs, run_name, node):
     log = run.logs.get(node)
     assert node in run.endpoints, (
         f'{node} never appeared in {run.namespace}; its log:\n{_tail(log) if log else ""}')
-    assert run.enclaves[node] == {enclave}, f'{node} ran in {run.enclaves[node]}'
+    # each process (a bike_operator command is one) was listed in its enclave, and in no
+    # other; '' is the graph not knowing it yet: a node's entry can arrive before its
+    # participant's enclave (two discovery paths), or outlive it at exit. A process started
+    # without its enclave is listed as '' only, and fails here
+    ran = run.enclaves[node]
+    assert ran and all(seen - {''} == {enclave} for seen in ran.values()), \
+        f'{node} ran in {ran}'
     refused = [f'{kind} {name}' for kind in KINDS for name in sorted(run.endpoints[node][kind])
                if not granted(run.grants, enclave, kind, name)]
     assert refused == [], f'{node} in {enclave} creates endpoints the policy does not grant'

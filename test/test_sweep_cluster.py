@@ -61,6 +61,12 @@ def test_sweep_on_a_running_scheduler_equals_the_local_rows(tmp_path):
     from moto_control.envelope import load_envelope
     from moto_control.offline.sweep import run_case, WALL_FIELDS
     from moto_control.references.random_refs import random_suite
+    # the local rows first: the cases' compiled code is then in numba's on-disk cache, so
+    # neither worker spends its first seconds compiling (on a fresh clone the one that
+    # compiled longer had all the cases taken by the other before it ran one)
+    env = load_envelope('pocket_bike')
+    cases = random_suite(env, N, SEED, duration=DURATION, bike='pocket_bike', kinds=KINDS)
+    local_rows = [run_case(c) for c in cases]
     port = _free_port()
     address = f'tcp://127.0.0.1:{port}'
     info = tmp_path / 'scheduler.json'
@@ -93,14 +99,12 @@ def test_sweep_on_a_running_scheduler_equals_the_local_rows(tmp_path):
             ran = client.run(lambda: 'moto_control.offline.loop' in sys.modules)
             assert sorted(ran.values()) == [True, True], ran
             client.shutdown()                   # scheduler and workers end (quicker than INT)
-        env = load_envelope('pocket_bike')
-        cases = random_suite(env, N, SEED, duration=DURATION, bike='pocket_bike', kinds=KINDS)
         assert yaml.safe_load((out / 'cases.yaml').read_text()) == cases
         assert [c['mode'] for c in cases] == ['tracking', 'tracking', 'path_following',
                                               'path_following']
         remote = pd.read_csv(out / 'table.csv')
         local_csv = tmp_path / 'local.csv'
-        pd.DataFrame([run_case(c) for c in cases]).to_csv(local_csv, index=False)
+        pd.DataFrame(local_rows).to_csv(local_csv, index=False)
         local = pd.read_csv(local_csv)
         assert list(remote.columns) == list(local.columns)
         assert 'error' not in remote

@@ -128,7 +128,8 @@ def steady_state(params: LagrangianParams, v: float, kappa: float, X: float = 0.
     :param X: C2 position [m]
     :param Y: C2 position [m]
     :param psi: yaw [rad] (C2's course is ``psi + atan2(v_ry, v_rx)``)
-    :param tol: tolerance of the root finder on the scaled residuals [1]
+    :param tol: MINPACK's tolerance, where it is the fallback (Newton stops at
+        :data:`NEWTON_TOL` on the largest scaled residual) [1]
     :raises SteadyTurnError: no such turn (too tight for the steering lock, beyond the roll
         limit or the tyres' grip, or the solver did not converge)
     """
